@@ -1,0 +1,32 @@
+//! `urmotion simulate --request FILE --out DIR`.
+
+use std::path::Path;
+
+use urmotion::backend::CommandMode;
+use urmotion::simulate::{SimulationRequest, Summary, run, write_outputs};
+
+/// How `simulate` failed, and so its exit code.
+#[derive(Debug, thiserror::Error)]
+pub(crate) enum SimulateFailure {
+    /// The request file is unreadable or wrong: exit code 2.
+    #[error("{0}")]
+    BadRequest(String),
+    /// The run or the output failed: exit code 1.
+    #[error("{0}")]
+    Failed(String),
+}
+
+/// Runs the request in `request_path` and writes its outputs into `out`.
+pub(crate) fn simulate(
+    request_path: &Path,
+    out: &Path,
+    mode: CommandMode,
+) -> Result<Summary, SimulateFailure> {
+    let text = std::fs::read_to_string(request_path)
+        .map_err(|e| SimulateFailure::BadRequest(format!("cannot read {}: {e}", request_path.display())))?;
+    let request = SimulationRequest::from_json(&text)
+        .map_err(|e| SimulateFailure::BadRequest(format!("{}: {e}", request_path.display())))?;
+    let simulation =
+        run(&request, mode).map_err(|e| SimulateFailure::Failed(format!("the simulation stopped: {e}")))?;
+    write_outputs(&simulation, out).map_err(|e| SimulateFailure::Failed(e.to_string()))
+}

@@ -1,0 +1,74 @@
+//! Forward kinematics along the modified-DH chain: `T06 = T1·T2·…·T6`, `O7 = T06·O67`.
+
+use nalgebra::{Matrix3, Rotation3, Vector3};
+
+use super::Joints;
+use crate::model::RobotModel;
+
+/// Pose of the effector point `O7` in the base frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EffectorPose {
+    /// `O7` (m).
+    pub position: Vector3<f64>,
+    /// `R07 = R06`: its columns are the effector x, y, z axes in the base frame.
+    pub rotation: Rotation3<f64>,
+}
+
+/// Every joint frame of one configuration, as the Jacobian needs them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frames {
+    /// Origin `P_j` of frame `j` (1..6 stored at 0..5), base frame (m).
+    pub origins: [Vector3<f64>; 6],
+    /// Joint axis `z_j` of frame `j`, base frame (unit).
+    pub axes: [Vector3<f64>; 6],
+    /// `R06`, the rotation of frame 6.
+    pub flange_rotation: Matrix3<f64>,
+    /// `p = R06·O67`: the effector point relative to `P_6` (m).
+    pub effector_offset: Vector3<f64>,
+}
+
+impl Frames {
+    /// The effector pose `O7 = P6 + R06·O67`, `R07 = R06`.
+    pub fn effector_pose(&self) -> EffectorPose {
+        EffectorPose {
+            position: self.origins[5] + self.effector_offset,
+            rotation: Rotation3::from_matrix_unchecked(self.flange_rotation),
+        }
+    }
+}
+
+/// Walks the chain once and keeps each frame's origin and z axis.
+pub fn forward_frames(model: &RobotModel, q: &Joints) -> Frames {
+    let table = model.table();
+    let mut rotation = Matrix3::identity();
+    let mut position = Vector3::zeros();
+    let mut origins = [Vector3::zeros(); 6];
+    let mut axes = [Vector3::zeros(); 6];
+    for (j, joint) in table.joints.iter().enumerate() {
+        let (s_theta, c_theta) = (q[j] + joint.theta_offset).sin_cos();
+        let (c_alpha, s_alpha) = model.alpha_trig(j);
+        // Craig's T_j = Rx(α)·Tx(a)·Rz(θ)·Tz(r) (control-law.md §1; not the seed's printed matrix).
+        let local_rotation = Matrix3::new(
+            c_theta,
+            -s_theta,
+            0.0,
+            s_theta * c_alpha,
+            c_theta * c_alpha,
+            -s_alpha,
+            s_theta * s_alpha,
+            c_theta * s_alpha,
+            c_alpha,
+        );
+        let local_position = Vector3::new(joint.a_prev, -joint.r * s_alpha, joint.r * c_alpha);
+        position += rotation * local_position;
+        rotation *= local_rotation;
+        origins[j] = position;
+        axes[j] = rotation.column(2).into_owned();
+    }
+    Frames { origins, axes, flange_rotation: rotation, effector_offset: axes[5] * table.effector_offset }
+}
+
+/// Pose of the effector point `O7` at joints `q`.
+pub fn forward(model: &RobotModel, q: &Joints) -> EffectorPose {
+    forward_frames(model, q).effector_pose()
+}

@@ -1,0 +1,20 @@
+//! urmotion: a motion service for Universal Robots arms.
+//!
+//! The crate is layered as `../shared/docs/design.md` draws it; arrows only point down.
+//!
+//! - [`model`]: robot geometry as data (modified-DH tables of the UR family), joint limits and
+//!   the controller cycle.
+//! - [`kinematics`]: forward kinematics of the effector point `O7` and its 6×6 Jacobian.
+//! - [`motion`]: the seed's control law: quintic trajectory with axis-angle orientation
+//!   interpolation, tracking errors `e_p`, `e_o`, `L`, and the damped-least-squares controller.
+//! - [`backend`]: the arm behind a small trait; [`backend::sim`] is the built-in integrator.
+//! - [`simulate`]: one move run offline on the simulated arm, with its trace, summary and
+//!   figures (`urmotion simulate`).
+//!
+//! `model`, `kinematics` and `motion` are pure: no I/O, no clock, no allocation per tick.
+
+pub mod backend;
+pub mod kinematics;
+pub mod model;
+pub mod motion;
+pub mod simulate;

@@ -1,0 +1,86 @@
+//! The `urmotion` binary.
+
+mod cli;
+
+use std::io::{self, Write};
+use std::process::ExitCode;
+
+use clap::Parser;
+
+use cli::{Cli, Command};
+use urmotion::model::{MODELS, RobotModel};
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Fk { model } => fk(&model),
+        Command::Simulate { request, out, mode } => {
+            match cli::simulate::simulate(&request, &out, mode.into()) {
+                Ok(summary) => {
+                    eprintln!(
+                        "{} ticks; final position error {:.3e} m, orientation error {:.3e} rad; {} limit violation(s); wrote {}",
+                        summary.ticks,
+                        summary.position_error,
+                        summary.orientation_error,
+                        summary.limit_violations.len(),
+                        out.display()
+                    );
+                    ExitCode::SUCCESS
+                }
+                Err(failure) => {
+                    eprintln!("urmotion simulate: {failure}");
+                    match failure {
+                        cli::simulate::SimulateFailure::BadRequest(_) => ExitCode::from(2),
+                        cli::simulate::SimulateFailure::Failed(_) => ExitCode::FAILURE,
+                    }
+                }
+            }
+        }
+        Command::Models => models(),
+    }
+}
+
+fn fk(model: &str) -> ExitCode {
+    let model = match RobotModel::named(model) {
+        Ok(model) => model,
+        Err(e) => {
+            eprintln!("urmotion fk: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match cli::fk::run(&model, io::stdin().lock(), io::stdout().lock()) {
+        Ok(0) => ExitCode::SUCCESS,
+        Ok(failed) => {
+            eprintln!("urmotion fk: {failed} line(s) could not be answered");
+            ExitCode::FAILURE
+        }
+        // A closed stdout (`| head`) ends the run quietly.
+        Err(e) if e.kind() == io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("urmotion fk: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn models() -> ExitCode {
+    let mut out = io::stdout().lock();
+    for spec in MODELS {
+        let model = RobotModel::new(*spec);
+        let limits = model.limits();
+        let line = serde_json::json!({
+            "name": spec.name,
+            "description": spec.description,
+            "controller": model.cycle(),
+            "rate_hz": model.cycle().rate_hz(),
+            "position_min": limits.position_min,
+            "position_max": limits.position_max,
+            "speed_max": limits.speed_max,
+            "home": spec.home,
+        });
+        if writeln!(out, "{line}").is_err() {
+            return ExitCode::FAILURE;
+        }
+    }
+    ExitCode::SUCCESS
+}

@@ -1,0 +1,146 @@
+//! Robot geometry, limits and controller cycle, as data.
+//!
+//! A [`RobotModel`] is built once from a [`ModelSpec`] of the [`catalog`] and then shared by the
+//! kinematics and the controller; it precomputes what every tick would otherwise recompute.
+
+pub mod catalog;
+pub mod dh;
+pub mod limits;
+
+pub use catalog::{MODELS, ModelSpec};
+pub use dh::{MdhJoint, MdhTable, UrGeometry};
+pub use limits::{ControllerCycle, JointLimits};
+
+/// A model is unknown: the error lists the ones that exist.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown robot model `{name}`; known models: {}", known_model_names().join(", "))]
+pub struct UnknownModel {
+    /// The name that was asked for.
+    pub name: String,
+}
+
+/// The names of every model in the catalog.
+pub fn known_model_names() -> Vec<&'static str> {
+    MODELS.iter().map(|spec| spec.name).collect()
+}
+
+/// A robot model ready for kinematics: the spec plus per-joint `cos α`, `sin α`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotModel {
+    spec: ModelSpec,
+    table: MdhTable,
+    limits: JointLimits,
+    /// `(cos α_{j−1}, sin α_{j−1})` per joint, so a tick computes only the joint's own trig.
+    alpha_trig: [(f64, f64); 6],
+}
+
+impl RobotModel {
+    /// Builds the model of a spec.
+    pub fn new(spec: ModelSpec) -> Self {
+        let table = spec.table();
+        let alpha_trig = table.joints.map(|joint| (joint.alpha_prev.cos(), joint.alpha_prev.sin()));
+        Self { spec, table, limits: spec.limits(), alpha_trig }
+    }
+
+    /// The catalog model of that name (`ur10`, `ur10-coppeliasim`, `ur5e`, …).
+    pub fn named(name: &str) -> Result<Self, UnknownModel> {
+        MODELS
+            .iter()
+            .find(|spec| spec.name == name)
+            .map(|spec| Self::new(*spec))
+            .ok_or_else(|| UnknownModel { name: name.to_owned() })
+    }
+
+    /// The seed's UR10, real-robot table.
+    pub fn ur10() -> Self {
+        Self::new(MODELS[0])
+    }
+
+    /// The model's name.
+    pub fn name(&self) -> &'static str {
+        self.spec.name
+    }
+
+    /// The spec this model was built from.
+    pub fn spec(&self) -> &ModelSpec {
+        &self.spec
+    }
+
+    /// The modified-DH table.
+    pub fn table(&self) -> &MdhTable {
+        &self.table
+    }
+
+    /// Joint position and speed limits.
+    pub fn limits(&self) -> &JointLimits {
+        &self.limits
+    }
+
+    /// The controller's cycle.
+    pub fn cycle(&self) -> ControllerCycle {
+        self.spec.cycle
+    }
+
+    /// The model's home pose (rad).
+    pub fn home(&self) -> [f64; 6] {
+        self.spec.home
+    }
+
+    /// `(cos α_{j−1}, sin α_{j−1})` of joint `j` (0-based).
+    pub(crate) fn alpha_trig(&self, joint: usize) -> (f64, f64) {
+        self.alpha_trig[joint]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_catalog_name_resolves_and_is_unique() {
+        let names = known_model_names();
+        for name in &names {
+            assert_eq!(RobotModel::named(name).unwrap().name(), *name);
+        }
+        let mut sorted = names.clone();
+        sorted.sort_unstable();
+        sorted.dedup();
+        assert_eq!(sorted.len(), names.len());
+    }
+
+    #[test]
+    fn unknown_model_lists_the_known_ones() {
+        let err = RobotModel::named("ur11").unwrap_err();
+        let message = err.to_string();
+        assert!(message.contains("`ur11`"), "{message}");
+        for name in known_model_names() {
+            assert!(message.contains(name), "{message} should list {name}");
+        }
+    }
+
+    #[test]
+    fn ur10_limits_match_the_data_sheet() {
+        let limits = *RobotModel::ur10().limits();
+        let expected = [120.0f64, 120.0, 180.0, 180.0, 180.0, 180.0].map(f64::to_radians);
+        assert_eq!(limits.speed_max, expected);
+        assert!((limits.speed_max[0] - 2.0943951023931953).abs() < 1e-15);
+        assert_eq!(limits.position_max, [2.0 * std::f64::consts::PI; 6]);
+        assert_eq!(limits.position_min, [-2.0 * std::f64::consts::PI; 6]);
+        assert_eq!(RobotModel::ur10().cycle().rate_hz(), 125.0);
+        assert_eq!(RobotModel::named("ur10e").unwrap().cycle().period_s(), 0.002);
+    }
+
+    #[test]
+    fn ur10_table_is_the_seeds() {
+        let table = *RobotModel::ur10().table();
+        let a: Vec<f64> = table.joints.iter().map(|j| j.a_prev).collect();
+        let r: Vec<f64> = table.joints.iter().map(|j| j.r).collect();
+        assert_eq!(a, [0.0, 0.0, -0.612, -0.5723, 0.0, 0.0]);
+        assert_eq!(r, [0.1273, 0.163941, 0.0, 0.0, 0.1157, 0.0]);
+        assert_eq!(table.effector_offset, 0.0922);
+        let sim = *RobotModel::named("ur10-coppeliasim").unwrap().table();
+        let offsets: Vec<f64> = sim.joints.iter().map(|j| j.theta_offset).collect();
+        use std::f64::consts::FRAC_PI_2;
+        assert_eq!(offsets, [0.0, -FRAC_PI_2, 0.0, 0.0, -FRAC_PI_2, 0.0]);
+    }
+}

@@ -1,0 +1,309 @@
+//! The request file of `urmotion simulate`, parsed and checked field by field.
+
+use nalgebra::{Rotation3, Vector3};
+use serde::Deserialize;
+
+use crate::kinematics::Joints;
+use crate::model::{RobotModel, known_model_names};
+use crate::motion::{Gains, rotation_from_matrix, rotation_from_quaternion, rotation_from_vector};
+
+/// Most ticks one simulation may run (memory for the trace and the figures stays bounded).
+pub const MAX_TICKS: usize = 2_000_000;
+/// Largest integration step accepted (s): the explicit-Euler loop needs `Kp·dt ≪ 1`.
+pub const MAX_DT: f64 = 0.1;
+
+/// A request that cannot be run: the field and what is wrong with it.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{field}: {problem}")]
+pub struct RequestError {
+    /// Path of the offending field (`target.rotation`, `gains.kp`, …); `request` for the whole.
+    pub field: String,
+    /// What is wrong, and how to fix it.
+    pub problem: String,
+}
+
+impl RequestError {
+    fn new(field: impl Into<String>, problem: impl Into<String>) -> Self {
+        Self { field: field.into(), problem: problem.into() }
+    }
+}
+
+/// A unit quaternion `{w, x, y, z}` as JSON writes it.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuaternionInput {
+    /// Scalar part.
+    pub w: f64,
+    /// `i` part.
+    pub x: f64,
+    /// `j` part.
+    pub y: f64,
+    /// `k` part.
+    pub z: f64,
+}
+
+/// A target pose as JSON writes it: `position` plus at most one orientation form.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetInput {
+    /// `[x, y, z]` of the effector point, base frame (m).
+    pub position: [f64; 3],
+    /// 3×3 rotation, row-major nested arrays.
+    pub rotation: Option<[[f64; 3]; 3]>,
+    /// Unit quaternion.
+    pub quaternion: Option<QuaternionInput>,
+    /// UR rotation vector `θ·u` (rad).
+    pub rotation_vector: Option<[f64; 3]>,
+}
+
+/// A target pose, checked. `rotation: None` keeps the orientation the move starts with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Target {
+    /// Effector position (m).
+    pub position: Vector3<f64>,
+    /// Effector orientation, if the request gave one.
+    pub rotation: Option<Rotation3<f64>>,
+}
+
+impl TargetInput {
+    /// Checks the target; `field` is its path for messages.
+    pub fn validate(&self, field: &str) -> Result<Target, RequestError> {
+        if !self.position.iter().all(|x| x.is_finite()) {
+            return Err(RequestError::new(
+                format!("{field}.position"),
+                "must be three finite numbers [x, y, z] in metres",
+            ));
+        }
+        let given: Vec<&str> = [
+            self.rotation.map(|_| "rotation"),
+            self.quaternion.map(|_| "quaternion"),
+            self.rotation_vector.map(|_| "rotation_vector"),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        if given.len() > 1 {
+            return Err(RequestError::new(
+                field,
+                format!("gives {}; give one orientation form, not several", given.join(" and ")),
+            ));
+        }
+        let rotation = if let Some(rows) = self.rotation {
+            Some(
+                rotation_from_matrix(rows)
+                    .map_err(|e| RequestError::new(format!("{field}.rotation"), e.to_string()))?,
+            )
+        } else if let Some(q) = self.quaternion {
+            Some(
+                rotation_from_quaternion(q.w, q.x, q.y, q.z)
+                    .map_err(|e| RequestError::new(format!("{field}.quaternion"), e.to_string()))?,
+            )
+        } else if let Some(v) = self.rotation_vector {
+            Some(
+                rotation_from_vector(v)
+                    .map_err(|e| RequestError::new(format!("{field}.rotation_vector"), e.to_string()))?,
+            )
+        } else {
+            None
+        };
+        Ok(Target { position: Vector3::from(self.position), rotation })
+    }
+}
+
+fn default_model() -> String {
+    "ur10".to_owned()
+}
+
+fn default_settle() -> f64 {
+    1.0
+}
+
+/// The request file as written.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationInput {
+    /// Model name (default `ur10`).
+    #[serde(default = "default_model")]
+    pub model: String,
+    /// Start joints (rad); default the model's home pose.
+    pub initial_joints: Option<[f64; 6]>,
+    /// Where the effector goes.
+    pub target: TargetInput,
+    /// `t_f` (s).
+    pub duration: f64,
+    /// Time held at the target after `t_f` (s), default 1.
+    #[serde(default = "default_settle")]
+    pub settle: f64,
+    /// Integration step (s), default the model's controller cycle.
+    pub dt: Option<f64>,
+    /// Controller gains, default the seed's.
+    #[serde(default)]
+    pub gains: Gains,
+}
+
+/// A checked simulation request.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimulationRequest {
+    /// The robot model.
+    pub model: RobotModel,
+    /// Start joints (rad).
+    pub initial_joints: Joints,
+    /// Target pose.
+    pub target: Target,
+    /// `t_f` (s).
+    pub duration: f64,
+    /// Hold time after `t_f` (s).
+    pub settle: f64,
+    /// Integration step (s).
+    pub dt: f64,
+    /// Controller gains.
+    pub gains: Gains,
+}
+
+impl SimulationRequest {
+    /// Parses and checks a request file's JSON text.
+    pub fn from_json(text: &str) -> Result<Self, RequestError> {
+        let deserializer = &mut serde_json::Deserializer::from_str(text);
+        let input: SimulationInput = serde_path_to_error::deserialize(deserializer).map_err(|e| {
+            let path = e.path().to_string();
+            let field = if path == "." { "request".to_owned() } else { path };
+            RequestError::new(field, e.into_inner().to_string())
+        })?;
+        input.validate()
+    }
+
+    /// Number of ticks: `round((duration + settle) / dt)`.
+    pub fn ticks(&self) -> usize {
+        tick_count(self.duration, self.settle, self.dt)
+    }
+}
+
+fn tick_count(duration: f64, settle: f64, dt: f64) -> usize {
+    // Bounded by MAX_TICKS before any caller gets here, so the cast cannot truncate.
+    ((duration + settle) / dt).round() as usize
+}
+
+fn positive(field: &str, value: f64, what: &str) -> Result<f64, RequestError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(RequestError::new(field, format!("must be a finite number above 0 ({what}), got {value}")))
+    }
+}
+
+fn non_negative(field: &str, value: f64, what: &str) -> Result<f64, RequestError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(RequestError::new(field, format!("must be a finite number ≥ 0 ({what}), got {value}")))
+    }
+}
+
+impl SimulationInput {
+    /// Checks every field against the model.
+    pub fn validate(&self) -> Result<SimulationRequest, RequestError> {
+        let model = RobotModel::named(&self.model).map_err(|_| {
+            RequestError::new(
+                "model",
+                format!("unknown model `{}`; known models: {}", self.model, known_model_names().join(", ")),
+            )
+        })?;
+        let initial_joints = match self.initial_joints {
+            Some(q) if q.iter().all(|x| x.is_finite()) => Joints::from(q),
+            Some(_) => {
+                return Err(RequestError::new(
+                    "initial_joints",
+                    "must be six finite joint angles in radians",
+                ));
+            }
+            None => Joints::from(model.home()),
+        };
+        let target = self.target.validate("target")?;
+        let duration = positive("duration", self.duration, "t_f in seconds")?;
+        let settle = non_negative("settle", self.settle, "seconds held at the target")?;
+        let dt = positive("dt", self.dt.unwrap_or(model.cycle().period_s()), "integration step in seconds")?;
+        if dt > MAX_DT {
+            return Err(RequestError::new(
+                "dt",
+                format!("{dt} s is too coarse for the control loop; use at most {MAX_DT} s"),
+            ));
+        }
+        non_negative("gains.kp", self.gains.kp, "position gain")?;
+        non_negative("gains.ko", self.gains.ko, "orientation gain")?;
+        non_negative("gains.damping", self.gains.damping, "least-squares damping")?;
+        let ticks = (duration + settle) / dt;
+        if ticks.round() < 1.0 || ticks.round() > MAX_TICKS as f64 {
+            return Err(RequestError::new(
+                "dt",
+                format!(
+                    "(duration + settle) / dt = {ticks:.0} ticks; a simulation runs between 1 and {MAX_TICKS} ticks, \
+                     so change dt or the duration"
+                ),
+            ));
+        }
+        Ok(SimulationRequest { model, initial_joints, target, duration, settle, dt, gains: self.gains })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn error_of(json: &str) -> RequestError {
+        SimulationRequest::from_json(json).unwrap_err()
+    }
+
+    #[test]
+    fn defaults_fill_in() {
+        let r = SimulationRequest::from_json(r#"{"target": {"position": [-0.5, -0.2, 0.6]}, "duration": 2}"#)
+            .unwrap();
+        assert_eq!(r.model.name(), "ur10");
+        assert_eq!(r.dt, 0.008);
+        assert_eq!(r.settle, 1.0);
+        assert_eq!(r.gains, Gains::default());
+        assert_eq!(r.initial_joints, Joints::from(r.model.home()));
+        assert_eq!(r.target.rotation, None);
+        assert_eq!(r.ticks(), 375);
+    }
+
+    #[test]
+    fn every_error_names_its_field() {
+        let cases = [
+            (r#"{"target": {"position": [1, 2]}, "duration": 2}"#, "target.position"),
+            (r#"{"target": {"position": [0, 0, 1]}, "duration": -1}"#, "duration"),
+            (r#"{"target": {"position": [0, 0, 1]}, "duration": 1, "dt": 0}"#, "dt"),
+            (r#"{"target": {"position": [0, 0, 1]}, "duration": 1, "model": "ur11"}"#, "model"),
+            (r#"{"target": {"position": [0, 0, 1]}, "duration": 1, "gains": {"kp": -1}}"#, "gains.kp"),
+            (r#"{"target": {"position": [0, 0, 1]}, "duration": 1, "gains": {"kq": 1}}"#, "gains.kq"),
+            (
+                r#"{"target": {"position": [0, 0, 1], "quaternion": {"w": 2, "x": 0, "y": 0, "z": 0}}, "duration": 1}"#,
+                "target.quaternion",
+            ),
+            (
+                r#"{"target": {"position": [0, 0, 1], "rotation": [[1,0,0],[0,1,0],[0,0,-1]]}, "duration": 1}"#,
+                "target.rotation",
+            ),
+            (
+                r#"{"target": {"position": [0, 0, 1], "rotation_vector": [0,0,1], "quaternion": {"w": 1, "x": 0, "y": 0, "z": 0}}, "duration": 1}"#,
+                "target",
+            ),
+            (
+                r#"{"target": {"position": [0, 0, 1]}, "duration": 1, "initial_joints": [0, 0, 0]}"#,
+                "initial_joints",
+            ),
+            (r#"{"duration": 1}"#, "request"),
+            (r#"{"target": {"position": [0, 0, 1]}, "duration": 1e9, "dt": 0.001}"#, "dt"),
+        ];
+        for (json, field) in cases {
+            let e = error_of(json);
+            assert_eq!(e.field, field, "{json}: {e}");
+            assert!(!e.problem.is_empty());
+        }
+        assert!(
+            error_of(r#"{"target": {"position": [0, 0, 1]}, "duration": 1, "model": "ur11"}"#)
+                .problem
+                .contains("ur10e")
+        );
+        assert!(error_of(r#"{"duration": 1}"#).problem.contains("target"));
+    }
+}

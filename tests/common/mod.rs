@@ -1,0 +1,42 @@
+//! Helpers shared by the integration tests: the reference vectors of `tests/reference/`.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+#![allow(dead_code, unreachable_pub)]
+
+use std::path::PathBuf;
+
+use serde_json::Value;
+
+/// The folder that holds the reference vectors (copied from `../shared/reference/`).
+pub fn reference_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/reference")
+}
+
+pub fn load(name: &str) -> Value {
+    let path = reference_dir().join(name);
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+pub fn vector(v: &Value) -> Vec<f64> {
+    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+}
+
+pub fn matrix(v: &Value) -> Vec<Vec<f64>> {
+    v.as_array().unwrap().iter().map(vector).collect()
+}
+
+pub fn joints(v: &Value) -> [f64; 6] {
+    vector(v).try_into().unwrap()
+}
+
+/// Asserts `|a − b| ≤ tol` entrywise, naming what is compared.
+pub fn assert_close(what: &str, actual: &[f64], expected: &[f64], tol: f64) {
+    assert_eq!(actual.len(), expected.len(), "{what}: length");
+    for (i, (a, e)) in actual.iter().zip(expected).enumerate() {
+        assert!(
+            (a - e).abs() <= tol,
+            "{what}[{i}]: got {a}, expected {e} (|diff| {:.3e} > {tol:e})",
+            (a - e).abs()
+        );
+    }
+}
