@@ -44,21 +44,36 @@ pub struct FigureError {
 pub const FIGURE_FILES: [&str; 4] =
     ["effector_position.png", "error.png", "joint_angles.png", "joint_velocities.png"];
 
+const FIGURE_WIDTH: u32 = 1200;
+const LEGEND_WIDTH: u32 = 230;
+const PANEL_HEIGHT: u32 = 560;
+const T_F_COLOR: RGBColor = RGBColor(150, 150, 150);
+
 struct Line {
-    label: String,
     color: RGBColor,
     dashed: bool,
     points: Vec<(f64, f64)>,
+}
+
+struct LegendEntry {
+    label: String,
+    color: RGBColor,
+    dashed: bool,
 }
 
 struct Panel {
     title: String,
     y_label: String,
     lines: Vec<Line>,
+    legend: Vec<LegendEntry>,
 }
 
-fn line(label: impl Into<String>, color: RGBColor, dashed: bool, points: Vec<(f64, f64)>) -> Line {
-    Line { label: label.into(), color, dashed, points }
+fn line(color: RGBColor, dashed: bool, points: Vec<(f64, f64)>) -> Line {
+    Line { color, dashed, points }
+}
+
+fn entry(label: impl Into<String>, color: RGBColor, dashed: bool) -> LegendEntry {
+    LegendEntry { label: label.into(), color, dashed }
 }
 
 /// Draws the four figures into `dir` and returns their paths.
@@ -74,9 +89,12 @@ pub fn draw_figures(sim: &Simulation, dir: &Path) -> Result<Vec<PathBuf>, Figure
 
     let axes = ["x", "y", "z"];
     let mut position = Vec::new();
+    let mut position_legend = Vec::new();
     for (k, name) in axes.iter().enumerate() {
-        position.push(line(format!("{name} actual"), COLORS[k], false, series(&|r| r.actual[k])));
-        position.push(line(format!("{name} desired"), COLORS[k], true, series(&|r| r.desired[k])));
+        position.push(line(COLORS[k], false, series(&|r| r.actual[k])));
+        position.push(line(COLORS[k], true, series(&|r| r.desired[k])));
+        position_legend.push(entry(format!("{name} actual"), COLORS[k], false));
+        position_legend.push(entry(format!("{name} desired"), COLORS[k], true));
     }
 
     let model = sim.request.model;
@@ -84,69 +102,86 @@ pub fn draw_figures(sim: &Simulation, dir: &Path) -> Result<Vec<PathBuf>, Figure
     let start_distance = (target.position - sim.trajectory.start().position).norm();
     let start_angle = sim.trajectory.rotation().angle;
     let mut remaining = Vec::new();
+    let mut remaining_legend = Vec::new();
     if start_distance > 1e-9 {
         remaining.push(line(
-            "position |x_f − x| / |x_f − x_i|",
             COLORS[0],
             false,
             series(&|r| (target.position - r.actual).norm() / start_distance),
         ));
+        remaining_legend.push(entry("position", COLORS[0], false));
     }
     if start_angle > 1e-9 {
         remaining.push(line(
-            "orientation θ(R_f, R) / θ(R_f, R_i)",
             COLORS[1],
             false,
             series(&|r| {
                 AxisAngle::between(&forward(&model, &r.q).rotation, &target.rotation).angle / start_angle
             }),
         ));
+        remaining_legend.push(entry("orientation", COLORS[1], false));
     }
     let tracking = vec![
-        line("|e_p| (mm)", COLORS[0], false, series(&|r| r.position_error * 1e3)),
-        line("|e_o| (mrad)", COLORS[1], false, series(&|r| r.orientation_error * 1e3)),
+        line(COLORS[0], false, series(&|r| r.position_error * 1e3)),
+        line(COLORS[1], false, series(&|r| r.orientation_error * 1e3)),
     ];
+    let tracking_legend =
+        vec![entry("|e_p| (mm)", COLORS[0], false), entry("|e_o| (mrad)", COLORS[1], false)];
 
     let mut angles = Vec::new();
+    let mut angles_legend = Vec::new();
     let mut speeds = Vec::new();
+    let mut speeds_legend = Vec::new();
     for (j, color) in COLORS.iter().enumerate() {
-        angles.push(line(format!("q{} measured", j + 1), *color, false, series(&|r| r.q[j])));
-        angles.push(line(format!("q{} commanded", j + 1), *color, true, series(&|r| r.commanded(dt)[j])));
-        speeds.push(line(format!("q̇{}", j + 1), *color, false, series(&|r| r.qdot[j])));
+        angles.push(line(*color, false, series(&|r| r.q[j])));
+        angles.push(line(*color, true, series(&|r| r.commanded(dt)[j])));
+        angles_legend.push(entry(format!("q{} measured", j + 1), *color, false));
+        angles_legend.push(entry(format!("q{} commanded", j + 1), *color, true));
+        speeds.push(line(*color, false, series(&|r| r.qdot[j])));
+        speeds_legend.push(entry(format!("joint {}", j + 1), *color, false));
     }
     let t_end = rows.last().map_or(t_f, |r| r.t).max(t_f);
     let mut limits: Vec<f64> = model.limits().speed_max.to_vec();
     limits.sort_by(f64::total_cmp);
     limits.dedup();
-    for (k, limit) in limits.iter().enumerate() {
-        let label = if k == 0 { "speed limits ±".to_owned() } else { String::new() };
-        speeds.push(line(label.clone(), LIMIT_COLOR, true, vec![(0.0, *limit), (t_end, *limit)]));
-        speeds.push(line(String::new(), LIMIT_COLOR, true, vec![(0.0, -limit), (t_end, -limit)]));
+    for limit in &limits {
+        speeds.push(line(LIMIT_COLOR, true, vec![(0.0, *limit), (t_end, *limit)]));
+        speeds.push(line(LIMIT_COLOR, true, vec![(0.0, -limit), (t_end, -limit)]));
     }
+    speeds_legend.push(entry("speed limits", LIMIT_COLOR, true));
 
     let figures = [
         vec![Panel {
-            title: "Effector position: desired (dashed) and actual".into(),
+            title: "Effector position: desired and actual".into(),
             y_label: "position (m)".into(),
             lines: position,
+            legend: position_legend,
         }],
         vec![
             Panel {
-                title: "Normalised error: what is left of the move".into(),
+                title: "Normalised error: what is left of the move (1 at the start, 0 on target)".into(),
                 y_label: "normalised error".into(),
                 lines: remaining,
+                legend: remaining_legend,
             },
-            Panel { title: "Tracking error".into(), y_label: "error".into(), lines: tracking },
+            Panel {
+                title: "Tracking error against the trajectory".into(),
+                y_label: "error".into(),
+                lines: tracking,
+                legend: tracking_legend,
+            },
         ],
         vec![Panel {
-            title: "Joint angles: commanded (dashed) and measured".into(),
+            title: "Joint angles: commanded and measured".into(),
             y_label: "angle (rad)".into(),
             lines: angles,
+            legend: angles_legend,
         }],
         vec![Panel {
-            title: format!("Joint velocities ({} speed limits dashed)", model.name()),
+            title: format!("Joint velocities and the {} speed limits", model.name()),
             y_label: "velocity (rad/s)".into(),
             lines: speeds,
+            legend: speeds_legend,
         }],
     ];
     let mut paths = Vec::new();
@@ -180,13 +215,15 @@ fn y_range(lines: &[Line]) -> (f64, f64) {
 }
 
 fn draw(path: &Path, panels: &[Panel], t_f: f64, t_end: f64) -> Result<(), String> {
-    let height = 560 * panels.len() as u32;
-    let root = BitMapBackend::new(path, (1100, height)).into_drawing_area();
+    let height = PANEL_HEIGHT * panels.len() as u32;
+    let root = BitMapBackend::new(path, (FIGURE_WIDTH, height)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let areas = root.split_evenly((panels.len(), 1));
     for (panel, area) in panels.iter().zip(areas.iter()) {
+        // The legend gets its own column, so it never hides a line.
+        let (plot_area, legend_area) = area.split_horizontally(FIGURE_WIDTH - LEGEND_WIDTH);
         let (y0, y1) = y_range(&panel.lines);
-        let mut chart = ChartBuilder::on(area)
+        let mut chart = ChartBuilder::on(&plot_area)
             .caption(&panel.title, (FONT_FAMILY, 24))
             .margin(14)
             .x_label_area_size(48)
@@ -204,33 +241,29 @@ fn draw(path: &Path, panels: &[Panel], t_f: f64, t_end: f64) -> Result<(), Strin
             .map_err(|e| e.to_string())?;
         // The end of the trajectory: after t_f the loop only holds the target.
         chart
-            .draw_series(DashedLineSeries::new([(t_f, y0), (t_f, y1)], 4, 4, BLACK.mix(0.35).stroke_width(1)))
-            .map_err(|e| e.to_string())?
-            .label("t_f")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.mix(0.35)));
+            .draw_series(DashedLineSeries::new([(t_f, y0), (t_f, y1)], 4, 4, T_F_COLOR.stroke_width(1)))
+            .map_err(|e| e.to_string())?;
         for l in &panel.lines {
             let style = l.color.stroke_width(2);
-            let drawn = if l.dashed {
+            if l.dashed {
                 chart.draw_series(DashedLineSeries::new(l.points.iter().copied(), 9, 6, style))
             } else {
                 chart.draw_series(LineSeries::new(l.points.iter().copied(), style))
             }
             .map_err(|e| e.to_string())?;
-            if !l.label.is_empty() {
-                let color = l.color;
-                drawn
-                    .label(l.label.as_str())
-                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
-            }
         }
-        chart
-            .configure_series_labels()
-            .label_font((FONT_FAMILY, 14))
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(180, 180, 180))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(|e| e.to_string())?;
+        let t_f_entry = LegendEntry { label: "t_f".into(), color: T_F_COLOR, dashed: true };
+        for (k, entry) in panel.legend.iter().chain([&t_f_entry]).enumerate() {
+            let y = 70 + 24 * k as i32;
+            // One stroke, or two dashes for a dashed line.
+            let (gap_start, gap_end) = if entry.dashed { (10, 16) } else { (13, 13) };
+            let style = entry.color.stroke_width(2);
+            let mark = EmptyElement::at((8, y))
+                + PathElement::new([(0, 0), (gap_start, 0)], style)
+                + PathElement::new([(gap_end, 0), (26, 0)], style)
+                + Text::new(entry.label.clone(), (34, -8), (FONT_FAMILY, 15));
+            legend_area.draw(&mark).map_err(|e| e.to_string())?;
+        }
     }
     root.present().map_err(|e| e.to_string())
 }
