@@ -70,9 +70,9 @@ impl Oracle {
         let o = f[6].fixed_view::<3, 1>(0, 3).into_owned();
         let re = f[6].fixed_view::<3, 3>(0, 0).into_owned();
         let mut j = Matrix6::zeros();
-        for i in 0..6 {
-            let z = f[i].fixed_view::<3, 1>(0, 2).into_owned();
-            let oi = f[i].fixed_view::<3, 1>(0, 3).into_owned();
+        for (i, frame) in f.iter().take(6).enumerate() {
+            let z = frame.fixed_view::<3, 1>(0, 2).into_owned();
+            let oi = frame.fixed_view::<3, 1>(0, 3).into_owned();
             j.fixed_view_mut::<3, 1>(0, i).copy_from(&z.cross(&(o - oi)));
             j.fixed_view_mut::<3, 1>(3, i).copy_from(&z);
         }
