@@ -1,1 +1,82 @@
-fn main() {}
+//! Per-tick cost of the control law, and of a whole simulated move.
+//!
+//! `cargo bench --bench control`; the figures and the machine are in BENCHMARKS.md.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::{Rotation3, Vector3};
+use urmotion::backend::sim::SimulatedArm;
+use urmotion::backend::{Backend, CommandMode};
+use urmotion::kinematics::{EffectorPose, Joints, forward, forward_and_jacobian, jacobian};
+use urmotion::model::RobotModel;
+use urmotion::motion::{CartesianController, CartesianTrajectory, Gains};
+use urmotion::simulate::request::Target;
+use urmotion::simulate::{SimulationRequest, run};
+
+const Q0: [f64; 6] = [0.4, -1.3, 1.7, -1.9, -1.6, 0.2];
+
+/// The reference's 90° move: translate and rotate about (1,1,1)/√3, 3 s at 500 Hz.
+fn move_controller(model: RobotModel) -> CartesianController {
+    let start = forward(&model, &Joints::from(Q0));
+    let turn =
+        Rotation3::from_scaled_axis(Vector3::new(1.0, 1.0, 1.0).normalize() * std::f64::consts::FRAC_PI_2);
+    let target = EffectorPose {
+        position: start.position + Vector3::new(-0.2, 0.15, -0.1),
+        rotation: start.rotation * turn,
+    };
+    CartesianController::new(model, CartesianTrajectory::new(start, target, 3.0), Gains::default())
+}
+
+fn kinematics(c: &mut Criterion) {
+    let model = RobotModel::ur10();
+    let q = Joints::from(Q0);
+    c.bench_function("fk", |b| b.iter(|| forward(black_box(&model), black_box(&q))));
+    c.bench_function("jacobian", |b| b.iter(|| jacobian(black_box(&model), black_box(&q))));
+    c.bench_function("fk_and_jacobian", |b| {
+        b.iter(|| forward_and_jacobian(black_box(&model), black_box(&q)))
+    });
+}
+
+fn control_step(c: &mut Criterion) {
+    let controller = move_controller(RobotModel::ur10());
+    // Mid-move, where every term of the law is non-zero.
+    let q = Joints::from(Q0) + Joints::repeat(0.05);
+    c.bench_function("control_step", |b| b.iter(|| controller.step(black_box(&q), black_box(1.5))));
+}
+
+fn whole_move(c: &mut Criterion) {
+    let model = RobotModel::named("ur10e").unwrap_or_else(|_| RobotModel::ur10());
+    let controller = move_controller(model);
+    let dt = 0.002;
+    // The loop alone: 1500 ticks of step + integrate, nothing recorded.
+    c.bench_function("move_1500_ticks_loop", |b| {
+        b.iter(|| {
+            let mut arm = SimulatedArm::new(Joints::from(Q0), dt, CommandMode::Velocity);
+            for tick in 0..1500 {
+                let q = arm.read().map(|s| s.position).unwrap_or_default();
+                let Ok(step) = controller.step(&q, tick as f64 * dt) else { break };
+                let _ = arm.command(&CommandMode::Velocity.command(&q, &step.joint_velocity, dt));
+            }
+            arm
+        })
+    });
+    // What `urmotion simulate` does before writing files: the loop plus the in-memory trace.
+    let target = controller.trajectory().target();
+    let request = SimulationRequest {
+        model,
+        initial_joints: Joints::from(Q0),
+        target: Target { position: target.position, rotation: Some(target.rotation) },
+        duration: 3.0,
+        settle: 0.0,
+        dt,
+        gains: Gains::default(),
+    };
+    assert_eq!(request.ticks(), 1500);
+    c.bench_function("simulate_run_1500_ticks", |b| {
+        b.iter(|| run(black_box(&request), CommandMode::Velocity))
+    });
+}
+
+criterion_group!(benches, kinematics, control_step, whole_move);
+criterion_main!(benches);

@@ -21,6 +21,7 @@ fn fk_and_jacobian_match_both_variants() {
     let variants = data["variants"].as_object().unwrap();
     assert_eq!(variants.len(), 2);
     let mut checked = 0;
+    let mut worst: f64 = 0.0;
     for (name, variant) in variants {
         let model = RobotModel::named(name).unwrap();
         // The table itself, row for row.
@@ -47,17 +48,18 @@ fn fk_and_jacobian_match_both_variants() {
             let r = pose.rotation.matrix();
             for (i, row) in matrix(&case["rotation"]).iter().enumerate() {
                 let got: Vec<f64> = (0..3).map(|k| r[(i, k)]).collect();
-                assert_close(&format!("{label} rotation row {i}"), &got, row, FK_TOL);
+                worst = worst.max(assert_close(&format!("{label} rotation row {i}"), &got, row, FK_TOL));
             }
             let j = jacobian(&model, &q);
             for (i, row) in matrix(&case["jacobian"]).iter().enumerate() {
                 let got: Vec<f64> = (0..6).map(|k| j[(i, k)]).collect();
-                assert_close(&format!("{label} jacobian row {i}"), &got, row, FK_TOL);
+                worst = worst.max(assert_close(&format!("{label} jacobian row {i}"), &got, row, FK_TOL));
             }
             checked += 1;
         }
     }
     assert_eq!(checked, 88, "40 random and 4 special cases per variant");
+    eprintln!("FK and Jacobian: largest deviation over 88 cases {worst:.1e}");
 }
 
 fn rotation(rows: &serde_json::Value) -> Rotation3<f64> {
@@ -115,15 +117,27 @@ fn check_closed_loop(mode: CommandMode) {
 
         let samples = mv["samples"].as_array().unwrap();
         assert!(samples.len() >= 40);
+        let (mut worst_q, mut worst_qdot, mut worst_pd) = (0.0f64, 0.0f64, 0.0f64);
         for sample in samples {
             let n = sample["n"].as_u64().unwrap() as usize;
             let row = &sim.trace[n];
             let at = format!("{name} n={n}");
             assert!((row.t - sample["t"].as_f64().unwrap()).abs() <= 1e-12, "{at}: t");
-            assert_close(&format!("{at} q"), row.q.as_slice(), &vector(&sample["q"]), 1e-7);
-            assert_close(&format!("{at} qdot"), row.qdot.as_slice(), &vector(&sample["qdot"]), 1e-6);
+            worst_q =
+                worst_q.max(assert_close(&format!("{at} q"), row.q.as_slice(), &vector(&sample["q"]), 1e-7));
+            worst_qdot = worst_qdot.max(assert_close(
+                &format!("{at} qdot"),
+                row.qdot.as_slice(),
+                &vector(&sample["qdot"]),
+                1e-6,
+            ));
             assert_close(&format!("{at} p"), row.actual.as_slice(), &vector(&sample["p"]), 1e-7);
-            assert_close(&format!("{at} p_d"), row.desired.as_slice(), &vector(&sample["p_d"]), 1e-9);
+            worst_pd = worst_pd.max(assert_close(
+                &format!("{at} p_d"),
+                row.desired.as_slice(),
+                &vector(&sample["p_d"]),
+                1e-9,
+            ));
             assert_close(
                 &format!("{at} |e_p|"),
                 &[row.position_error],
@@ -138,6 +152,9 @@ fn check_closed_loop(mode: CommandMode) {
             );
         }
 
+        eprintln!(
+            "{name} ({mode:?}): largest deviation over the samples: q {worst_q:.1e}, qdot {worst_qdot:.1e}, p_d {worst_pd:.1e}"
+        );
         let last = &mv["final"];
         assert_close(&format!("{name} final q"), sim.final_joints.as_slice(), &vector(&last["q"]), 1e-7);
         assert_close(

@@ -29,14 +29,17 @@ pub fn joints(v: &Value) -> [f64; 6] {
     vector(v).try_into().unwrap()
 }
 
-/// Asserts `|a − b| ≤ tol` entrywise, naming what is compared.
-pub fn assert_close(what: &str, actual: &[f64], expected: &[f64], tol: f64) {
+/// Asserts `|a − b| ≤ tol` entrywise, naming what is compared; returns the largest `|a − b|`.
+pub fn assert_close(what: &str, actual: &[f64], expected: &[f64], tol: f64) -> f64 {
     assert_eq!(actual.len(), expected.len(), "{what}: length");
+    let mut worst: f64 = 0.0;
     for (i, (a, e)) in actual.iter().zip(expected).enumerate() {
+        worst = worst.max((a - e).abs());
         assert!(
             (a - e).abs() <= tol,
             "{what}[{i}]: got {a}, expected {e} (|diff| {:.3e} > {tol:e})",
             (a - e).abs()
         );
     }
+    worst
 }
