@@ -1,12 +1,13 @@
 //! Every UR model against an independent standard-DH computation of its published table.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use std::f64::consts::PI;
 
-use nalgebra::Matrix4;
 use proptest::prelude::*;
 use urmotion::kinematics::{Joints, forward};
-use urmotion::model::{MODELS, RobotModel, dh::UR_STANDARD_ALPHA};
+use urmotion::model::{MODELS, RobotModel};
 
 /// UR's standard-DH table (d, a per joint), written out from the data sheets, not taken
 /// from the catalog, so that a typo in either shows up.
@@ -19,22 +20,6 @@ const PUBLISHED: &[(&str, [f64; 6], [f64; 6])] = &[
     ("ur10e", [0.1807, 0.0, 0.0, 0.17415, 0.11985, 0.11655], [0.0, -0.6127, -0.57155, 0.0, 0.0, 0.0]),
     ("ur16e", [0.1807, 0.0, 0.0, 0.17415, 0.11985, 0.11655], [0.0, -0.4784, -0.36, 0.0, 0.0, 0.0]),
 ];
-
-/// Standard DH: `A_i = Rz(θ_i)·Tz(d_i)·Tx(a_i)·Rx(α_i)`, flange = `A_1·…·A_6`.
-fn standard_dh_flange(d: &[f64; 6], a: &[f64; 6], q: &[f64; 6]) -> Matrix4<f64> {
-    (0..6).fold(Matrix4::identity(), |t, i| {
-        let (st, ct) = q[i].sin_cos();
-        let (sa, ca) = UR_STANDARD_ALPHA[i].sin_cos();
-        #[rustfmt::skip]
-        let a_i = Matrix4::new(
-            ct, -st * ca,  st * sa, a[i] * ct,
-            st,  ct * ca, -ct * sa, a[i] * st,
-            0.0,      sa,       ca, d[i],
-            0.0,     0.0,      0.0, 1.0,
-        );
-        t * a_i
-    })
-}
 
 #[test]
 fn every_real_robot_model_is_published() {
@@ -65,7 +50,7 @@ proptest! {
         for (name, d, a) in PUBLISHED {
             let model = RobotModel::named(name).unwrap();
             let pose = forward(&model, &Joints::from(q));
-            let t = standard_dh_flange(d, a, &q);
+            let t = common::standard_dh_frames(d, a, &q)[6];
             let position = t.fixed_view::<3, 1>(0, 3);
             let rotation = t.fixed_view::<3, 3>(0, 0);
             prop_assert!((pose.position - position).norm() < 1e-12, "{name}: {} vs {}", pose.position, position);

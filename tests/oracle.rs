@@ -5,12 +5,14 @@
 //! form of the damped inverse.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use std::f64::consts::PI;
 
 use nalgebra::{Matrix3, Matrix4, Matrix6, Rotation3, Unit, UnitQuaternion, Vector3, Vector6};
 use urmotion::backend::CommandMode;
 use urmotion::kinematics::{Joints, forward};
-use urmotion::model::{RobotModel, dh::UR_STANDARD_ALPHA};
+use urmotion::model::RobotModel;
 use urmotion::motion::Gains;
 use urmotion::simulate::request::Target;
 use urmotion::simulate::{SimulationRequest, Summary, run};
@@ -20,20 +22,7 @@ const A: [f64; 6] = [0.0, -0.612, -0.5723, 0.0, 0.0, 0.0];
 
 /// Standard-DH frames 0..6 of the UR10.
 fn frames(q: &Joints) -> [Matrix4<f64>; 7] {
-    let mut out = [Matrix4::identity(); 7];
-    for i in 0..6 {
-        let (st, ct) = q[i].sin_cos();
-        let (sa, ca) = UR_STANDARD_ALPHA[i].sin_cos();
-        #[rustfmt::skip]
-        let a_i = Matrix4::new(
-            ct, -st * ca,  st * sa, A[i] * ct,
-            st,  ct * ca, -ct * sa, A[i] * st,
-            0.0,      sa,       ca, D[i],
-            0.0,     0.0,      0.0, 1.0,
-        );
-        out[i + 1] = out[i] * a_i;
-    }
-    out
+    common::standard_dh_frames(&D, &A, &(*q).into())
 }
 
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {

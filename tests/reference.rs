@@ -67,6 +67,27 @@ fn rotation(rows: &serde_json::Value) -> Rotation3<f64> {
     Rotation3::from_matrix_unchecked(Matrix3::from_fn(|i, k| m[i][k]))
 }
 
+/// The reference move `mv` as a simulation request.
+fn request_of(mv: &serde_json::Value) -> SimulationRequest {
+    let inputs = &mv["inputs"];
+    SimulationRequest {
+        model: RobotModel::named(mv["variant"].as_str().unwrap()).unwrap(),
+        initial_joints: Joints::from(joints(&inputs["q0"])),
+        target: Target {
+            position: Vector3::from_column_slice(&vector(&inputs["target_position"])),
+            rotation: Some(rotation(&inputs["target_rotation"])),
+        },
+        duration: inputs["tf"].as_f64().unwrap(),
+        settle: inputs["settle_s"].as_f64().unwrap(),
+        dt: inputs["dt"].as_f64().unwrap(),
+        gains: Gains {
+            kp: inputs["Kp"].as_f64().unwrap(),
+            ko: inputs["Ko"].as_f64().unwrap(),
+            damping: inputs["k_dls"].as_f64().unwrap(),
+        },
+    }
+}
+
 /// Runs each reference move through `simulate::run` and compares it sample by sample.
 fn check_closed_loop(mode: CommandMode) {
     let data = load("closed_loop.json");
@@ -75,23 +96,7 @@ fn check_closed_loop(mode: CommandMode) {
     for mv in moves {
         let name = mv["name"].as_str().unwrap();
         let inputs = &mv["inputs"];
-        let model = RobotModel::named(mv["variant"].as_str().unwrap()).unwrap();
-        let request = SimulationRequest {
-            model,
-            initial_joints: Joints::from(joints(&inputs["q0"])),
-            target: Target {
-                position: Vector3::from_column_slice(&vector(&inputs["target_position"])),
-                rotation: Some(rotation(&inputs["target_rotation"])),
-            },
-            duration: inputs["tf"].as_f64().unwrap(),
-            settle: inputs["settle_s"].as_f64().unwrap(),
-            dt: inputs["dt"].as_f64().unwrap(),
-            gains: Gains {
-                kp: inputs["Kp"].as_f64().unwrap(),
-                ko: inputs["Ko"].as_f64().unwrap(),
-                damping: inputs["k_dls"].as_f64().unwrap(),
-            },
-        };
+        let request = request_of(mv);
         let derived = &mv["derived"];
         assert_eq!(request.ticks() as u64, derived["n_steps"].as_u64().unwrap(), "{name}: n_steps");
         let sim = run(&request, mode).unwrap();
@@ -220,19 +225,7 @@ fn the_singular_move_reports_its_speed_limit_violations() {
     let data = load("closed_loop.json");
     let mv = &data["moves"][2];
     assert_eq!(mv["name"], "through_wrist_singularity");
-    let inputs = &mv["inputs"];
-    let request = SimulationRequest {
-        model: RobotModel::ur10(),
-        initial_joints: Joints::from(joints(&inputs["q0"])),
-        target: Target {
-            position: Vector3::from_column_slice(&vector(&inputs["target_position"])),
-            rotation: Some(rotation(&inputs["target_rotation"])),
-        },
-        duration: 5.0,
-        settle: 1.0,
-        dt: 0.002,
-        gains: Gains::default(),
-    };
+    let request = request_of(mv);
     let summary = Summary::of(&run(&request, CommandMode::Velocity).unwrap());
     assert!(!summary.limit_violations.is_empty());
     let limits = RobotModel::ur10().limits().speed_max;

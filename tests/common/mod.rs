@@ -4,7 +4,9 @@
 
 use std::path::PathBuf;
 
+use nalgebra::Matrix4;
 use serde_json::Value;
+use urmotion::model::dh::UR_STANDARD_ALPHA;
 
 /// The folder that holds the reference vectors (copied from `../shared/reference/`).
 pub fn reference_dir() -> PathBuf {
@@ -42,4 +44,23 @@ pub fn assert_close(what: &str, actual: &[f64], expected: &[f64], tol: f64) -> f
         );
     }
     worst
+}
+
+/// Standard-DH frames 0..6 of a UR arm: `A_i = Rz(θ_i)·Tz(d_i)·Tx(a_i)·Rx(α_i)`, frame 6 the
+/// flange. Written from the textbook, independent of `urmotion::kinematics`.
+pub fn standard_dh_frames(d: &[f64; 6], a: &[f64; 6], q: &[f64; 6]) -> [Matrix4<f64>; 7] {
+    let mut out = [Matrix4::identity(); 7];
+    for i in 0..6 {
+        let (st, ct) = q[i].sin_cos();
+        let (sa, ca) = UR_STANDARD_ALPHA[i].sin_cos();
+        #[rustfmt::skip]
+        let a_i = Matrix4::new(
+            ct, -st * ca,  st * sa, a[i] * ct,
+            st,  ct * ca, -ct * sa, a[i] * st,
+            0.0,      sa,       ca, d[i],
+            0.0,     0.0,      0.0, 1.0,
+        );
+        out[i + 1] = out[i] * a_i;
+    }
+    out
 }
