@@ -15,6 +15,8 @@
 
 pub mod backend;
 pub mod kinematics;
+pub mod metrics;
 pub mod model;
 pub mod motion;
+pub mod session;
 pub mod simulate;

@@ -73,15 +73,56 @@ pub enum BackendError {
     /// The command holds a NaN or an infinity; nothing was sent.
     #[error("refused a non-finite joint command")]
     NonFiniteCommand,
+    /// The connection to the arm is gone.
+    #[error("lost the connection to the arm: {reason}")]
+    Disconnected {
+        /// What the transport said.
+        reason: String,
+    },
+    /// The arm reports a state in which it cannot be commanded (protective stop, program
+    /// stopped, simulation paused, …).
+    #[error("the arm is not ready: {reason}")]
+    NotReady {
+        /// The arm's own words, as far as the protocol gives them.
+        reason: String,
+    },
+    /// The arm did not answer in time.
+    #[error("the arm did not answer within {timeout_ms} ms")]
+    Timeout {
+        /// How long was waited (ms).
+        timeout_ms: u64,
+    },
 }
 
 /// A robot arm, real or simulated. `Send` so a session can own it on its control thread.
+///
+/// The session calls [`read`](Backend::read) then [`command`](Backend::command) once per tick.
+/// A stepped simulator advances its clock by one step inside `command` and says so with
+/// [`paces_loop`](Backend::paces_loop); a real controller runs on its own clock. After an
+/// error the session is in fault; [`reconnect`](Backend::reconnect) is how it gets the arm back.
 pub trait Backend: Send {
     /// A short name of the backend kind (`sim`, `coppeliasim`, `rtde`).
     fn kind(&self) -> &'static str;
 
     /// How this backend is commanded.
     fn command_mode(&self) -> CommandMode;
+
+    /// The control period the arm imposes (a simulator's step, a controller's cycle), if any;
+    /// the session then runs at that period unless told otherwise.
+    fn cycle(&self) -> Option<std::time::Duration> {
+        None
+    }
+
+    /// Whether `command` blocks until the arm has advanced one cycle, so the session must not
+    /// sleep between ticks (lockstep with a stepped simulator, or with a controller's clock).
+    fn paces_loop(&self) -> bool {
+        false
+    }
+
+    /// Tries to get the arm back after an error; `Ok` when it can be commanded again.
+    fn reconnect(&mut self) -> Result<(), BackendError> {
+        Ok(())
+    }
 
     /// The current joint state.
     fn read(&mut self) -> Result<JointState, BackendError>;

@@ -6,6 +6,7 @@
 
 pub mod axis_angle;
 pub mod controller;
+pub mod joint_trajectory;
 pub mod quintic;
 pub mod target;
 pub mod tracking_error;
@@ -13,6 +14,7 @@ pub mod trajectory;
 
 pub use axis_angle::AxisAngle;
 pub use controller::{CartesianController, ControlError, ControlStep, Gains, damped_least_squares};
+pub use joint_trajectory::{JointSample, JointTrajectory};
 pub use quintic::{QuinticScaling, Scaling};
 pub use target::{PoseError, rotation_from_matrix, rotation_from_quaternion, rotation_from_vector};
 pub use tracking_error::TrackingError;

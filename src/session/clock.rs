@@ -1,0 +1,55 @@
+//! The session's clock: when the next tick starts, and how long the last period really was.
+//!
+//! Session time is `tick · dt`; wall time only paces it. With `time_scale > 1` the loop runs
+//! that many times faster than real time (tests, demos); the control law does not notice.
+
+use std::time::{Duration, Instant};
+
+/// Paces the control loop at a fixed period with absolute deadlines (no drift).
+#[derive(Debug)]
+pub struct Pacer {
+    period: Duration,
+    next: Instant,
+    last: Option<Instant>,
+    sleeps: bool,
+}
+
+/// What one wait measured.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tick {
+    /// Wall time since the previous tick started (s); the nominal period on the first tick.
+    pub period: f64,
+    /// Whether this tick started more than one period late.
+    pub missed_deadline: bool,
+}
+
+impl Pacer {
+    /// A pacer for `dt` seconds of session time per tick, run `time_scale` times faster than
+    /// real time. `sleeps: false` lets the backend pace the loop (a stepped simulator).
+    pub fn new(dt: f64, time_scale: f64, sleeps: bool) -> Self {
+        let period = Duration::from_secs_f64(dt / time_scale);
+        Self { period, next: Instant::now(), last: None, sleeps }
+    }
+
+    /// The wall-clock period (s).
+    pub fn period(&self) -> Duration {
+        self.period
+    }
+
+    /// Waits for the next tick's deadline and reports the measured period.
+    pub fn wait(&mut self) -> Tick {
+        if self.sleeps {
+            let now = Instant::now();
+            if self.next > now {
+                std::thread::sleep(self.next - now);
+            }
+        }
+        let now = Instant::now();
+        let missed_deadline = self.sleeps && now > self.next + self.period;
+        // After a long stall, start again from now rather than racing to catch up.
+        self.next = if missed_deadline { now + self.period } else { self.next + self.period };
+        let period = self.last.map_or(self.period.as_secs_f64(), |last| (now - last).as_secs_f64());
+        self.last = Some(now);
+        Tick { period, missed_deadline }
+    }
+}

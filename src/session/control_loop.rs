@@ -1,0 +1,444 @@
+//! The control loop: one OS thread per robot, one tick per period.
+//!
+//! Each tick: take commands (stop wins: it is applied before anything else this tick), read the
+//! arm, step the active plan, command the arm, publish the sample. Phase changes are written to
+//! the move book and broadcast as events.
+
+use std::sync::mpsc::{Receiver, TryRecvError};
+use std::sync::{Arc, Mutex};
+
+use tokio::sync::{broadcast, watch};
+
+use super::clock::Pacer;
+use super::moves::{MoveBook, MoveEvent, MoveId, MovePhase, MoveRequest};
+use super::plan::{Plan, PlanStep};
+use super::sample::{Mode, StateSample};
+use crate::backend::{Backend, BackendError};
+use crate::kinematics::{Joints, forward};
+use crate::metrics::{Metrics, OutcomeLabel, RobotLabel};
+use crate::model::RobotModel;
+
+/// How long a stop may take to bring the arm to rest (s): the commanded velocities ramp down
+/// linearly to zero over this time.
+pub const STOP_TIME: f64 = 0.2;
+
+/// What the API side asks of the loop.
+#[derive(Debug)]
+pub enum LoopCommand {
+    /// Start an accepted move (ending the current one as preempted).
+    Start {
+        /// Its id in the book.
+        id: MoveId,
+        /// What to do.
+        request: MoveRequest,
+    },
+    /// Bring the arm to rest and end the current move as stopped.
+    Stop,
+    /// Stop the arm and end the loop.
+    Shutdown,
+}
+
+// One per session; kept inline so that a tick allocates nothing.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug)]
+enum Activity {
+    Idle,
+    Moving { id: MoveId, plan: Plan, request: MoveRequest, start_tick: u64, phase: MovePhase },
+    Stopping { id: Option<MoveId>, from: Joints, start_tick: u64, shutdown: bool },
+    Fault { reason: Arc<str> },
+}
+
+/// Everything the loop shares with the API side.
+#[derive(Debug)]
+pub struct Shared {
+    /// The moves and which one is active.
+    pub book: Mutex<MoveBook>,
+    /// Latest sample.
+    pub state: watch::Sender<StateSample>,
+    /// Every sample, bounded; slow receivers lag.
+    pub samples: broadcast::Sender<StateSample>,
+    /// Lifecycle events.
+    pub events: broadcast::Sender<MoveEvent>,
+}
+
+pub(crate) struct ControlLoop {
+    pub(crate) model: RobotModel,
+    pub(crate) backend: Box<dyn Backend>,
+    pub(crate) dt: f64,
+    pub(crate) pacer: Pacer,
+    pub(crate) commands: Receiver<LoopCommand>,
+    pub(crate) shared: Arc<Shared>,
+    pub(crate) metrics: Arc<Metrics>,
+    pub(crate) robot: RobotLabel,
+    pub(crate) tick: u64,
+    pub(crate) last_command: Joints,
+    activity: Activity,
+    /// Phase changes of this tick, applied to the book and broadcast after the tick's sample
+    /// is published, so that whoever hears "ended" already sees the state it ended in.
+    pending: Vec<Transition>,
+}
+
+/// One phase change, waiting for the end of its tick.
+#[derive(Debug)]
+struct Transition {
+    id: MoveId,
+    phase: MovePhase,
+    at: f64,
+    reason: Option<String>,
+    errors: Option<(f64, f64, Option<f64>)>,
+}
+
+impl ControlLoop {
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn new(
+        model: RobotModel,
+        backend: Box<dyn Backend>,
+        dt: f64,
+        pacer: Pacer,
+        commands: Receiver<LoopCommand>,
+        shared: Arc<Shared>,
+        metrics: Arc<Metrics>,
+        robot: String,
+    ) -> Self {
+        Self {
+            model,
+            backend,
+            dt,
+            pacer,
+            commands,
+            shared,
+            metrics,
+            robot: RobotLabel { robot },
+            tick: 0,
+            last_command: Joints::zeros(),
+            activity: Activity::Idle,
+            pending: Vec::with_capacity(8),
+        }
+    }
+
+    /// Runs until shut down (or until every API handle is gone).
+    pub(crate) fn run(mut self) {
+        let period = self.metrics.loop_period.get_or_create(&self.robot).clone();
+        let misses = self.metrics.deadline_misses.get_or_create(&self.robot).clone();
+        loop {
+            let tick = self.pacer.wait();
+            period.observe(tick.period);
+            if tick.missed_deadline {
+                misses.inc();
+            }
+            if !self.take_commands() {
+                break;
+            }
+            if self.step(tick.period) {
+                break;
+            }
+            self.tick += 1;
+        }
+        tracing::info!(robot = %self.robot.robot, ticks = self.tick, "control loop ended");
+    }
+
+    fn now(&self) -> f64 {
+        self.tick as f64 * self.dt
+    }
+
+    /// Applies queued commands, in order; `false` when the loop must end now (a shutdown while
+    /// in fault: the arm cannot be commanded, so there is no stop to wait for).
+    fn take_commands(&mut self) -> bool {
+        loop {
+            let shutdown = match self.commands.try_recv() {
+                Ok(LoopCommand::Start { id, request }) => {
+                    self.start(id, request);
+                    false
+                }
+                Ok(LoopCommand::Stop) => {
+                    self.begin_stop(false);
+                    false
+                }
+                Ok(LoopCommand::Shutdown) => true,
+                Err(TryRecvError::Empty) => return true,
+                // Every API handle is gone: nobody can stop the arm any more, so stop it now.
+                Err(TryRecvError::Disconnected) => true,
+            };
+            if shutdown {
+                if matches!(self.activity, Activity::Fault { .. }) {
+                    return false;
+                }
+                self.begin_stop(true);
+                if matches!(self.commands.try_recv(), Err(TryRecvError::Disconnected)) {
+                    return true;
+                }
+            }
+        }
+    }
+
+    fn start(&mut self, id: MoveId, request: MoveRequest) {
+        if let Activity::Stopping { shutdown: true, .. } = self.activity {
+            self.end_move(id, MovePhase::Failed, Some("the session is shutting down".into()), None);
+            return;
+        }
+        if let Activity::Fault { reason } = &self.activity {
+            let reason = format!("backend_fault: {reason}");
+            self.end_move(id, MovePhase::Failed, Some(reason), None);
+            return;
+        }
+        if let Activity::Moving { id: old, .. } | Activity::Stopping { id: Some(old), .. } = self.activity {
+            self.end_move(old, MovePhase::Preempted, Some(format!("preempted by move {id}")), None);
+        }
+        let q = match self.backend.read() {
+            Ok(state) => state.position,
+            Err(e) => {
+                self.fault(&e);
+                self.end_move(id, MovePhase::Failed, Some(format!("backend_fault: {e}")), None);
+                return;
+            }
+        };
+        let plan = Plan::new(&self.model, &request, &q);
+        self.transition(id, MovePhase::Running, None, None);
+        self.activity =
+            Activity::Moving { id, plan, request, start_tick: self.tick, phase: MovePhase::Running };
+    }
+
+    fn begin_stop(&mut self, shutdown: bool) {
+        match &mut self.activity {
+            // A second stop changes nothing, but can turn a stop into a shutdown.
+            Activity::Stopping { shutdown: already, .. } => *already |= shutdown,
+            // In fault nothing is commanded, so there is nothing to ramp down.
+            Activity::Fault { .. } => {}
+            Activity::Idle | Activity::Moving { .. } => {
+                let id = if let Activity::Moving { id, .. } = self.activity { Some(id) } else { None };
+                self.activity =
+                    Activity::Stopping { id, from: self.last_command, start_tick: self.tick, shutdown };
+            }
+        }
+    }
+
+    /// One tick of work; `true` when the loop should end.
+    fn step(&mut self, measured_period: f64) -> bool {
+        let state = match self.backend.read() {
+            Ok(state) => state,
+            Err(e) => {
+                self.fault(&e);
+                return self.publish_fault(measured_period);
+            }
+        };
+        let q = state.position;
+        let mut desired = None;
+        let mut errors = (0.0, 0.0);
+        let mut finished = false;
+        let qdot = match self.activity {
+            Activity::Idle | Activity::Fault { .. } => Joints::zeros(),
+            Activity::Stopping { from, start_tick, shutdown, .. } => {
+                let s = (self.tick - start_tick) as f64 * self.dt;
+                if s >= STOP_TIME {
+                    finished = shutdown;
+                    Joints::zeros()
+                } else {
+                    from * (1.0 - s / STOP_TIME)
+                }
+            }
+            Activity::Moving { id, plan, start_tick, .. } => {
+                let t = (self.tick - start_tick) as f64 * self.dt;
+                match plan.step(&self.model, &q, t) {
+                    Ok(step) => {
+                        desired = Some(step.desired);
+                        errors = (step.position_error, step.orientation_error);
+                        self.advance_move(&q, t, &step);
+                        // A move that ended this tick holds where it ended.
+                        if matches!(self.activity, Activity::Moving { .. }) {
+                            step.qdot
+                        } else {
+                            Joints::zeros()
+                        }
+                    }
+                    Err(e) => {
+                        self.end_move(id, MovePhase::Failed, Some(format!("controller: {e}")), Some(&q));
+                        self.activity = Activity::Stopping {
+                            id: None,
+                            from: self.last_command,
+                            start_tick: self.tick,
+                            shutdown: false,
+                        };
+                        Joints::zeros()
+                    }
+                }
+            }
+        };
+        let command = self.backend.command_mode().command(&q, &qdot, self.dt);
+        if let Err(e) = self.backend.command(&command) {
+            self.fault(&e);
+            return self.publish_fault(measured_period);
+        }
+        self.last_command = qdot;
+        // A stop ends its move once the arm is at rest.
+        if let Activity::Stopping { id, start_tick, shutdown, .. } = self.activity {
+            if (self.tick - start_tick) as f64 * self.dt >= STOP_TIME {
+                if let Some(id) = id {
+                    self.end_move(id, MovePhase::Stopped, Some("stopped by request".into()), Some(&q));
+                }
+                if !shutdown {
+                    self.activity = Activity::Idle;
+                }
+            }
+        }
+        self.publish(&q, state.velocity.unwrap_or(qdot), &qdot, desired, errors, measured_period);
+        finished
+    }
+
+    /// Phase bookkeeping of a running move after its step at time `t`.
+    fn advance_move(&mut self, q: &Joints, t: f64, step: &PlanStep) {
+        let Activity::Moving { id, plan, request, phase, .. } = &mut self.activity else { return };
+        let (id, duration, tolerance, timeout) =
+            (*id, plan.duration(), request.tolerance, request.settle_timeout);
+        if t < duration {
+            return;
+        }
+        if *phase == MovePhase::Running {
+            *phase = MovePhase::Settling;
+            self.transition(id, MovePhase::Settling, None, None);
+        }
+        let Activity::Moving { plan, .. } = &self.activity else { return };
+        if plan.arrived(step, &tolerance) {
+            self.end_move(id, MovePhase::Succeeded, None, Some(q));
+            self.activity = Activity::Idle;
+        } else if t >= duration + timeout {
+            self.end_move(
+                id,
+                MovePhase::Failed,
+                Some(format!("settle_timeout: not within tolerance {timeout} s after t_f")),
+                Some(q),
+            );
+            self.activity = Activity::Idle;
+        }
+    }
+
+    /// Queues a phase change for the end of the tick.
+    fn transition(
+        &mut self,
+        id: MoveId,
+        phase: MovePhase,
+        reason: Option<String>,
+        errors: Option<(f64, f64, Option<f64>)>,
+    ) {
+        let at = self.now();
+        self.pending.push(Transition { id, phase, at, reason, errors });
+    }
+
+    /// Applies this tick's phase changes to the book and broadcasts them.
+    fn flush_transitions(&mut self) {
+        for t in self.pending.drain(..) {
+            let status = {
+                let mut book = self.shared.book.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+                book.update(t.id, |s| {
+                    s.phase = t.phase;
+                    match t.phase {
+                        MovePhase::Running => s.started_at = Some(t.at),
+                        MovePhase::Accepted | MovePhase::Settling => {}
+                        _ => s.ended_at = Some(t.at),
+                    }
+                    if t.reason.is_some() {
+                        s.reason = t.reason;
+                    }
+                    if let Some((p, o, j)) = t.errors {
+                        s.final_position_error = Some(p);
+                        s.final_orientation_error = Some(o);
+                        s.final_joint_error = j;
+                    }
+                })
+            };
+            let Some(status) = status else { continue };
+            if status.phase.is_terminal() {
+                let label =
+                    OutcomeLabel { robot: self.robot.robot.clone(), outcome: status.phase.as_str().into() };
+                self.metrics.moves.get_or_create(&label).inc();
+            }
+            // No receiver is fine: nobody is watching.
+            let _ = self.shared.events.send(MoveEvent { status });
+        }
+    }
+
+    /// Ends a move with `phase`, its final errors measured at `q` when given.
+    fn end_move(&mut self, id: MoveId, phase: MovePhase, reason: Option<String>, q: Option<&Joints>) {
+        let plan = match &self.activity {
+            Activity::Moving { id: active, plan, .. } if *active == id => Some(*plan),
+            _ => None,
+        };
+        let errors = match (plan, q) {
+            (Some(plan), Some(q)) => Some(plan.final_errors(&self.model, q)),
+            _ => None,
+        };
+        self.transition(id, phase, reason, errors);
+    }
+
+    fn fault(&mut self, error: &BackendError) {
+        if matches!(self.activity, Activity::Fault { .. }) {
+            return;
+        }
+        tracing::error!(robot = %self.robot.robot, %error, "backend fault");
+        if let Activity::Moving { id, .. } | Activity::Stopping { id: Some(id), .. } = self.activity {
+            self.end_move(id, MovePhase::Failed, Some(format!("backend_fault: {error}")), None);
+        }
+        self.activity = Activity::Fault { reason: error.to_string().into() };
+    }
+
+    fn publish_fault(&mut self, measured_period: f64) -> bool {
+        let previous = self.shared.state.borrow().clone();
+        let sample = StateSample {
+            time: self.now(),
+            tick: self.tick,
+            mode: Mode::Fault,
+            current_move: None,
+            loop_period: measured_period,
+            fault: match &self.activity {
+                Activity::Fault { reason } => Some(reason.clone()),
+                _ => None,
+            },
+            ..previous
+        };
+        self.send(sample);
+        matches!(self.activity, Activity::Stopping { shutdown: true, .. })
+    }
+
+    fn publish(
+        &mut self,
+        q: &Joints,
+        velocity: Joints,
+        qdot: &Joints,
+        desired: Option<crate::kinematics::EffectorPose>,
+        (position_error, orientation_error): (f64, f64),
+        measured_period: f64,
+    ) {
+        let (mode, current_move) = match &self.activity {
+            Activity::Idle => (Mode::Idle, None),
+            Activity::Moving { id, phase, .. } => (Mode::Moving, Some((*id, *phase))),
+            Activity::Stopping { id, .. } => (Mode::Stopping, id.map(|id| (id, MovePhase::Running))),
+            Activity::Fault { .. } => (Mode::Fault, None),
+        };
+        let sample = StateSample {
+            time: self.now(),
+            tick: self.tick,
+            joints: *q,
+            joint_velocities: velocity,
+            commanded_velocities: *qdot,
+            commanded_joints: q + qdot * self.dt,
+            pose: forward(&self.model, q),
+            desired,
+            position_error,
+            orientation_error,
+            mode,
+            current_move,
+            loop_period: measured_period,
+            fault: match &self.activity {
+                Activity::Fault { reason } => Some(reason.clone()),
+                _ => None,
+            },
+        };
+        self.send(sample);
+    }
+
+    fn send(&mut self, sample: StateSample) {
+        // Lagging receivers skip samples; none at all is fine.
+        let _ = self.shared.samples.send(sample.clone());
+        self.shared.state.send_replace(sample);
+        self.flush_transitions();
+    }
+}

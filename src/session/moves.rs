@@ -1,0 +1,212 @@
+//! Moves: what was asked, where each one is in its lifecycle, and how it ended.
+//!
+//! `accepted → running → settling → succeeded | failed | stopped | preempted`.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{Rotation3, Vector3};
+use serde::Serialize;
+
+use crate::kinematics::Joints;
+use crate::motion::Gains;
+
+/// A move's id, unique within its session.
+pub type MoveId = u64;
+
+/// Where a move is in its lifecycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum MovePhase {
+    /// Validated and queued for the control loop.
+    Accepted,
+    /// Following its trajectory (`t < t_f`).
+    Running,
+    /// Holding the target until the error is under tolerance (`t ≥ t_f`).
+    Settling,
+    /// Ended on target.
+    Succeeded,
+    /// Ended off target (settle timeout, controller or backend failure).
+    Failed,
+    /// Ended by a stop; the arm is at rest.
+    Stopped,
+    /// Ended by a newer move that took over.
+    Preempted,
+}
+
+impl MovePhase {
+    /// Whether the move has ended.
+    pub fn is_terminal(self) -> bool {
+        matches!(self, Self::Succeeded | Self::Failed | Self::Stopped | Self::Preempted)
+    }
+
+    /// The snake_case name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Accepted => "accepted",
+            Self::Running => "running",
+            Self::Settling => "settling",
+            Self::Succeeded => "succeeded",
+            Self::Failed => "failed",
+            Self::Stopped => "stopped",
+            Self::Preempted => "preempted",
+        }
+    }
+}
+
+/// What a move goes to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MoveTarget {
+    /// An effector pose; `rotation: None` keeps the orientation the move starts with.
+    Pose {
+        /// Effector position, base frame (m).
+        position: Vector3<f64>,
+        /// Effector orientation.
+        rotation: Option<Rotation3<f64>>,
+    },
+    /// Joint positions (rad).
+    Joints(Joints),
+}
+
+/// When a move counts as arrived.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize, utoipa::ToSchema)]
+#[serde(default, deny_unknown_fields)]
+pub struct Tolerance {
+    /// Largest final position error (m).
+    pub position: f64,
+    /// Largest final orientation error (rad).
+    pub orientation: f64,
+    /// Largest final joint error, joint moves (rad).
+    pub joint: f64,
+}
+
+impl Default for Tolerance {
+    fn default() -> Self {
+        Self { position: 2e-4, orientation: 2e-3, joint: 1e-3 }
+    }
+}
+
+/// Default time a move may hold its target after `t_f` before it fails (s).
+pub const DEFAULT_SETTLE_TIMEOUT: f64 = 3.0;
+/// Longest move duration accepted (s).
+pub const MAX_DURATION: f64 = 600.0;
+/// Longest settle timeout accepted (s).
+pub const MAX_SETTLE_TIMEOUT: f64 = 60.0;
+
+/// A move as the session runs it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MoveRequest {
+    /// Where it goes.
+    pub target: MoveTarget,
+    /// `t_f` (s).
+    pub duration: f64,
+    /// Controller gains (joint moves use `kp` on the joint error).
+    pub gains: Gains,
+    /// When it has arrived.
+    pub tolerance: Tolerance,
+    /// How long it may hold after `t_f` (s).
+    pub settle_timeout: f64,
+}
+
+/// The kind of a move.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum MoveKind {
+    /// Straight line of the effector, `POST …/moves`.
+    Cartesian,
+    /// Quintic in joint space, `POST …/joint_moves`.
+    Joint,
+}
+
+/// Everything known about one move.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MoveStatus {
+    /// Its id.
+    pub id: MoveId,
+    /// Cartesian or joint.
+    pub kind: MoveKind,
+    /// The request.
+    pub request: MoveRequest,
+    /// Where it is now.
+    pub phase: MovePhase,
+    /// Session time it was accepted (s).
+    pub accepted_at: f64,
+    /// Session time the loop started it (s).
+    pub started_at: Option<f64>,
+    /// Session time it ended (s).
+    pub ended_at: Option<f64>,
+    /// Position error at the end (m).
+    pub final_position_error: Option<f64>,
+    /// Orientation error at the end (rad, the angle between actual and target).
+    pub final_orientation_error: Option<f64>,
+    /// Largest joint error at the end (rad).
+    pub final_joint_error: Option<f64>,
+    /// Why it failed, was stopped or preempted.
+    pub reason: Option<String>,
+}
+
+/// A lifecycle transition, as the event streams deliver it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MoveEvent {
+    /// The move's status right after the transition.
+    pub status: MoveStatus,
+}
+
+/// How many ended moves a session remembers.
+pub const MOVE_HISTORY: usize = 256;
+
+/// The moves of one session: their records and which one is active.
+#[derive(Debug, Default)]
+pub struct MoveBook {
+    next_id: MoveId,
+    moves: BTreeMap<MoveId, MoveStatus>,
+    active: Option<MoveId>,
+}
+
+impl MoveBook {
+    /// The active (not yet ended) move, if any.
+    pub fn active(&self) -> Option<MoveId> {
+        self.active
+    }
+
+    /// A move's record.
+    pub fn get(&self, id: MoveId) -> Option<&MoveStatus> {
+        self.moves.get(&id)
+    }
+
+    /// Records a newly accepted move and makes it the active one.
+    pub fn accept(&mut self, kind: MoveKind, request: MoveRequest, now: f64) -> MoveStatus {
+        self.next_id += 1;
+        let status = MoveStatus {
+            id: self.next_id,
+            kind,
+            request,
+            phase: MovePhase::Accepted,
+            accepted_at: now,
+            started_at: None,
+            ended_at: None,
+            final_position_error: None,
+            final_orientation_error: None,
+            final_joint_error: None,
+            reason: None,
+        };
+        self.moves.insert(status.id, status.clone());
+        self.active = Some(status.id);
+        while self.moves.len() > MOVE_HISTORY {
+            if let Some((&oldest, _)) = self.moves.iter().next() {
+                self.moves.remove(&oldest);
+            }
+        }
+        status
+    }
+
+    /// Applies `change` to a move's record and returns the new record. An ended move stops
+    /// being the active one.
+    pub fn update(&mut self, id: MoveId, change: impl FnOnce(&mut MoveStatus)) -> Option<MoveStatus> {
+        let status = self.moves.get_mut(&id)?;
+        change(status);
+        if status.phase.is_terminal() && self.active == Some(id) {
+            self.active = None;
+        }
+        Some(status.clone())
+    }
+}

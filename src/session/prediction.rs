@@ -1,0 +1,266 @@
+//! The dry run: a move rolled out on the model, faster than real time, before anything moves.
+//!
+//! It integrates `q ← q + q̇·dt` exactly as the simulated arm does, at the session's `dt`,
+//! until the move has arrived after `t_f` or its settle timeout has passed, and records what a
+//! client needs to trust the move: peak joint speeds against limits, limit margins, the
+//! smallest singular value of `J` along the path and the predicted final error.
+
+use serde::Serialize;
+
+use super::error::SessionError;
+use super::moves::{MAX_DURATION, MoveRequest, MoveTarget};
+use super::plan::Plan;
+use crate::kinematics::{Joints, jacobian};
+use crate::model::RobotModel;
+
+/// Most points the decimated path carries.
+pub const PATH_POINTS: usize = 200;
+
+/// One point of the predicted path.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct PathPoint {
+    /// Time into the move (s).
+    pub t: f64,
+    /// Joints (rad).
+    pub joints: [f64; 6],
+    /// Joint velocities (rad/s).
+    pub joint_velocities: [f64; 6],
+    /// Effector position (m).
+    pub position: [f64; 3],
+}
+
+/// What the dry run predicts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prediction {
+    /// `t_f` (s).
+    pub duration: f64,
+    /// Step used (s).
+    pub dt: f64,
+    /// Ticks rolled out.
+    pub ticks: usize,
+    /// The path, decimated to at most [`PATH_POINTS`] points (first and last kept).
+    pub path: Vec<PathPoint>,
+    /// Largest `|q̇|` per joint (rad/s) and when (s).
+    pub peak_joint_speed: [f64; 6],
+    /// When each peak comes (s).
+    pub peak_time: [f64; 6],
+    /// The model's speed limits (rad/s).
+    pub speed_limit: [f64; 6],
+    /// Lowest and highest position per joint along the path (rad).
+    pub position_range: [(f64, f64); 6],
+    /// The first position-limit crossing, if any: joint index, bound, value, time.
+    pub position_violation: Option<(usize, &'static str, f64, f64)>,
+    /// Smallest singular value of `J` along the path.
+    pub min_singular_value: f64,
+    /// When the move is predicted on target (s), if it gets there.
+    pub arrival_time: Option<f64>,
+    /// Predicted final position error (m).
+    pub final_position_error: f64,
+    /// Predicted final orientation error (rad).
+    pub final_orientation_error: f64,
+    /// Predicted final largest joint error (rad), joint moves.
+    pub final_joint_error: Option<f64>,
+}
+
+impl Prediction {
+    /// `limit − peak` per joint (rad/s); negative where the limit is broken.
+    pub fn speed_margin(&self) -> [f64; 6] {
+        std::array::from_fn(|j| self.speed_limit[j] - self.peak_joint_speed[j])
+    }
+
+    /// Distance to the nearest position limit per joint over the path (rad); negative where broken.
+    pub fn position_margin(&self, model: &RobotModel) -> [f64; 6] {
+        let limits = model.limits();
+        std::array::from_fn(|j| {
+            let (lo, hi) = self.position_range[j];
+            (lo - limits.position_min[j]).min(limits.position_max[j] - hi)
+        })
+    }
+
+    /// The worst speed overshoot: joint index and `peak / limit`, when above 1.
+    pub fn worst_speed_ratio(&self) -> Option<(usize, f64)> {
+        (0..6)
+            .map(|j| (j, self.peak_joint_speed[j] / self.speed_limit[j]))
+            .filter(|(_, ratio)| *ratio > 1.0)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+    }
+}
+
+/// Rolls `request` out from joints `q0` with step `dt`.
+pub fn predict(
+    model: &RobotModel,
+    request: &MoveRequest,
+    q0: &Joints,
+    dt: f64,
+) -> Result<Prediction, SessionError> {
+    let plan = Plan::new(model, request, q0);
+    let limits = model.limits();
+    let t_f = request.duration;
+    let max_ticks = ((t_f + request.settle_timeout) / dt).ceil() as usize + 1;
+    let stride = max_ticks.div_ceil(PATH_POINTS - 1).max(1);
+    let mut q = *q0;
+    let mut path = Vec::with_capacity(PATH_POINTS + 1);
+    let mut peak = [0.0f64; 6];
+    let mut peak_time = [0.0f64; 6];
+    let mut range: [(f64, f64); 6] = std::array::from_fn(|j| (q0[j], q0[j]));
+    let mut position_violation = None;
+    let mut min_singular_value = f64::INFINITY;
+    let mut arrival_time = None;
+    let mut ticks = 0;
+    for tick in 0..max_ticks {
+        let t = tick as f64 * dt;
+        let step = plan.step(model, &q, t)?;
+        ticks = tick + 1;
+        let sigma = jacobian(model, &q).singular_values().min();
+        min_singular_value = min_singular_value.min(sigma);
+        for j in 0..6 {
+            let speed = step.qdot[j].abs();
+            if speed > peak[j] {
+                peak[j] = speed;
+                peak_time[j] = t;
+            }
+            range[j] = (range[j].0.min(q[j]), range[j].1.max(q[j]));
+            if position_violation.is_none() {
+                if q[j] < limits.position_min[j] {
+                    position_violation = Some((j, "lower", q[j], t));
+                } else if q[j] > limits.position_max[j] {
+                    position_violation = Some((j, "upper", q[j], t));
+                }
+            }
+        }
+        let done = t >= t_f && plan.arrived(&step, &request.tolerance);
+        if tick % stride == 0 || done || tick + 1 == max_ticks {
+            path.push(PathPoint {
+                t,
+                joints: q.into(),
+                joint_velocities: step.qdot.into(),
+                position: step.actual.position.into(),
+            });
+        }
+        if done {
+            arrival_time = Some(t);
+            break;
+        }
+        q += step.qdot * dt;
+    }
+    let (final_position_error, final_orientation_error, final_joint_error) = plan.final_errors(model, &q);
+    Ok(Prediction {
+        duration: t_f,
+        dt,
+        ticks,
+        path,
+        peak_joint_speed: peak,
+        peak_time,
+        speed_limit: limits.speed_max,
+        position_range: range,
+        position_violation,
+        min_singular_value,
+        arrival_time,
+        final_position_error,
+        final_orientation_error,
+        final_joint_error,
+    })
+}
+
+/// Predicts `request` and refuses it when it would break a limit or not arrive.
+///
+/// Position limits come first (no duration fixes them), then arrival (a target out of reach
+/// also makes the joints race at the singularity where the arm stretches out), then speed
+/// limits, with the shortest duration that respects them.
+pub fn check(
+    model: &RobotModel,
+    request: &MoveRequest,
+    q0: &Joints,
+    dt: f64,
+) -> Result<Prediction, SessionError> {
+    let prediction = predict(model, request, q0, dt)?;
+    verdict(model, request, q0, dt, &prediction)?;
+    Ok(prediction)
+}
+
+/// The refusal a prediction calls for, if any.
+pub fn verdict(
+    model: &RobotModel,
+    request: &MoveRequest,
+    q0: &Joints,
+    dt: f64,
+    prediction: &Prediction,
+) -> Result<(), SessionError> {
+    let limits = model.limits();
+    if let Some((j, bound, value, time)) = prediction.position_violation {
+        return Err(SessionError::JointLimit {
+            joint: j + 1,
+            bound,
+            limit: if bound == "lower" { limits.position_min[j] } else { limits.position_max[j] },
+            value,
+            time,
+            min: limits.position_min[j],
+            max: limits.position_max[j],
+        });
+    }
+    if prediction.arrival_time.is_none() {
+        let what = match request.target {
+            MoveTarget::Pose { .. } => format!(
+                "the dry run ends {:.4} m and {:.4} rad from the target after t_f + settle_timeout = {:.2} s \
+                 (tolerance {} m, {} rad)",
+                prediction.final_position_error,
+                prediction.final_orientation_error,
+                request.duration + request.settle_timeout,
+                request.tolerance.position,
+                request.tolerance.orientation
+            ),
+            MoveTarget::Joints(_) => format!(
+                "the dry run ends {:.5} rad from the target joints after {:.2} s (tolerance {} rad)",
+                prediction.final_joint_error.unwrap_or(f64::NAN),
+                request.duration + request.settle_timeout,
+                request.tolerance.joint
+            ),
+        };
+        return Err(SessionError::UnreachableTarget {
+            detail: format!(
+                "{what}; the target is outside the arm's reach or behind a singularity the straight path cannot pass; \
+                 pick a closer target or go there with a joint move"
+            ),
+        });
+    }
+    if let Some((j, _)) = prediction.worst_speed_ratio() {
+        return Err(SessionError::JointSpeedLimit {
+            joint: j + 1,
+            peak: prediction.peak_joint_speed[j],
+            limit: limits.speed_max[j],
+            time: prediction.peak_time[j],
+            shortest_duration: shortest_duration(model, request, q0, dt, prediction),
+        });
+    }
+    Ok(())
+}
+
+/// The shortest duration, to 0.01 s, at which the dry run keeps every joint under its speed
+/// limit, if there is one below [`MAX_DURATION`]. Joint speeds of a time-scaled path scale with
+/// `1/t_f`; the feedback terms do not, so the estimate is checked by rolling out again (a few
+/// rounds at most). Near a singularity the peak does not fall with the duration: then `None`.
+fn shortest_duration(
+    model: &RobotModel,
+    request: &MoveRequest,
+    q0: &Joints,
+    dt: f64,
+    first: &Prediction,
+) -> Option<f64> {
+    let mut duration = request.duration;
+    let mut ratio = first.worst_speed_ratio().map_or(1.0, |(_, r)| r);
+    for _ in 0..4 {
+        duration = ((duration * ratio * 1.01) * 100.0).ceil() / 100.0;
+        if duration > MAX_DURATION {
+            return None;
+        }
+        let longer = MoveRequest { duration, ..*request };
+        match predict(model, &longer, q0, dt) {
+            Ok(p) => match p.worst_speed_ratio() {
+                None => return Some(duration),
+                Some((_, r)) => ratio = r,
+            },
+            Err(_) => return None,
+        }
+    }
+    None
+}

@@ -1,0 +1,55 @@
+//! What the control loop publishes every tick.
+
+use std::sync::Arc;
+
+use serde::Serialize;
+
+use super::moves::{MoveId, MovePhase};
+use crate::kinematics::{EffectorPose, Joints};
+
+/// What the session is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// At rest, holding its joints.
+    Idle,
+    /// Following a move (running or settling).
+    Moving,
+    /// Bringing the arm to rest after a stop.
+    Stopping,
+    /// The backend lost the arm or the arm faulted; nothing moves.
+    Fault,
+}
+
+/// One tick's state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateSample {
+    /// Session time, `tick · dt` (s).
+    pub time: f64,
+    /// Tick number since the session started.
+    pub tick: u64,
+    /// Measured joint positions (rad).
+    pub joints: Joints,
+    /// Measured joint velocities (rad/s).
+    pub joint_velocities: Joints,
+    /// Joint velocities commanded this tick (rad/s).
+    pub commanded_velocities: Joints,
+    /// Joint positions commanded this tick, `q + q̇·dt` (rad).
+    pub commanded_joints: Joints,
+    /// Effector pose at the measured joints.
+    pub pose: EffectorPose,
+    /// Desired effector pose, during a move.
+    pub desired: Option<EffectorPose>,
+    /// `|e_p|` (m), 0 when idle.
+    pub position_error: f64,
+    /// `|e_o|`, 0 when idle.
+    pub orientation_error: f64,
+    /// Session mode.
+    pub mode: Mode,
+    /// The move being executed, and its phase.
+    pub current_move: Option<(MoveId, MovePhase)>,
+    /// Measured wall-clock period of this tick (s).
+    pub loop_period: f64,
+    /// Why the session is in fault.
+    pub fault: Option<Arc<str>>,
+}

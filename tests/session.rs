@@ -1,0 +1,214 @@
+//! The session and its control loop, run faster than real time on the simulated arm.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::sync::Arc;
+
+use nalgebra::Vector3;
+use tokio::sync::broadcast::error::RecvError;
+use urmotion::backend::CommandMode;
+use urmotion::backend::sim::SimulatedArm;
+use urmotion::kinematics::Joints;
+use urmotion::metrics::Metrics;
+use urmotion::model::RobotModel;
+use urmotion::motion::Gains;
+use urmotion::session::{
+    Mode, MovePhase, MoveRequest, MoveTarget, Session, SessionConfig, SessionError, Tolerance,
+};
+
+const HOME: [f64; 6] = [
+    0.0,
+    -std::f64::consts::FRAC_PI_2,
+    std::f64::consts::FRAC_PI_2,
+    -std::f64::consts::FRAC_PI_2,
+    -std::f64::consts::FRAC_PI_2,
+    0.0,
+];
+
+fn session(time_scale: f64) -> Session {
+    let model = RobotModel::ur10();
+    let rate = model.cycle().rate_hz();
+    let arm = SimulatedArm::new(Joints::from(HOME), 1.0 / rate, CommandMode::Velocity);
+    let config = SessionConfig { id: "ur10".into(), model, rate_hz: rate, time_scale };
+    Session::spawn(config, Box::new(arm), Arc::new(Metrics::new())).unwrap()
+}
+
+fn pose_move(dx: f64, duration: f64) -> MoveRequest {
+    MoveRequest {
+        target: MoveTarget::Pose { position: Vector3::new(-0.688 + dx, -0.163941, 0.6471), rotation: None },
+        duration,
+        gains: Gains::default(),
+        tolerance: Tolerance::default(),
+        settle_timeout: 3.0,
+    }
+}
+
+#[tokio::test]
+async fn a_move_runs_its_lifecycle_and_ends_on_target() {
+    let s = session(40.0);
+    let mut events = s.subscribe_events();
+    let accepted = s.start_move(pose_move(0.2, 2.0), false).unwrap();
+    assert_eq!(accepted.phase, MovePhase::Accepted);
+    let end = s.wait_for_end(accepted.id).await.unwrap();
+    assert_eq!(end.phase, MovePhase::Succeeded, "{end:?}");
+    assert!(end.final_position_error.unwrap() <= Tolerance::default().position);
+    assert!(end.ended_at.unwrap() >= 2.0);
+    let mut phases = Vec::new();
+    while let Ok(event) = events.try_recv() {
+        if event.status.id == accepted.id {
+            phases.push(event.status.phase);
+        }
+    }
+    assert_eq!(phases, [MovePhase::Accepted, MovePhase::Running, MovePhase::Settling, MovePhase::Succeeded]);
+    let state = s.state();
+    assert_eq!(state.mode, Mode::Idle);
+    assert!((state.pose.position.x - (-0.488)).abs() < 1e-3);
+    s.shutdown();
+}
+
+#[tokio::test]
+async fn busy_unless_preempt_and_preemption_ends_the_old_move() {
+    let s = session(10.0);
+    let first = s.start_move(pose_move(0.2, 3.0), false).unwrap();
+    match s.start_move(pose_move(-0.1, 2.0), false) {
+        Err(SessionError::Busy { active }) => assert_eq!(active, first.id),
+        other => panic!("expected busy, got {other:?}"),
+    }
+    let second = s.start_move(pose_move(-0.1, 2.0), true).unwrap();
+    let old = s.wait_for_end(first.id).await.unwrap();
+    assert_eq!(old.phase, MovePhase::Preempted);
+    assert!(old.reason.unwrap().contains(&second.id.to_string()));
+    let new = s.wait_for_end(second.id).await.unwrap();
+    assert_eq!(new.phase, MovePhase::Succeeded, "{new:?}");
+    assert!((s.state().pose.position.x - (-0.788)).abs() < 1e-3);
+    s.shutdown();
+}
+
+#[tokio::test]
+async fn stop_brings_the_arm_to_rest_and_ends_the_move_stopped() {
+    let s = session(10.0);
+    let m = s.start_move(pose_move(0.3, 3.0), false).unwrap();
+    let mut state = s.watch_state();
+    // Wait until the arm is well under way: 1.2 s into the move.
+    let started = loop {
+        if let Some(t) = s.move_status(m.id).unwrap().started_at {
+            break t;
+        }
+        state.changed().await.unwrap();
+    };
+    state.wait_for(|st| st.time > started + 1.2).await.unwrap();
+    let stop_time = s.state().time;
+    assert_eq!(s.stop().unwrap(), Some(m.id));
+    let end = s.wait_for_end(m.id).await.unwrap();
+    assert_eq!(end.phase, MovePhase::Stopped);
+    assert!(
+        end.ended_at.unwrap() - stop_time <= 0.2 + 3.0 * 0.008,
+        "stopped {} s after the stop",
+        end.ended_at.unwrap() - stop_time
+    );
+    let rest = s.state();
+    assert_eq!(rest.mode, Mode::Idle);
+    assert_eq!(rest.commanded_velocities, Joints::zeros());
+    let x = rest.pose.position.x;
+    assert!(x > -0.688 + 0.01 && x < -0.388 - 0.01, "stopped mid-way, at x = {x}");
+    // Stop with nothing running is accepted too.
+    assert_eq!(s.stop().unwrap(), None);
+    s.shutdown();
+}
+
+#[tokio::test]
+async fn joint_moves_share_the_lifecycle() {
+    let s = session(40.0);
+    let target = Joints::new(0.3, -1.2, 1.3, -1.7, -1.5, 0.4);
+    let request = MoveRequest { target: MoveTarget::Joints(target), ..pose_move(0.0, 2.0) };
+    let m = s.start_move(request, false).unwrap();
+    let end = s.wait_for_end(m.id).await.unwrap();
+    assert_eq!(end.phase, MovePhase::Succeeded, "{end:?}");
+    assert!((s.state().joints - target).amax() <= Tolerance::default().joint);
+    s.shutdown();
+}
+
+#[tokio::test]
+async fn refusals_say_what_to_change_and_move_nothing() {
+    let s = session(40.0);
+    let before = s.state().joints;
+
+    // Too fast: 0.6 m in 0.3 s.
+    let fast = pose_move(0.5, 0.3);
+    let Err(SessionError::JointSpeedLimit { joint, peak, limit, shortest_duration, .. }) =
+        s.start_move(fast, false)
+    else {
+        panic!("expected a speed-limit refusal");
+    };
+    assert!(peak > limit && (1..=6).contains(&joint));
+    let shortest_duration = shortest_duration.expect("a longer duration fixes a too-fast move");
+    assert!(shortest_duration > 0.3);
+    // The shortest duration it names is accepted.
+    let ok = s.start_move(MoveRequest { duration: shortest_duration, ..fast }, false).unwrap();
+    assert_eq!(s.wait_for_end(ok.id).await.unwrap().phase, MovePhase::Succeeded);
+    let after_ok = s.state().joints;
+
+    let far = MoveRequest {
+        target: MoveTarget::Pose { position: Vector3::new(-2.5, 0.0, 0.5), rotation: None },
+        ..pose_move(0.0, 3.0)
+    };
+    assert!(matches!(s.start_move(far, false), Err(SessionError::UnreachableTarget { .. })));
+    let beyond = MoveRequest {
+        target: MoveTarget::Pose { position: Vector3::new(-1.45, -0.2, 0.3), rotation: None },
+        ..pose_move(0.0, 4.0)
+    };
+    // Inside the link-length bound but past the real reach: the dry run ends short.
+    let refusal = s.start_move(beyond, false).unwrap_err();
+    assert_eq!(refusal.code(), "unreachable_target", "{refusal}");
+    assert!(refusal.to_string().contains("from the target"), "{refusal}");
+
+    let out_of_range = MoveRequest {
+        target: MoveTarget::Joints(Joints::new(7.0, 0.0, 0.0, 0.0, 0.0, 0.0)),
+        ..pose_move(0.0, 3.0)
+    };
+    assert!(matches!(s.start_move(out_of_range, false), Err(SessionError::JointLimit { joint: 1, .. })));
+    let bad_duration = pose_move(0.1, f64::NAN);
+    assert_eq!(s.start_move(bad_duration, false).unwrap_err().code(), "invalid_request");
+    let zero_gain = MoveRequest { gains: Gains { kp: -1.0, ..Gains::default() }, ..pose_move(0.1, 2.0) };
+    assert!(
+        matches!(s.start_move(zero_gain, false), Err(SessionError::InvalidRequest { field, .. }) if field == "gains.kp")
+    );
+
+    assert!((s.state().joints - after_ok).amax() < 1e-9, "a refused move moved the arm");
+    assert!((after_ok - before).amax() > 0.01);
+    s.shutdown();
+}
+
+#[tokio::test]
+async fn a_slow_subscriber_skips_and_is_told_how_many() {
+    let s = session(50.0);
+    let mut samples = s.subscribe_samples();
+    // Do not read while the loop publishes well over the buffer.
+    let mut state = s.watch_state();
+    let start = s.state().tick;
+    state.wait_for(|st| st.tick > start + urmotion::session::SAMPLE_BUFFER as u64 + 200).await.unwrap();
+    match samples.recv().await {
+        Err(RecvError::Lagged(skipped)) => assert!(skipped >= 200, "skipped {skipped}"),
+        other => panic!("expected a lag notice, got {other:?}"),
+    }
+    // After the notice it reads on, and the loop never waited for it.
+    let next = samples.recv().await.unwrap();
+    assert!(next.tick > start);
+    s.shutdown();
+}
+
+#[tokio::test]
+async fn dry_run_predicts_without_moving() {
+    let s = session(40.0);
+    let before = s.state();
+    let p = s.predict(&pose_move(0.2, 2.0)).unwrap();
+    assert!(p.arrival_time.unwrap() >= 2.0);
+    assert!(p.path.len() <= urmotion::session::prediction::PATH_POINTS + 1 && p.path.len() > 10);
+    assert!(p.min_singular_value > 0.0);
+    assert!(p.final_position_error <= Tolerance::default().position);
+    assert!(p.speed_margin().iter().all(|m| *m > 0.0));
+    let after = s.state();
+    assert!(after.tick > before.tick);
+    assert_eq!(after.joints, before.joints);
+    assert!(s.active_move().is_none());
+    s.shutdown();
+}
