@@ -5,7 +5,8 @@ use serde::Deserialize;
 
 use crate::kinematics::Joints;
 use crate::model::{RobotModel, known_model_names};
-use crate::motion::{Gains, rotation_from_matrix, rotation_from_quaternion, rotation_from_vector};
+use crate::motion::Gains;
+use crate::motion::target::{FieldError, PoseInput};
 
 /// Most ticks one simulation may run (memory for the trace and the figures stays bounded).
 pub const MAX_TICKS: usize = 2_000_000;
@@ -13,101 +14,15 @@ pub const MAX_TICKS: usize = 2_000_000;
 pub const MAX_DT: f64 = 0.1;
 
 /// A request that cannot be run: the field and what is wrong with it.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{field}: {problem}")]
-pub struct RequestError {
-    /// Path of the offending field (`target.rotation`, `gains.kp`, …); `request` for the whole.
-    pub field: String,
-    /// What is wrong, and how to fix it.
-    pub problem: String,
-}
+pub type RequestError = FieldError;
 
-impl RequestError {
-    fn new(field: impl Into<String>, problem: impl Into<String>) -> Self {
-        Self { field: field.into(), problem: problem.into() }
-    }
-}
-
-/// A unit quaternion `{w, x, y, z}` as JSON writes it.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct QuaternionInput {
-    /// Scalar part.
-    pub w: f64,
-    /// `i` part.
-    pub x: f64,
-    /// `j` part.
-    pub y: f64,
-    /// `k` part.
-    pub z: f64,
-}
-
-/// A target pose as JSON writes it: `position` plus at most one orientation form.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TargetInput {
-    /// `[x, y, z]` of the effector point, base frame (m).
-    pub position: [f64; 3],
-    /// 3×3 rotation, row-major nested arrays.
-    pub rotation: Option<[[f64; 3]; 3]>,
-    /// Unit quaternion.
-    pub quaternion: Option<QuaternionInput>,
-    /// UR rotation vector `θ·u` (rad).
-    pub rotation_vector: Option<[f64; 3]>,
-}
-
-/// A target pose, checked. `rotation: None` keeps the orientation the move starts with.
+/// The target of a simulation: a pose, `rotation: None` keeping the start orientation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Target {
     /// Effector position (m).
     pub position: Vector3<f64>,
     /// Effector orientation, if the request gave one.
     pub rotation: Option<Rotation3<f64>>,
-}
-
-impl TargetInput {
-    /// Checks the target; `field` is its path for messages.
-    pub fn validate(&self, field: &str) -> Result<Target, RequestError> {
-        if !self.position.iter().all(|x| x.is_finite()) {
-            return Err(RequestError::new(
-                format!("{field}.position"),
-                "must be three finite numbers [x, y, z] in metres",
-            ));
-        }
-        let given: Vec<&str> = [
-            self.rotation.map(|_| "rotation"),
-            self.quaternion.map(|_| "quaternion"),
-            self.rotation_vector.map(|_| "rotation_vector"),
-        ]
-        .into_iter()
-        .flatten()
-        .collect();
-        if given.len() > 1 {
-            return Err(RequestError::new(
-                field,
-                format!("gives {}; give one orientation form, not several", given.join(" and ")),
-            ));
-        }
-        let rotation = if let Some(rows) = self.rotation {
-            Some(
-                rotation_from_matrix(rows)
-                    .map_err(|e| RequestError::new(format!("{field}.rotation"), e.to_string()))?,
-            )
-        } else if let Some(q) = self.quaternion {
-            Some(
-                rotation_from_quaternion(q.w, q.x, q.y, q.z)
-                    .map_err(|e| RequestError::new(format!("{field}.quaternion"), e.to_string()))?,
-            )
-        } else if let Some(v) = self.rotation_vector {
-            Some(
-                rotation_from_vector(v)
-                    .map_err(|e| RequestError::new(format!("{field}.rotation_vector"), e.to_string()))?,
-            )
-        } else {
-            None
-        };
-        Ok(Target { position: Vector3::from(self.position), rotation })
-    }
 }
 
 fn default_model() -> String {
@@ -128,7 +43,7 @@ pub struct SimulationInput {
     /// Start joints (rad); default the model's home pose.
     pub initial_joints: Option<[f64; 6]>,
     /// Where the effector goes.
-    pub target: TargetInput,
+    pub target: PoseInput,
     /// `t_f` (s).
     pub duration: f64,
     /// Time held at the target after `t_f` (s), default 1.
@@ -167,7 +82,7 @@ impl SimulationRequest {
         let input: SimulationInput = serde_path_to_error::deserialize(deserializer).map_err(|e| {
             let path = e.path().to_string();
             let field = if path == "." { "request".to_owned() } else { path };
-            RequestError::new(field, e.into_inner().to_string())
+            FieldError::new(field, e.into_inner().to_string())
         })?;
         input.validate()
     }
@@ -187,7 +102,7 @@ fn positive(field: &str, value: f64, what: &str) -> Result<f64, RequestError> {
     if value.is_finite() && value > 0.0 {
         Ok(value)
     } else {
-        Err(RequestError::new(field, format!("must be a finite number above 0 ({what}), got {value}")))
+        Err(FieldError::new(field, format!("must be a finite number above 0 ({what}), got {value}")))
     }
 }
 
@@ -195,7 +110,7 @@ fn non_negative(field: &str, value: f64, what: &str) -> Result<f64, RequestError
     if value.is_finite() && value >= 0.0 {
         Ok(value)
     } else {
-        Err(RequestError::new(field, format!("must be a finite number ≥ 0 ({what}), got {value}")))
+        Err(FieldError::new(field, format!("must be a finite number ≥ 0 ({what}), got {value}")))
     }
 }
 
@@ -203,7 +118,7 @@ impl SimulationInput {
     /// Checks every field against the model.
     pub fn validate(&self) -> Result<SimulationRequest, RequestError> {
         let model = RobotModel::named(&self.model).map_err(|_| {
-            RequestError::new(
+            FieldError::new(
                 "model",
                 format!("unknown model `{}`; known models: {}", self.model, known_model_names().join(", ")),
             )
@@ -211,19 +126,17 @@ impl SimulationInput {
         let initial_joints = match self.initial_joints {
             Some(q) if q.iter().all(|x| x.is_finite()) => Joints::from(q),
             Some(_) => {
-                return Err(RequestError::new(
-                    "initial_joints",
-                    "must be six finite joint angles in radians",
-                ));
+                return Err(FieldError::new("initial_joints", "must be six finite joint angles in radians"));
             }
             None => Joints::from(model.home()),
         };
-        let target = self.target.validate("target")?;
+        let (position, rotation) = self.target.validate("target")?;
+        let target = Target { position, rotation };
         let duration = positive("duration", self.duration, "t_f in seconds")?;
         let settle = non_negative("settle", self.settle, "seconds held at the target")?;
         let dt = positive("dt", self.dt.unwrap_or(model.cycle().period_s()), "integration step in seconds")?;
         if dt > MAX_DT {
-            return Err(RequestError::new(
+            return Err(FieldError::new(
                 "dt",
                 format!("{dt} s is too coarse for the control loop; use at most {MAX_DT} s"),
             ));
@@ -233,7 +146,7 @@ impl SimulationInput {
         non_negative("gains.damping", self.gains.damping, "least-squares damping")?;
         let ticks = (duration + settle) / dt;
         if ticks.round() < 1.0 || ticks.round() > MAX_TICKS as f64 {
-            return Err(RequestError::new(
+            return Err(FieldError::new(
                 "dt",
                 format!(
                     "(duration + settle) / dt = {ticks:.0} ticks; a simulation runs between 1 and {MAX_TICKS} ticks, \
