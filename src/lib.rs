@@ -13,7 +13,9 @@
 //!
 //! `model`, `kinematics` and `motion` are pure: no I/O, no clock, no allocation per tick.
 
+pub mod api;
 pub mod backend;
+pub mod config;
 pub mod kinematics;
 pub mod metrics;
 pub mod model;

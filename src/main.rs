@@ -37,6 +37,27 @@ fn main() -> ExitCode {
             }
         }
         Command::Models => models(),
+        Command::Openapi => {
+            let _ = io::stdout().lock().write_all(urmotion::api::openapi::document().as_bytes());
+            ExitCode::SUCCESS
+        }
+        Command::Serve { http, backend, model, id, rate, config, time_scale } => {
+            tracing_subscriber::fmt()
+                .with_env_filter(
+                    tracing_subscriber::EnvFilter::try_from_default_env()
+                        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+                )
+                .with_writer(io::stderr)
+                .init();
+            let options = cli::serve::ServeOptions { http, backend, model, id, rate, config, time_scale };
+            match cli::serve::run(options) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(message) => {
+                    eprintln!("urmotion serve: {message}");
+                    ExitCode::from(2)
+                }
+            }
+        }
     }
 }
 

@@ -1,6 +1,7 @@
 //! The `urmotion` command line: clap definitions and the subcommands' edges.
 
 pub(crate) mod fk;
+pub(crate) mod serve;
 pub(crate) mod simulate;
 
 use std::path::PathBuf;
@@ -17,6 +18,32 @@ pub(crate) struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub(crate) enum Command {
+    /// Runs the motion service: HTTP on 127.0.0.1:8080, one robot `ur10` on the simulated arm.
+    Serve {
+        /// HTTP listen address (HOST:PORT). Binds to loopback unless told otherwise.
+        #[arg(long)]
+        http: Option<String>,
+        /// The arm: `sim` (the built-in simulated arm).
+        #[arg(long, default_value = "sim")]
+        backend: String,
+        /// Robot model (see `urmotion models`).
+        #[arg(long, default_value = "ur10")]
+        model: String,
+        /// Robot id in URLs (default: the model name).
+        #[arg(long)]
+        id: Option<String>,
+        /// Control rate (Hz); default the model's controller cycle (125 Hz CB3, 500 Hz e-Series).
+        #[arg(long)]
+        rate: Option<f64>,
+        /// TOML file with several robots (`[[robot]]` tables with id, model, backend, rate).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Run the control loops this many times faster than real time (testing only).
+        #[arg(long, default_value_t = 1.0, hide = true)]
+        time_scale: f64,
+    },
+    /// Prints the OpenAPI document of the HTTP API.
+    Openapi,
     /// Forward kinematics and Jacobian: JSON lines `[q1,…,q6]` (rad) on stdin, one JSON object a
     /// line on stdout.
     Fk {

@@ -11,7 +11,7 @@ use crate::kinematics::{EffectorPose, Joints, forward_and_jacobian};
 use crate::model::RobotModel;
 
 /// Controller gains. Defaults are the seed's: `Kp = Ko = 1.5`, `k = 0.01`.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct Gains {
     /// Position gain `Kp` (1/s).

@@ -1,0 +1,142 @@
+//! The HTTP face of the sessions (axum): thin adapters that parse, validate, convert to domain
+//! types and call the session. No robotics logic lives here.
+//!
+//! [`app`] builds the router (tests call it with `oneshot`, no socket); [`serve`] runs it on a
+//! listener until a shutdown signal, like mini-redis's `server::run`.
+
+pub mod error;
+pub mod extract;
+pub mod kinematics;
+pub mod meta;
+pub mod moves;
+pub mod openapi;
+pub mod robots;
+pub mod streams;
+pub mod wire;
+
+use std::collections::BTreeMap;
+use std::future::Future;
+use std::sync::Arc;
+use std::time::Instant;
+
+use axum::Router;
+use axum::extract::{DefaultBodyLimit, MatchedPath, Request, State};
+use axum::middleware::{self, Next};
+use axum::response::Response;
+use axum::routing::{get, post};
+use tokio::net::TcpListener;
+use tokio_util::sync::CancellationToken;
+
+use self::error::AppError;
+use crate::metrics::{Metrics, RequestLabel, RouteLabel};
+use crate::session::Session;
+
+/// What every handler shares: the robots, the metrics, the shutdown signal.
+#[derive(Debug, Clone)]
+pub struct AppState {
+    inner: Arc<Inner>,
+}
+
+#[derive(Debug)]
+struct Inner {
+    robots: BTreeMap<String, Session>,
+    metrics: Arc<Metrics>,
+    shutdown: CancellationToken,
+}
+
+impl AppState {
+    /// State over these sessions.
+    pub fn new(
+        robots: BTreeMap<String, Session>,
+        metrics: Arc<Metrics>,
+        shutdown: CancellationToken,
+    ) -> Self {
+        // Per-robot series exist from the start, at zero, so dashboards see them before any client.
+        for id in robots.keys() {
+            let _ = metrics.subscribers.get_or_create(&crate::metrics::RobotLabel { robot: id.clone() });
+        }
+        Self { inner: Arc::new(Inner { robots, metrics, shutdown }) }
+    }
+
+    /// The session of robot `id`, or a `not_found` that lists the robots.
+    pub fn robot(&self, id: &str) -> Result<Session, AppError> {
+        self.inner.robots.get(id).cloned().ok_or_else(|| AppError::UnknownRobot {
+            id: id.to_owned(),
+            known: self.inner.robots.keys().cloned().collect::<Vec<_>>().join(", "),
+        })
+    }
+
+    /// Every robot, by id.
+    pub fn robots(&self) -> impl Iterator<Item = (&String, &Session)> {
+        self.inner.robots.iter()
+    }
+
+    /// The metrics.
+    pub fn metrics(&self) -> &Metrics {
+        &self.inner.metrics
+    }
+
+    /// Cancelled when the server shuts down; streams end on it.
+    pub fn shutdown(&self) -> &CancellationToken {
+        &self.inner.shutdown
+    }
+}
+
+/// The router with every route of `design.md`.
+pub fn app(state: AppState) -> Router {
+    Router::new()
+        .route("/", get(meta::index))
+        .route("/v1/health", get(meta::health))
+        .route("/v1/robots", get(robots::list_robots))
+        .route("/v1/robots/{id}/state", get(robots::get_state))
+        .route("/v1/robots/{id}/moves", post(moves::post_move))
+        .route("/v1/robots/{id}/moves/{move_id}", get(moves::get_move))
+        .route("/v1/robots/{id}/joint_moves", post(moves::post_joint_move))
+        .route("/v1/robots/{id}/stop", post(moves::stop))
+        .route("/v1/robots/{id}/events", get(streams::events))
+        .route("/v1/robots/{id}/ws", get(streams::ws))
+        .route("/v1/kinematics/forward", post(kinematics::forward))
+        .route("/v1/kinematics/jacobian", post(kinematics::jacobian))
+        .route("/metrics", get(meta::metrics))
+        .route("/openapi.json", get(meta::openapi))
+        .method_not_allowed_fallback(meta::method_not_allowed)
+        .fallback(meta::fallback)
+        .layer(middleware::from_fn_with_state(state.clone(), track_requests))
+        .layer(DefaultBodyLimit::max(extract::BODY_LIMIT))
+        .with_state(state)
+}
+
+/// Counts requests and their latency by route template.
+async fn track_requests(State(state): State<AppState>, request: Request, next: Next) -> Response {
+    let route = request.extensions().get::<MatchedPath>().map_or("unmatched", |m| m.as_str()).to_owned();
+    let method = request.method().to_string();
+    let start = Instant::now();
+    let response = next.run(request).await;
+    let metrics = state.metrics();
+    metrics
+        .http_requests
+        .get_or_create(&RequestLabel {
+            method: method.clone(),
+            route: route.clone(),
+            status: response.status().as_u16(),
+        })
+        .inc();
+    metrics.http_latency.get_or_create(&RouteLabel { method, route }).observe(start.elapsed().as_secs_f64());
+    response
+}
+
+/// Serves `state` on `listener` until `shutdown` completes; then ends the streams and returns.
+pub async fn serve(
+    listener: TcpListener,
+    state: AppState,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
+    let token = state.shutdown().clone();
+    axum::serve(listener, app(state))
+        .with_graceful_shutdown(async move {
+            shutdown.await;
+            // Streams end on the token, so the graceful shutdown does not wait on them forever.
+            token.cancel();
+        })
+        .await
+}

@@ -1,0 +1,121 @@
+//! Moves: submit (Cartesian and joint), status, stop.
+
+use axum::Json;
+use axum::extract::State;
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+
+use super::AppState;
+use super::error::{AppError, Problem};
+use super::extract::{ApiJson, ApiPath, ApiQuery, Robot};
+use super::wire::{JointMoveBody, MoveBody, MoveView, PredictionView, StopView, WaitQuery};
+use crate::session::control_loop::STOP_TIME;
+use crate::session::{MoveRequest, Session};
+
+/// Submits a straight-line move of the effector.
+///
+/// Validated and dry-run before anything moves. `202` with the move and a `Location`;
+/// `?wait=true` answers `200` when the move has ended; `"dry_run": true` answers `200` with
+/// the prediction and moves nothing.
+#[utoipa::path(post, path = "/v1/robots/{id}/moves", tag = "moves",
+    params(("id" = String, Path, description = "Robot id"), WaitQuery),
+    request_body = MoveBody,
+    responses(
+        (status = 202, description = "Accepted; follow `Location`", body = MoveView),
+        (status = 200, description = "Ended (`?wait=true`), or the dry run (`dry_run`)", body = MoveView),
+        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such robot", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "A move is running (`busy`)", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body over 1 MiB", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid, unreachable or limit-breaking", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The robot is in fault", body = Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn post_move(
+    Robot { id, session }: Robot,
+    ApiQuery(query): ApiQuery<WaitQuery>,
+    ApiJson(body): ApiJson<MoveBody>,
+) -> Result<Response, AppError> {
+    let request = body.to_request()?;
+    submit(session, id, request, body.preempt, body.dry_run, query.wait).await
+}
+
+/// Submits a quintic move in joint space; same lifecycle and answers as `moves`.
+#[utoipa::path(post, path = "/v1/robots/{id}/joint_moves", tag = "moves",
+    params(("id" = String, Path, description = "Robot id"), WaitQuery),
+    request_body = JointMoveBody,
+    responses(
+        (status = 202, description = "Accepted", body = MoveView),
+        (status = 200, description = "Ended (`?wait=true`), or the dry run", body = MoveView),
+        (status = 409, description = "Busy", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid or limit-breaking", body = Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn post_joint_move(
+    Robot { id, session }: Robot,
+    ApiQuery(query): ApiQuery<WaitQuery>,
+    ApiJson(body): ApiJson<JointMoveBody>,
+) -> Result<Response, AppError> {
+    submit(session, id, body.to_request(), body.preempt, body.dry_run, query.wait).await
+}
+
+async fn submit(
+    session: Session,
+    robot: String,
+    request: MoveRequest,
+    preempt: bool,
+    dry_run: bool,
+    wait: bool,
+) -> Result<Response, AppError> {
+    // The dry run is CPU work of a few milliseconds: off the async workers.
+    let s = session.clone();
+    if dry_run {
+        let view = tokio::task::spawn_blocking(move || -> Result<PredictionView, AppError> {
+            let prediction = s.predict(&request)?;
+            let verdict = s.verdict(&request, &prediction);
+            Ok(PredictionView::new(&prediction, verdict, s.model()))
+        })
+        .await
+        .map_err(|e| AppError::Internal(e.to_string()))??;
+        return Ok(Json(view).into_response());
+    }
+    let status = tokio::task::spawn_blocking(move || s.start_move(request, preempt))
+        .await
+        .map_err(|e| AppError::Internal(e.to_string()))??;
+    if wait {
+        let ended = session.wait_for_end(status.id).await?;
+        return Ok(Json(MoveView::new(&robot, &ended)).into_response());
+    }
+    let view = MoveView::new(&robot, &status);
+    let mut response = (StatusCode::ACCEPTED, Json(&view)).into_response();
+    if let Ok(location) = HeaderValue::from_str(&view.href) {
+        response.headers_mut().insert(header::LOCATION, location);
+    }
+    Ok(response)
+}
+
+/// One move's status.
+#[utoipa::path(get, path = "/v1/robots/{id}/moves/{move_id}", tag = "moves",
+    params(("id" = String, Path, description = "Robot id"), ("move_id" = u64, Path, description = "Move id")),
+    responses(
+        (status = 200, description = "The move", body = MoveView),
+        (status = 404, description = "No such robot or move", body = Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn get_move(
+    State(state): State<AppState>,
+    ApiPath((id, move_id)): ApiPath<(String, u64)>,
+) -> Result<Json<MoveView>, AppError> {
+    let session = state.robot(&id)?;
+    Ok(Json(MoveView::new(&id, &session.move_status(move_id)?)))
+}
+
+/// Brings the arm to rest within 0.2 s and ends the current move as `stopped`. Always accepted.
+#[utoipa::path(post, path = "/v1/robots/{id}/stop", tag = "moves",
+    params(("id" = String, Path, description = "Robot id")),
+    responses(
+        (status = 202, description = "Stopping", body = StopView),
+        (status = 404, description = "No such robot", body = Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn stop(Robot { id, session }: Robot) -> Result<Response, AppError> {
+    let stopped_move = session.stop()?;
+    Ok((StatusCode::ACCEPTED, Json(StopView { robot: id, stopped_move, rest_within: STOP_TIME }))
+        .into_response())
+}

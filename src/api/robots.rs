@@ -1,0 +1,49 @@
+//! `GET /v1/robots`, `GET /v1/robots/{id}/state`.
+
+use axum::Json;
+use axum::extract::State;
+
+use super::AppState;
+use super::error::{AppError, Problem};
+use super::extract::ApiPath;
+use super::wire::{RobotView, StateView};
+
+/// Every robot the service holds.
+#[utoipa::path(get, path = "/v1/robots", tag = "robots",
+    responses((status = 200, description = "The robots", body = Vec<RobotView>)))]
+pub async fn list_robots(State(state): State<AppState>) -> Json<Vec<RobotView>> {
+    Json(
+        state
+            .robots()
+            .map(|(id, session)| {
+                let limits = session.model().limits();
+                RobotView {
+                    id: id.clone(),
+                    model: session.info().model.to_owned(),
+                    backend: session.info().backend.to_owned(),
+                    rate_hz: session.info().rate_hz,
+                    mode: session.state().mode,
+                    speed_limits: limits.speed_max,
+                    position_min: limits.position_min,
+                    position_max: limits.position_max,
+                    href: format!("/v1/robots/{id}/state"),
+                }
+            })
+            .collect(),
+    )
+}
+
+/// The latest state sample of a robot.
+#[utoipa::path(get, path = "/v1/robots/{id}/state", tag = "robots",
+    params(("id" = String, Path, description = "Robot id")),
+    responses(
+        (status = 200, description = "The latest sample", body = StateView),
+        (status = 404, description = "No such robot", body = Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn get_state(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+) -> Result<Json<StateView>, AppError> {
+    let session = state.robot(&id)?;
+    Ok(Json(StateView::new(&id, &session.state())))
+}

@@ -1,0 +1,102 @@
+//! `urmotion serve`: the robots, the HTTP server, and a graceful end on SIGINT/SIGTERM.
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+
+use tokio::net::TcpListener;
+use tokio_util::sync::CancellationToken;
+
+use urmotion::api::{AppState, serve};
+use urmotion::config::{ConfigError, FileConfig, RobotConfig, start_sessions};
+use urmotion::metrics::Metrics;
+
+/// What `serve` was asked for.
+#[derive(Debug)]
+pub(crate) struct ServeOptions {
+    pub(crate) http: Option<String>,
+    pub(crate) backend: String,
+    pub(crate) model: String,
+    pub(crate) id: Option<String>,
+    pub(crate) rate: Option<f64>,
+    pub(crate) config: Option<std::path::PathBuf>,
+    pub(crate) time_scale: f64,
+}
+
+/// Runs the service until a signal; `Err` is a message for the user.
+pub(crate) fn run(options: ServeOptions) -> Result<(), String> {
+    let (http, robots) = resolve(&options).map_err(|e| e.0)?;
+    let addr: SocketAddr = http
+        .parse()
+        .map_err(|e| format!("--http {http}: {e}; give HOST:PORT, for example 127.0.0.1:8080"))?;
+    if !(options.time_scale.is_finite() && options.time_scale > 0.0) {
+        return Err(format!("--time-scale {}: must be above 0", options.time_scale));
+    }
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| format!("cannot start the runtime: {e}"))?;
+    runtime.block_on(async move {
+        let metrics = Arc::new(Metrics::new());
+        let sessions = start_sessions(&robots, &metrics, options.time_scale).map_err(|e| e.0)?;
+        let listener = TcpListener::bind(addr).await.map_err(|e| format!("cannot listen on {addr}: {e}"))?;
+        let local = listener.local_addr().map_err(|e| e.to_string())?;
+        let ids: Vec<&String> = sessions.keys().collect();
+        tracing::info!(%local, robots = ?ids, "serving");
+        // The first line on stdout says where, so scripts and tests can wait for it.
+        #[allow(clippy::print_stdout)]
+        {
+            println!("urmotion listening on http://{local}");
+        }
+        let state = AppState::new(sessions.clone(), metrics, CancellationToken::new());
+        let served = serve(listener, state, shutdown_signal()).await;
+        tracing::info!("shutting down: stopping the arms");
+        let stopping: Vec<_> = sessions.into_values().collect();
+        let _ = tokio::task::spawn_blocking(move || stopping.iter().for_each(|s| s.shutdown())).await;
+        served.map_err(|e| format!("server error: {e}"))
+    })
+}
+
+fn resolve(options: &ServeOptions) -> Result<(String, Vec<RobotConfig>), ConfigError> {
+    let default_http = "127.0.0.1:8080".to_owned();
+    match &options.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| ConfigError(format!("cannot read {}: {e}", path.display())))?;
+            let file =
+                FileConfig::parse(&text).map_err(|e| ConfigError(format!("{}: {e}", path.display())))?;
+            let http = options.http.clone().or(file.http).unwrap_or(default_http);
+            Ok((http, file.robots))
+        }
+        None => Ok((
+            options.http.clone().unwrap_or(default_http),
+            vec![RobotConfig {
+                id: options.id.clone().unwrap_or_else(|| options.model.clone()),
+                model: options.model.clone(),
+                backend: options.backend.clone(),
+                rate: options.rate,
+                initial_joints: None,
+            }],
+        )),
+    }
+}
+
+async fn shutdown_signal() {
+    let interrupt = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut signal) => {
+                signal.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        _ = interrupt => {},
+        _ = terminate => {},
+    }
+}

@@ -1,0 +1,320 @@
+//! The HTTP API in-process: the real router and a real session (simulated arm, run faster than
+//! real time), called with `oneshot` like a client would, no socket.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use axum::body::Body;
+use axum::http::{Request, StatusCode, header};
+use serde_json::{Value, json};
+use tokio_util::sync::CancellationToken;
+use tower::ServiceExt;
+use urmotion::api::{AppState, app};
+use urmotion::config::{RobotConfig, start_sessions};
+use urmotion::metrics::Metrics;
+
+fn state(time_scale: f64) -> AppState {
+    let metrics = Arc::new(Metrics::new());
+    let robots = [RobotConfig {
+        id: "ur10".into(),
+        model: "ur10".into(),
+        backend: "sim".into(),
+        rate: None,
+        initial_joints: None,
+    }];
+    let sessions: BTreeMap<_, _> = start_sessions(&robots, &metrics, time_scale).unwrap();
+    AppState::new(sessions, metrics, CancellationToken::new())
+}
+
+async fn call(
+    state: &AppState,
+    method: &str,
+    uri: &str,
+    body: Option<&str>,
+) -> (StatusCode, Option<String>, Value, Option<String>) {
+    let mut request = Request::builder().method(method).uri(uri);
+    if body.is_some() {
+        request = request.header(header::CONTENT_TYPE, "application/json");
+    }
+    let request = request.body(body.map_or(Body::empty(), |b| Body::from(b.to_owned()))).unwrap();
+    let response = app(state.clone()).oneshot(request).await.unwrap();
+    let status = response.status();
+    let content_type = response.headers().get(header::CONTENT_TYPE).map(|v| v.to_str().unwrap().to_owned());
+    let location = response.headers().get(header::LOCATION).map(|v| v.to_str().unwrap().to_owned());
+    let bytes = axum::body::to_bytes(response.into_body(), 4 << 20).await.unwrap();
+    let value =
+        serde_json::from_slice(&bytes).unwrap_or(Value::String(String::from_utf8_lossy(&bytes).into_owned()));
+    (status, content_type, value, location)
+}
+
+async fn joints(state: &AppState) -> Vec<f64> {
+    let (_, _, s, _) = call(state, "GET", "/v1/robots/ur10/state", None).await;
+    s["joints"]["position"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect()
+}
+
+fn assert_problem(
+    status: StatusCode,
+    content_type: &Option<String>,
+    body: &Value,
+    want_status: u16,
+    code: &str,
+) {
+    assert_eq!(status.as_u16(), want_status, "{body}");
+    assert_eq!(content_type.as_deref(), Some("application/problem+json"), "{body}");
+    assert_eq!(body["code"], code, "{body}");
+    assert_eq!(body["status"], want_status);
+    assert_eq!(body["type"], format!("urn:urmotion:problem:{code}"));
+    assert!(body["title"].as_str().is_some_and(|t| !t.is_empty()));
+    assert!(body["detail"].as_str().is_some_and(|d| d.len() > 10), "{body}");
+}
+
+const HOME_POSE_MOVE: &str = r#"{"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 2}"#;
+
+#[tokio::test]
+async fn a_move_is_accepted_followed_and_ends_succeeded() {
+    let state = state(25.0);
+    let (status, _, accepted, location) =
+        call(&state, "POST", "/v1/robots/ur10/moves", Some(HOME_POSE_MOVE)).await;
+    assert_eq!(status, StatusCode::ACCEPTED, "{accepted}");
+    let location = location.unwrap();
+    assert_eq!(location, format!("/v1/robots/ur10/moves/{}", accepted["id"]));
+    assert_eq!(accepted["phase"], "accepted");
+    let ended = loop {
+        let (status, _, m, _) = call(&state, "GET", &location, None).await;
+        assert_eq!(status, StatusCode::OK);
+        if m["ended"] == true {
+            break m;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+    };
+    assert_eq!(ended["phase"], "succeeded", "{ended}");
+    assert!(ended["final_position_error"].as_f64().unwrap() <= 2e-4);
+    let (_, _, s, _) = call(&state, "GET", "/v1/robots/ur10/state", None).await;
+    assert_eq!(s["mode"], "idle");
+    for (got, want) in s["pose"]["position"].as_array().unwrap().iter().zip([-0.5, -0.3, 0.6]) {
+        assert!((got.as_f64().unwrap() - want).abs() < 1e-3);
+    }
+    // All three orientation forms, consistent with each other.
+    let q = &s["pose"]["quaternion"];
+    let norm: f64 = ["w", "x", "y", "z"].iter().map(|k| q[k].as_f64().unwrap().powi(2)).sum();
+    assert!((norm - 1.0).abs() < 1e-12);
+    assert_eq!(s["pose"]["rotation"].as_array().unwrap().len(), 3);
+    assert_eq!(s["pose"]["rotation_vector"].as_array().unwrap().len(), 3);
+
+    // ?wait=true answers 200 with the ended move; a joint move shares the lifecycle.
+    let body = r#"{"joints": [0.3, -1.2, 1.3, -1.7, -1.5, 0.4], "duration": 1.5}"#;
+    let (status, _, m, _) = call(&state, "POST", "/v1/robots/ur10/joint_moves?wait=true", Some(body)).await;
+    assert_eq!(status, StatusCode::OK, "{m}");
+    assert_eq!(
+        (m["phase"].as_str(), m["kind"].as_str(), m["ended"].as_bool()),
+        (Some("succeeded"), Some("joint"), Some(true))
+    );
+    assert!(m["final_joint_error"].as_f64().unwrap() <= 1e-3);
+}
+
+#[tokio::test]
+async fn busy_preempt_and_stop() {
+    let state = state(10.0);
+    let (_, _, first, _) = call(&state, "POST", "/v1/robots/ur10/moves", Some(HOME_POSE_MOVE)).await;
+    let (status, ct, busy, _) = call(
+        &state,
+        "POST",
+        "/v1/robots/ur10/moves",
+        Some(r#"{"target": {"position": [-0.6, -0.3, 0.6]}, "duration": 2}"#),
+    )
+    .await;
+    assert_problem(status, &ct, &busy, 409, "busy");
+    assert_eq!(busy["active_move"], first["id"]);
+    let (status, _, second, _) = call(
+        &state,
+        "POST",
+        "/v1/robots/ur10/moves",
+        Some(r#"{"target": {"position": [-0.6, -0.3, 0.6]}, "duration": 3, "preempt": true}"#),
+    )
+    .await;
+    assert_eq!(status, StatusCode::ACCEPTED, "{second}");
+    tokio::time::sleep(std::time::Duration::from_millis(60)).await;
+    let (_, _, old, _) = call(&state, "GET", &format!("/v1/robots/ur10/moves/{}", first["id"]), None).await;
+    assert_eq!(old["phase"], "preempted", "{old}");
+    let (status, _, stop, _) = call(&state, "POST", "/v1/robots/ur10/stop", None).await;
+    assert_eq!(status, StatusCode::ACCEPTED);
+    assert_eq!(stop["stopped_move"], second["id"]);
+    assert_eq!(stop["rest_within"], 0.2);
+    tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+    let (_, _, stopped, _) =
+        call(&state, "GET", &format!("/v1/robots/ur10/moves/{}", second["id"]), None).await;
+    assert_eq!(stopped["phase"], "stopped", "{stopped}");
+    let (_, _, s, _) = call(&state, "GET", "/v1/robots/ur10/state", None).await;
+    assert_eq!(s["mode"], "idle");
+    assert!(s["joints"]["commanded_velocity"].as_array().unwrap().iter().all(|v| v.as_f64().unwrap() == 0.0));
+}
+
+#[tokio::test]
+async fn every_bad_request_is_a_problem_and_moves_nothing() {
+    let state = state(20.0);
+    let before = joints(&state).await;
+    let big = format!(
+        r#"{{"target": {{"position": [0, 0, 0]}}, "duration": 1, "pad": "{}"}}"#,
+        "x".repeat(1_100_000)
+    );
+    let cases: Vec<(&str, &str, String, u16, &str)> = vec![
+        ("POST", "/v1/robots/ur10/moves", "{\"target\": ".into(), 400, "invalid_request"),
+        ("POST", "/v1/robots/ur10/moves", String::new(), 400, "invalid_request"),
+        ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [1, 2]}, "duration": 2}"#.into(), 422, "invalid_request"),
+        ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-0.5, -0.3, 0.6]}, "duration": "soon"}"#.into(), 422, "invalid_request"),
+        ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-0.5, -0.3, 0.6]}, "duration": -1}"#.into(), 422, "invalid_request"),
+        ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 1e6}"#.into(), 422, "invalid_request"),
+        ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-0.5, -0.3, 0.6], "rotation": [[1,0,0],[0,1,0],[0,0,-1]]}, "duration": 2}"#.into(), 422, "invalid_request"),
+        ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-0.5, -0.3, 0.6], "quaternion": {"w": 0.5, "x": 0, "y": 0, "z": 0}}, "duration": 2}"#.into(), 422, "invalid_request"),
+        ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 2, "gains": {"kp": -3}}"#.into(), 422, "invalid_request"),
+        ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 2, "speed": 3}"#.into(), 422, "invalid_request"),
+        ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-2.5, 0.0, 0.4]}, "duration": 3}"#.into(), 422, "unreachable_target"),
+        ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-1.45, -0.2, 0.3]}, "duration": 4}"#.into(), 422, "unreachable_target"),
+        ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-0.9, -0.2, 0.3]}, "duration": 0.3}"#.into(), 422, "joint_speed_limit"),
+        ("POST", "/v1/robots/ur10/joint_moves", r#"{"joints": [0, 0, 0, 0, 0, 7], "duration": 2}"#.into(), 422, "joint_limit"),
+        ("POST", "/v1/robots/ur10/joint_moves", r#"{"joints": [0, 0, 0, 0, 0], "duration": 2}"#.into(), 422, "invalid_request"),
+        ("POST", "/v1/robots/ur10/moves", big, 413, "payload_too_large"),
+        ("POST", "/v1/robots/ur9/moves", HOME_POSE_MOVE.into(), 404, "not_found"),
+        ("POST", "/v1/robots/ur9/moves", "{}".into(), 404, "not_found"),
+        ("GET", "/v1/robots/ur10/moves/999", String::new(), 404, "not_found"),
+        ("GET", "/v1/robots/ur10/moves/abc", String::new(), 400, "invalid_request"),
+        ("GET", "/v1/robots/ur10/events?rate=-1", String::new(), 422, "invalid_request"),
+        ("GET", "/v1/robots/ur10/events?rate=fast", String::new(), 422, "invalid_request"),
+        ("GET", "/v2/anything", String::new(), 404, "not_found"),
+        ("DELETE", "/v1/robots/ur10/moves", String::new(), 405, "method_not_allowed"),
+        ("POST", "/v1/kinematics/forward", r#"{"model": "ur11", "joints": [0,0,0,0,0,0]}"#.into(), 422, "invalid_request"),
+    ];
+    for (method, uri, body, want, code) in cases {
+        let (status, ct, problem, _) =
+            call(&state, method, uri, (!body.is_empty()).then_some(body.as_str())).await;
+        assert_problem(status, &ct, &problem, want, code);
+    }
+    let after = joints(&state).await;
+    assert_eq!(before, after, "a refused request moved the arm");
+
+    // The answers carry what a client needs to fix them.
+    let (_, _, p, _) = call(
+        &state,
+        "POST",
+        "/v1/robots/ur10/moves",
+        Some(r#"{"target": {"position": [-0.9, -0.2, 0.3]}, "duration": 0.3}"#),
+    )
+    .await;
+    let shortest = p["shortest_duration"].as_f64().unwrap();
+    assert!(p["joint"].as_u64().unwrap() >= 1 && shortest > 0.3);
+    assert!(p["detail"].as_str().unwrap().contains(&format!("{shortest:.2} s")));
+    let (_, _, p, _) = call(
+        &state,
+        "POST",
+        "/v1/robots/ur10/moves",
+        Some(r#"{"target": {"position": [1, 2]}, "duration": 2}"#),
+    )
+    .await;
+    assert_eq!(p["field"], "target.position");
+    let (_, _, p, _) = call(&state, "POST", "/v1/robots/ur9/moves", Some("{}")).await;
+    assert!(p["detail"].as_str().unwrap().contains("ur10"), "lists the robots: {p}");
+    // The shortest duration it named works.
+    let body = format!(r#"{{"target": {{"position": [-0.9, -0.2, 0.3]}}, "duration": {shortest}}}"#);
+    let (status, _, m, _) = call(&state, "POST", "/v1/robots/ur10/moves?wait=true", Some(&body)).await;
+    assert_eq!((status, m["phase"].as_str()), (StatusCode::OK, Some("succeeded")), "{m}");
+    // And the server still serves.
+    let (status, _, health, _) = call(&state, "GET", "/v1/health", None).await;
+    assert_eq!((status, health["status"].as_str()), (StatusCode::OK, Some("ok")));
+}
+
+#[tokio::test]
+async fn dry_run_predicts_and_moves_nothing() {
+    let state = state(20.0);
+    let before = joints(&state).await;
+    let (status, _, p, _) = call(&state, "POST", "/v1/robots/ur10/moves",
+        Some(r#"{"target": {"position": [-0.9, -0.2, 0.3], "rotation_vector": [0, 3.1, 0]}, "duration": 3, "dry_run": true}"#)).await;
+    assert_eq!(status, StatusCode::OK, "{p}");
+    assert!(p["path"].as_array().unwrap().len() > 10 && p["path"].as_array().unwrap().len() <= 201);
+    for key in ["peak_joint_speed", "speed_limit", "speed_margin", "position_margin"] {
+        assert_eq!(p[key].as_array().unwrap().len(), 6, "{key}");
+    }
+    assert!(p["min_singular_value"].as_f64().unwrap() > 0.0);
+    assert!(p["final_position_error"].as_f64().is_some());
+    let ok = p["ok"].as_bool().unwrap();
+    assert_eq!(ok, p["problem"].is_null());
+    // A dry run of a too-fast move says what the real submission would get.
+    let (status, _, p, _) = call(
+        &state,
+        "POST",
+        "/v1/robots/ur10/moves",
+        Some(r#"{"target": {"position": [-0.9, -0.2, 0.3]}, "duration": 0.3, "dry_run": true}"#),
+    )
+    .await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(p["ok"], false);
+    assert_eq!(p["problem"]["code"], "joint_speed_limit");
+    assert!(p["speed_margin"].as_array().unwrap().iter().any(|m| m.as_f64().unwrap() < 0.0));
+    assert_eq!(before, joints(&state).await);
+    let (_, _, s, _) = call(&state, "GET", "/v1/robots/ur10/state", None).await;
+    assert_eq!(s["current_move"], Value::Null);
+}
+
+#[tokio::test]
+async fn kinematics_answers_for_any_model() {
+    let state = state(1.0);
+    use std::f64::consts::FRAC_PI_2;
+    let home = json!({"model": "ur10", "joints": [0.0, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0]});
+    let (status, _, f, _) = call(&state, "POST", "/v1/kinematics/forward", Some(&home.to_string())).await;
+    assert_eq!(status, StatusCode::OK);
+    let position: Vec<f64> =
+        f["pose"]["position"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert!(
+        (position[0] + 0.688).abs() < 1e-12
+            && (position[1] + 0.163941).abs() < 1e-12
+            && (position[2] - 0.6471).abs() < 1e-12
+    );
+    let (status, _, j, _) = call(&state, "POST", "/v1/kinematics/jacobian", Some(&home.to_string())).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(j["jacobian"].as_array().unwrap().len(), 6);
+    assert!((j["jacobian"][0][1].as_f64().unwrap() + 0.5198).abs() < 1e-9);
+    let (status, _, _, _) =
+        call(&state, "POST", "/v1/kinematics/forward", Some(r#"{"model": "ur5e", "joints": [0,0,0,0,0,0]}"#))
+            .await;
+    assert_eq!(status, StatusCode::OK);
+}
+
+#[tokio::test]
+async fn metrics_and_openapi_are_served() {
+    let state = state(20.0);
+    let _ = call(&state, "POST", "/v1/robots/ur10/moves?wait=true", Some(HOME_POSE_MOVE)).await;
+    let _ = call(&state, "GET", "/v1/robots/ur10/moves/999", None).await;
+    let (status, _, text, _) = call(&state, "GET", "/metrics", None).await;
+    assert_eq!(status, StatusCode::OK);
+    let text = text.as_str().unwrap();
+    for needle in [
+        "urmotion_loop_period_seconds_bucket{",
+        "urmotion_loop_deadline_misses_total{robot=\"ur10\"}",
+        "urmotion_moves_total{robot=\"ur10\",outcome=\"succeeded\"} 1",
+        "urmotion_http_requests_total{method=\"GET\",route=\"/v1/robots/{id}/moves/{move_id}\",status=\"404\"} 1",
+        "urmotion_http_request_duration_seconds_bucket{",
+        "urmotion_subscribers",
+    ] {
+        assert!(text.contains(needle), "metrics lack {needle}:\n{text}");
+    }
+    let (status, ct, doc, _) = call(&state, "GET", "/openapi.json", None).await;
+    assert_eq!((status, ct.as_deref()), (StatusCode::OK, Some("application/json")));
+    let paths = doc["paths"].as_object().unwrap();
+    for path in [
+        "/v1/health",
+        "/v1/robots",
+        "/v1/robots/{id}/state",
+        "/v1/robots/{id}/moves",
+        "/v1/robots/{id}/moves/{move_id}",
+        "/v1/robots/{id}/joint_moves",
+        "/v1/robots/{id}/stop",
+        "/v1/robots/{id}/events",
+        "/v1/robots/{id}/ws",
+        "/v1/kinematics/forward",
+        "/v1/kinematics/jacobian",
+        "/metrics",
+        "/openapi.json",
+    ] {
+        assert!(paths.contains_key(path), "openapi lacks {path}");
+    }
+}
