@@ -8,7 +8,7 @@ use axum::response::{IntoResponse, Response};
 use super::AppState;
 use super::error::{AppError, Problem};
 use super::extract::{ApiJson, ApiPath, ApiQuery, Robot};
-use super::wire::{JointMoveBody, MoveBody, MoveView, PredictionView, StopView, WaitQuery};
+use super::wire::{JointMoveBody, MoveBody, MoveOrPrediction, MoveView, PredictionView, StopView, WaitQuery};
 use crate::session::control_loop::STOP_TIME;
 use crate::session::{MoveRequest, Session};
 
@@ -22,7 +22,7 @@ use crate::session::{MoveRequest, Session};
     request_body = MoveBody,
     responses(
         (status = 202, description = "Accepted; follow `Location`", body = MoveView),
-        (status = 200, description = "Ended (`?wait=true`), or the dry run (`dry_run`)", body = MoveView),
+        (status = 200, description = "Ended (`?wait=true`), or the dry run (`dry_run`)", body = MoveOrPrediction),
         (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such robot", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "A move is running (`busy`)", body = Problem, content_type = "application/problem+json"),
@@ -45,7 +45,7 @@ pub async fn post_move(
     request_body = JointMoveBody,
     responses(
         (status = 202, description = "Accepted", body = MoveView),
-        (status = 200, description = "Ended (`?wait=true`), or the dry run", body = MoveView),
+        (status = 200, description = "Ended (`?wait=true`), or the dry run", body = MoveOrPrediction),
         (status = 409, description = "Busy", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid or limit-breaking", body = Problem, content_type = "application/problem+json"),
     ))]

@@ -26,7 +26,7 @@ use crate::session::{Mode, MoveKind, MovePhase, Tolerance};
         meta::metrics, meta::openapi,
     ),
     components(schemas(
-        Problem, PoseInput, QuaternionInput, PoseView, MoveBody, JointMoveBody, MoveView, MoveTargetView,
+        Problem, PoseInput, QuaternionInput, PoseView, MoveBody, JointMoveBody, MoveView, MoveTargetView, MoveOrPrediction,
         StateView, JointsView, ErrorsView, CurrentMoveView, RobotView, PredictionView, PathPoint,
         KinematicsBody, ForwardView, JacobianView, StopView, HealthView, Gains, Tolerance, Mode, MovePhase, MoveKind,
     )),

@@ -464,3 +464,14 @@ pub struct RateQuery {
 pub fn all_finite(values: &[f64]) -> bool {
     values.iter().all(|v| v.is_finite())
 }
+
+/// The `200` answer of a move submission: the ended move (`?wait=true`) or the dry run
+/// (`"dry_run": true`).
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum MoveOrPrediction {
+    /// The ended move.
+    Move(MoveView),
+    /// The prediction.
+    Prediction(PredictionView),
+}

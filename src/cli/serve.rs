@@ -48,11 +48,15 @@ pub(crate) fn run(options: ServeOptions) -> Result<(), String> {
             println!("urmotion listening on http://{local}");
         }
         let state = AppState::new(sessions.clone(), metrics, CancellationToken::new());
-        let served = serve(listener, state, shutdown_signal()).await;
-        tracing::info!("shutting down: stopping the arms");
+        // On a signal: first bring every arm to rest (the streams still carry the moves ending
+        // `stopped`), then end the streams and the server.
         let stopping: Vec<_> = sessions.into_values().collect();
-        let _ = tokio::task::spawn_blocking(move || stopping.iter().for_each(|s| s.shutdown())).await;
-        served.map_err(|e| format!("server error: {e}"))
+        let shutdown = async move {
+            shutdown_signal().await;
+            tracing::info!("shutting down: stopping the arms");
+            let _ = tokio::task::spawn_blocking(move || stopping.iter().for_each(|s| s.shutdown())).await;
+        };
+        serve(listener, state, shutdown).await.map_err(|e| format!("server error: {e}"))
     })
 }
 
