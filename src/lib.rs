@@ -8,6 +8,12 @@
 //! - [`motion`]: the seed's control law: quintic trajectory with axis-angle orientation
 //!   interpolation, tracking errors `e_p`, `e_o`, `L`, and the damped-least-squares controller.
 //! - [`backend`]: the arm behind a small trait; [`backend::sim`] is the built-in integrator.
+//! - [`session`]: one robot session per arm: the control-loop thread, the move lifecycle, the
+//!   dry run that validates a move before anything moves, and the state fan-out.
+//! - [`api`]: the HTTP face of the sessions (axum): routes, problem+json errors, SSE and
+//!   WebSocket streams, the OpenAPI document. Thin adapters, no robotics logic.
+//! - [`metrics`]: the Prometheus registry the sessions and the API share.
+//! - [`config`]: the robots to serve, from flags or a TOML file.
 //! - [`simulate`]: one move run offline on the simulated arm, with its trace, summary and
 //!   figures (`urmotion simulate`).
 //!

@@ -50,6 +50,11 @@ fn loop_period_histogram() -> Histogram {
     Histogram::new(prometheus_client::metrics::histogram::exponential_buckets(0.0005, 1.25, 23))
 }
 
+fn jitter_histogram() -> Histogram {
+    // 1 µs … 16 ms, factor 2.
+    Histogram::new(prometheus_client::metrics::histogram::exponential_buckets(1e-6, 2.0, 15))
+}
+
 fn latency_histogram() -> Histogram {
     Histogram::new(prometheus_client::metrics::histogram::exponential_buckets(0.0001, 2.0, 16))
 }
@@ -60,6 +65,8 @@ pub struct Metrics {
     registry: Registry,
     /// Measured control-loop period per robot (s).
     pub loop_period: Family<RobotLabel, Histogram, fn() -> Histogram>,
+    /// `|measured period − nominal period|` per robot (s).
+    pub loop_jitter: Family<RobotLabel, Histogram, fn() -> Histogram>,
     /// Ticks that started more than one period late.
     pub deadline_misses: Family<RobotLabel, Counter>,
     /// Ended moves by outcome.
@@ -85,6 +92,9 @@ impl Metrics {
         let loop_period = Family::<RobotLabel, Histogram, fn() -> Histogram>::new_with_constructor(
             loop_period_histogram as fn() -> Histogram,
         );
+        let loop_jitter = Family::<RobotLabel, Histogram, fn() -> Histogram>::new_with_constructor(
+            jitter_histogram as fn() -> Histogram,
+        );
         let deadline_misses = Family::<RobotLabel, Counter>::default();
         let moves = Family::<OutcomeLabel, Counter>::default();
         let subscribers = Family::<RobotLabel, Gauge>::default();
@@ -97,6 +107,12 @@ impl Metrics {
             "Measured control-loop period",
             prometheus_client::registry::Unit::Seconds,
             loop_period.clone(),
+        );
+        registry.register_with_unit(
+            "loop_jitter",
+            "Deviation of the measured control-loop period from the nominal one",
+            prometheus_client::registry::Unit::Seconds,
+            loop_jitter.clone(),
         );
         registry.register(
             "loop_deadline_misses",
@@ -112,7 +128,16 @@ impl Metrics {
             prometheus_client::registry::Unit::Seconds,
             http_latency.clone(),
         );
-        Self { registry, loop_period, deadline_misses, moves, subscribers, http_requests, http_latency }
+        Self {
+            registry,
+            loop_period,
+            loop_jitter,
+            deadline_misses,
+            moves,
+            subscribers,
+            http_requests,
+            http_latency,
+        }
     }
 
     /// The Prometheus text exposition of every metric.

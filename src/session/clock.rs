@@ -5,10 +5,15 @@
 
 use std::time::{Duration, Instant};
 
+/// How long before a deadline the pacer stops sleeping and spins: the OS wakes a sleeper up to
+/// a few hundred microseconds late, a spin does not. Capped at a tenth of the period.
+const SPIN_MARGIN: Duration = Duration::from_micros(300);
+
 /// Paces the control loop at a fixed period with absolute deadlines (no drift).
 #[derive(Debug)]
 pub struct Pacer {
     period: Duration,
+    spin: Duration,
     next: Instant,
     last: Option<Instant>,
     sleeps: bool,
@@ -28,7 +33,7 @@ impl Pacer {
     /// real time. `sleeps: false` lets the backend pace the loop (a stepped simulator).
     pub fn new(dt: f64, time_scale: f64, sleeps: bool) -> Self {
         let period = Duration::from_secs_f64(dt / time_scale);
-        Self { period, next: Instant::now(), last: None, sleeps }
+        Self { period, spin: SPIN_MARGIN.min(period / 10), next: Instant::now(), last: None, sleeps }
     }
 
     /// The wall-clock period (s).
@@ -40,8 +45,11 @@ impl Pacer {
     pub fn wait(&mut self) -> Tick {
         if self.sleeps {
             let now = Instant::now();
-            if self.next > now {
-                std::thread::sleep(self.next - now);
+            if self.next > now + self.spin {
+                std::thread::sleep(self.next - now - self.spin);
+            }
+            while Instant::now() < self.next {
+                std::hint::spin_loop();
             }
         }
         let now = Instant::now();

@@ -120,9 +120,12 @@ impl ControlLoop {
     pub(crate) fn run(mut self) {
         let period = self.metrics.loop_period.get_or_create(&self.robot).clone();
         let misses = self.metrics.deadline_misses.get_or_create(&self.robot).clone();
+        let jitter = self.metrics.loop_jitter.get_or_create(&self.robot).clone();
+        let nominal = self.pacer.period().as_secs_f64();
         loop {
             let tick = self.pacer.wait();
             period.observe(tick.period);
+            jitter.observe((tick.period - nominal).abs());
             if tick.missed_deadline {
                 misses.inc();
             }
