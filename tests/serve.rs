@@ -40,7 +40,8 @@ impl Server {
 
     fn terminate(&mut self) -> std::process::ExitStatus {
         let pid = self.child.id().to_string();
-        assert!(Command::new("kill").args(["-TERM", &pid]).status().unwrap().success());
+        // bash's builtin kill: no procps needed.
+        assert!(Command::new("bash").args(["-c", &format!("kill -TERM {pid}")]).status().unwrap().success());
         for _ in 0..200 {
             if let Some(status) = self.child.try_wait().unwrap() {
                 return status;
