@@ -14,6 +14,8 @@ use urmotion::api::{AppState, app};
 use urmotion::config::{RobotConfig, start_sessions};
 use urmotion::metrics::Metrics;
 
+mod common;
+
 fn state(time_scale: f64) -> AppState {
     let metrics = Arc::new(Metrics::new());
     let robots = [RobotConfig {
@@ -317,4 +319,31 @@ async fn metrics_and_openapi_are_served() {
     ] {
         assert!(paths.contains_key(path), "openapi lacks {path}");
     }
+}
+
+#[tokio::test]
+async fn a_faulted_robot_refuses_moves_with_503() {
+    use urmotion::backend::CommandMode;
+    use urmotion::backend::sim::SimulatedArm;
+    use urmotion::kinematics::Joints;
+    use urmotion::model::RobotModel;
+    use urmotion::session::{Session, SessionConfig};
+    let model = RobotModel::ur10();
+    let arm = SimulatedArm::new(Joints::from(model.home()), 0.008, CommandMode::Velocity);
+    let backend = common::FailingArm { arm, healthy_reads: 20 };
+    let metrics = Arc::new(Metrics::new());
+    let config = SessionConfig { id: "ur10".into(), model, rate_hz: 125.0, time_scale: 10.0 };
+    let session = Session::spawn(config, Box::new(backend), metrics.clone()).unwrap();
+    let mut watch = session.watch_state();
+    watch.wait_for(|s| s.mode == urmotion::session::Mode::Fault).await.unwrap();
+    let state =
+        AppState::new(BTreeMap::from([("ur10".to_owned(), session)]), metrics, CancellationToken::new());
+    let (status, ct, problem, _) = call(&state, "POST", "/v1/robots/ur10/moves", Some(HOME_POSE_MOVE)).await;
+    assert_problem(status, &ct, &problem, 503, "backend_fault");
+    assert!(problem["detail"].as_str().unwrap().contains("connection reset"), "{problem}");
+    let (_, _, s, _) = call(&state, "GET", "/v1/robots/ur10/state", None).await;
+    assert_eq!(s["mode"], "fault");
+    assert!(s["fault"].as_str().unwrap().contains("connection reset"));
+    let (status, _, _, _) = call(&state, "POST", "/v1/robots/ur10/stop", None).await;
+    assert_eq!(status, StatusCode::ACCEPTED);
 }

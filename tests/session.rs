@@ -3,6 +3,8 @@
 
 use std::sync::Arc;
 
+mod common;
+
 use nalgebra::Vector3;
 use tokio::sync::broadcast::error::RecvError;
 use urmotion::backend::CommandMode;
@@ -210,5 +212,30 @@ async fn dry_run_predicts_without_moving() {
     assert!(after.tick > before.tick);
     assert_eq!(after.joints, before.joints);
     assert!(s.active_move().is_none());
+    s.shutdown();
+}
+
+#[tokio::test]
+async fn losing_the_arm_mid_move_faults_the_session_and_fails_the_move() {
+    let model = RobotModel::ur10();
+    let arm = SimulatedArm::new(Joints::from(HOME), 0.008, CommandMode::Velocity);
+    // One read at spawn, then about 1 s of ticks.
+    let backend = common::FailingArm { arm, healthy_reads: 130 };
+    let config = SessionConfig { id: "ur10".into(), model, rate_hz: 125.0, time_scale: 10.0 };
+    let s = Session::spawn(config, Box::new(backend), Arc::new(Metrics::new())).unwrap();
+    let m = s.start_move(pose_move(0.2, 3.0), false).unwrap();
+    let end = s.wait_for_end(m.id).await.unwrap();
+    assert_eq!(end.phase, MovePhase::Failed);
+    let reason = end.reason.unwrap();
+    assert!(reason.starts_with("backend_fault") && reason.contains("connection reset"), "{reason}");
+    let state = s.state();
+    assert_eq!(state.mode, Mode::Fault);
+    assert!(state.fault.unwrap().contains("connection reset"));
+    // Nothing moves again: a new move is refused with the reason.
+    let refusal = s.start_move(pose_move(0.1, 2.0), false).unwrap_err();
+    assert_eq!(refusal.code(), "backend_fault");
+    assert!(refusal.to_string().contains("connection reset"));
+    // Stop is still accepted, and shutdown still ends the loop.
+    assert!(s.stop().is_ok());
     s.shutdown();
 }

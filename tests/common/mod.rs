@@ -64,3 +64,33 @@ pub fn standard_dh_frames(d: &[f64; 6], a: &[f64; 6], q: &[f64; 6]) -> [Matrix4<
     }
     out
 }
+
+/// An arm that works for `healthy_reads` reads, then loses its connection.
+pub struct FailingArm {
+    pub arm: urmotion::backend::sim::SimulatedArm,
+    pub healthy_reads: usize,
+}
+
+impl urmotion::backend::Backend for FailingArm {
+    fn kind(&self) -> &'static str {
+        "failing-sim"
+    }
+    fn command_mode(&self) -> urmotion::backend::CommandMode {
+        urmotion::backend::CommandMode::Velocity
+    }
+    fn read(&mut self) -> Result<urmotion::backend::JointState, urmotion::backend::BackendError> {
+        if self.healthy_reads == 0 {
+            return Err(urmotion::backend::BackendError::Disconnected {
+                reason: "connection reset by peer".into(),
+            });
+        }
+        self.healthy_reads -= 1;
+        urmotion::backend::Backend::read(&mut self.arm)
+    }
+    fn command(
+        &mut self,
+        command: &urmotion::backend::JointCommand,
+    ) -> Result<(), urmotion::backend::BackendError> {
+        urmotion::backend::Backend::command(&mut self.arm, command)
+    }
+}
