@@ -14,7 +14,7 @@ use super::moves::{MoveBook, MoveEvent, MoveId, MovePhase, MoveRequest};
 use super::plan::{Plan, PlanStep};
 use super::sample::{Mode, StateSample};
 use crate::backend::{Backend, BackendError};
-use crate::kinematics::{Joints, forward};
+use crate::kinematics::{EffectorPose, Joints, forward};
 use crate::metrics::{Metrics, OutcomeLabel, RobotLabel};
 use crate::model::RobotModel;
 
@@ -76,6 +76,18 @@ pub(crate) struct ControlLoop {
     /// Phase changes of this tick, applied to the book and broadcast after the tick's sample
     /// is published, so that whoever hears "ended" already sees the state it ended in.
     pending: Vec<Transition>,
+}
+
+/// What one tick measured and commanded, for its sample.
+#[derive(Debug, Clone, Copy)]
+struct Measured {
+    q: Joints,
+    velocity: Joints,
+    qdot: Joints,
+    pose: EffectorPose,
+    desired: Option<EffectorPose>,
+    /// `|e_p|`, `|e_o|`.
+    errors: (f64, f64),
 }
 
 /// One phase change, waiting for the end of its tick.
@@ -148,26 +160,22 @@ impl ControlLoop {
     /// in fault: the arm cannot be commanded, so there is no stop to wait for).
     fn take_commands(&mut self) -> bool {
         loop {
-            let shutdown = match self.commands.try_recv() {
-                Ok(LoopCommand::Start { id, request }) => {
-                    self.start(id, request);
-                    false
+            match self.commands.try_recv() {
+                Ok(LoopCommand::Start { id, request }) => self.start(id, request),
+                Ok(LoopCommand::Stop) => self.begin_stop(false),
+                Ok(LoopCommand::Shutdown) => {
+                    if matches!(self.activity, Activity::Fault { .. }) {
+                        return false;
+                    }
+                    self.begin_stop(true);
                 }
-                Ok(LoopCommand::Stop) => {
-                    self.begin_stop(false);
-                    false
-                }
-                Ok(LoopCommand::Shutdown) => true,
                 Err(TryRecvError::Empty) => return true,
                 // Every API handle is gone: nobody can stop the arm any more, so stop it now.
-                Err(TryRecvError::Disconnected) => true,
-            };
-            if shutdown {
-                if matches!(self.activity, Activity::Fault { .. }) {
-                    return false;
-                }
-                self.begin_stop(true);
-                if matches!(self.commands.try_recv(), Err(TryRecvError::Disconnected)) {
+                Err(TryRecvError::Disconnected) => {
+                    if matches!(self.activity, Activity::Fault { .. }) {
+                        return false;
+                    }
+                    self.begin_stop(true);
                     return true;
                 }
             }
@@ -226,6 +234,7 @@ impl ControlLoop {
         };
         let q = state.position;
         let mut desired = None;
+        let mut actual = None;
         let mut errors = (0.0, 0.0);
         let mut finished = false;
         let qdot = match self.activity {
@@ -244,6 +253,7 @@ impl ControlLoop {
                 match plan.step(&self.model, &q, t) {
                     Ok(step) => {
                         desired = Some(step.desired);
+                        actual = Some(step.actual);
                         errors = (step.position_error, step.orientation_error);
                         self.advance_move(&q, t, &step);
                         // A move that ended this tick holds where it ended.
@@ -283,7 +293,15 @@ impl ControlLoop {
                 }
             }
         }
-        self.publish(&q, state.velocity.unwrap_or(qdot), &qdot, desired, errors, measured_period);
+        let measured = Measured {
+            q,
+            velocity: state.velocity.unwrap_or(qdot),
+            qdot,
+            pose: actual.unwrap_or_else(|| forward(&self.model, &q)),
+            desired,
+            errors,
+        };
+        self.publish(&measured, measured_period);
         finished
     }
 
@@ -401,15 +419,7 @@ impl ControlLoop {
         matches!(self.activity, Activity::Stopping { shutdown: true, .. })
     }
 
-    fn publish(
-        &mut self,
-        q: &Joints,
-        velocity: Joints,
-        qdot: &Joints,
-        desired: Option<crate::kinematics::EffectorPose>,
-        (position_error, orientation_error): (f64, f64),
-        measured_period: f64,
-    ) {
+    fn publish(&mut self, m: &Measured, measured_period: f64) {
         let (mode, current_move) = match &self.activity {
             Activity::Idle => (Mode::Idle, None),
             Activity::Moving { id, phase, .. } => (Mode::Moving, Some((*id, *phase))),
@@ -419,14 +429,14 @@ impl ControlLoop {
         let sample = StateSample {
             time: self.now(),
             tick: self.tick,
-            joints: *q,
-            joint_velocities: velocity,
-            commanded_velocities: *qdot,
-            commanded_joints: q + qdot * self.dt,
-            pose: forward(&self.model, q),
-            desired,
-            position_error,
-            orientation_error,
+            joints: m.q,
+            joint_velocities: m.velocity,
+            commanded_velocities: m.qdot,
+            commanded_joints: m.q + m.qdot * self.dt,
+            pose: m.pose,
+            desired: m.desired,
+            position_error: m.errors.0,
+            orientation_error: m.errors.1,
             mode,
             current_move,
             loop_period: measured_period,
