@@ -2,6 +2,7 @@
 //!
 //! ```toml
 //! http = "127.0.0.1:8080"
+//! grpc = "127.0.0.1:50051"
 //!
 //! [[robot]]
 //! id = "left"
@@ -81,6 +82,8 @@ pub struct RobotConfig {
 pub struct FileConfig {
     /// HTTP listen address.
     pub http: Option<String>,
+    /// gRPC listen address.
+    pub grpc: Option<String>,
     /// The robots.
     #[serde(rename = "robot", default)]
     pub robots: Vec<RobotConfig>,

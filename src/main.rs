@@ -41,7 +41,7 @@ fn main() -> ExitCode {
             let _ = io::stdout().lock().write_all(urmotion::api::openapi::document().as_bytes());
             ExitCode::SUCCESS
         }
-        Command::Serve { http, backend, model, id, rate, config, time_scale } => {
+        Command::Serve { http, grpc, backend, model, id, rate, config, time_scale } => {
             tracing_subscriber::fmt()
                 .with_env_filter(
                     tracing_subscriber::EnvFilter::try_from_default_env()
@@ -49,7 +49,8 @@ fn main() -> ExitCode {
                 )
                 .with_writer(io::stderr)
                 .init();
-            let options = cli::serve::ServeOptions { http, backend, model, id, rate, config, time_scale };
+            let options =
+                cli::serve::ServeOptions { http, grpc, backend, model, id, rate, config, time_scale };
             match cli::serve::run(options) {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(message) => {

@@ -12,26 +12,35 @@ use serde_json::{Value, json};
 struct Server {
     child: Child,
     base: String,
+    grpc: String,
 }
 
 impl Server {
     /// Starts `urmotion serve` on port 0 and waits for its "listening" line.
     fn start(extra: &[&str]) -> Self {
         let mut child = Command::new(env!("CARGO_BIN_EXE_urmotion"))
-            .args(["serve", "--http", "127.0.0.1:0"])
+            .args(["serve", "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0"])
             .args(extra)
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
             .unwrap();
+        let mut stdout = BufReader::new(child.stdout.take().unwrap());
         let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+        stdout.read_line(&mut line).unwrap();
         let base = line
             .trim()
             .strip_prefix("urmotion listening on ")
             .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
             .to_owned();
-        Self { child, base }
+        line.clear();
+        stdout.read_line(&mut line).unwrap();
+        let grpc = line
+            .trim()
+            .strip_prefix("urmotion grpc listening on ")
+            .unwrap_or_else(|| panic!("unexpected second line {line:?}"))
+            .to_owned();
+        Self { child, base, grpc }
     }
 
     fn url(&self, path: &str) -> String {
@@ -299,4 +308,257 @@ fn the_readme_curl_examples_run_against_a_server() {
     );
     assert!(stdout.contains("\"phase\":\"succeeded\""), "{stdout}");
     assert!(stdout.contains("application/problem+json"), "{stdout}");
+}
+
+mod grpc {
+    use super::*;
+    use urmotion::api::grpc::pb;
+    use urmotion::api::grpc::pb::motion_client::MotionClient;
+
+    async fn client(server: &Server) -> MotionClient<tonic::transport::Channel> {
+        MotionClient::connect(format!("http://{}", server.grpc)).await.unwrap()
+    }
+
+    fn pose_target(position: [f64; 3]) -> Option<pb::PoseInput> {
+        Some(pb::PoseInput { position: position.to_vec(), orientation: None })
+    }
+
+    #[tokio::test]
+    async fn a_grpc_move_streams_to_its_end_and_shows_on_the_http_stream() {
+        let server = Server::start(&["--time-scale", "4"]);
+        let http = reqwest::Client::new();
+        let sse = http.get(server.url("/v1/robots/ur10/events?rate=10")).send().await.unwrap();
+        let watcher = tokio::spawn(read_sse(sse, |name, v| name == "move" && v["ended"] == true));
+        let mut motion = client(&server).await;
+        let request = pb::MoveRequest {
+            robot_id: "ur10".into(),
+            target: pose_target([-0.5, -0.3, 0.6]),
+            duration: 2.0,
+            rate: Some(20.0),
+            ..Default::default()
+        };
+        let mut stream = motion.r#move(request).await.unwrap().into_inner();
+        let mut kinds = Vec::new();
+        let mut ended = None;
+        while let Some(item) = stream.next().await {
+            match item.unwrap().kind.unwrap() {
+                pb::move_feedback::Kind::Accepted(m) => kinds.push(format!("accepted {}", m.id)),
+                pb::move_feedback::Kind::Progress(p) => {
+                    assert_eq!(p.joints.len(), 6);
+                    assert!(["running", "settling"].contains(&p.phase.as_str()));
+                    kinds.push("progress".into());
+                }
+                pb::move_feedback::Kind::Ended(m) => ended = Some(m),
+                pb::move_feedback::Kind::Prediction(_) => panic!("not a dry run"),
+            }
+        }
+        let ended = ended.expect("the stream ends with the outcome");
+        assert_eq!(ended.phase, "succeeded");
+        assert!(ended.final_position_error.unwrap() <= 2e-4);
+        assert!(kinds[0].starts_with("accepted"));
+        assert!(kinds.iter().filter(|k| *k == "progress").count() > 10);
+        let events = tokio::time::timeout(Duration::from_secs(10), watcher).await.unwrap().unwrap();
+        let (_, last) = events.last().unwrap();
+        assert_eq!(last["id"], ended.id, "the HTTP stream saw the gRPC move");
+        assert_eq!(last["phase"], "succeeded");
+        // And the reverse: a move started over HTTP shows on gRPC StreamState.
+        let mut states = motion
+            .stream_state(pb::StreamStateRequest { robot_id: "ur10".into(), rate: Some(20.0) })
+            .await
+            .unwrap()
+            .into_inner();
+        let body = json!({"target": {"position": [-0.6, -0.3, 0.6]}, "duration": 1.0});
+        let accepted: Value = http
+            .post(server.url("/v1/robots/ur10/moves"))
+            .json(&body)
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        let mut saw = false;
+        while let Some(s) = tokio::time::timeout(Duration::from_secs(10), states.next()).await.unwrap() {
+            let s = s.unwrap();
+            if s.current_move.as_ref().is_some_and(|m| Value::from(m.id) == accepted["id"]) {
+                saw = true;
+                break;
+            }
+        }
+        assert!(saw, "gRPC StreamState shows the HTTP move");
+    }
+
+    #[tokio::test]
+    async fn errors_map_to_status_codes_with_the_same_detail() {
+        let server = Server::start(&["--time-scale", "4"]);
+        let mut motion = client(&server).await;
+        let status = motion.get_state(pb::GetStateRequest { robot_id: "ur9".into() }).await.unwrap_err();
+        assert_eq!(status.code(), tonic::Code::NotFound);
+        assert!(status.message().contains("ur10"), "{}", status.message());
+        let bad = pb::MoveRequest {
+            robot_id: "ur10".into(),
+            target: pose_target([1.0, 2.0, 0.0]),
+            ..Default::default()
+        };
+        let mut bad = bad;
+        bad.target.as_mut().unwrap().position.pop();
+        bad.duration = 2.0;
+        let status = motion.r#move(bad).await.err().unwrap();
+        assert_eq!(status.code(), tonic::Code::InvalidArgument);
+        assert!(status.message().contains("target.position"), "{}", status.message());
+        assert_eq!(status.metadata().get("urmotion-code").unwrap(), "invalid_request");
+        let fast = pb::MoveRequest {
+            robot_id: "ur10".into(),
+            target: pose_target([-0.9, -0.2, 0.3]),
+            duration: 0.3,
+            ..Default::default()
+        };
+        let status = motion.r#move(fast.clone()).await.err().unwrap();
+        assert_eq!(status.code(), tonic::Code::FailedPrecondition);
+        assert_eq!(status.metadata().get("urmotion-code").unwrap(), "joint_speed_limit");
+        assert!(status.message().contains("shortest duration"), "{}", status.message());
+        // A dry run answers with one prediction.
+        let dry = pb::MoveRequest { dry_run: true, ..fast };
+        let mut stream = motion.r#move(dry).await.unwrap().into_inner();
+        let Some(pb::move_feedback::Kind::Prediction(p)) = stream.next().await.unwrap().unwrap().kind else {
+            panic!()
+        };
+        assert!(
+            !p.ok && p.code.as_deref() == Some("joint_speed_limit") && p.shortest_duration.unwrap() > 0.3
+        );
+        assert!(stream.next().await.is_none());
+        // Busy is ABORTED.
+        let long = pb::MoveRequest {
+            robot_id: "ur10".into(),
+            target: pose_target([-0.5, -0.3, 0.6]),
+            duration: 4.0,
+            ..Default::default()
+        };
+        let _first = motion.r#move(long.clone()).await.unwrap();
+        let status = motion.r#move(long).await.err().unwrap();
+        assert_eq!(status.code(), tonic::Code::Aborted);
+        let stop = motion.stop(pb::StopRequest { robot_id: "ur10".into() }).await.unwrap().into_inner();
+        assert!(stop.stopped_move.is_some());
+        // Kinematics like HTTP.
+        let fk = motion
+            .forward_kinematics(pb::KinematicsRequest { model: String::new(), joints: vec![0.0; 6] })
+            .await
+            .unwrap()
+            .into_inner();
+        assert!((fk.pose.unwrap().position[0] + 1.1843).abs() < 1e-12);
+        let j = motion
+            .jacobian(pb::KinematicsRequest { model: "ur5e".into(), joints: vec![0.1; 6] })
+            .await
+            .unwrap()
+            .into_inner();
+        assert_eq!((j.jacobian.len(), j.singular_values.len()), (36, 6));
+    }
+
+    #[tokio::test]
+    async fn health_and_reflection_v1_and_v1alpha() {
+        let server = Server::start(&[]);
+        let channel = tonic::transport::Channel::from_shared(format!("http://{}", server.grpc))
+            .unwrap()
+            .connect()
+            .await
+            .unwrap();
+        let mut health = tonic_health::pb::health_client::HealthClient::new(channel.clone());
+        let reply = health
+            .check(tonic_health::pb::HealthCheckRequest { service: "urmotion.v1.Motion".into() })
+            .await
+            .unwrap()
+            .into_inner();
+        assert_eq!(reply.status, tonic_health::pb::health_check_response::ServingStatus::Serving as i32);
+
+        use tonic_reflection::pb::v1 as r1;
+        let mut v1 = r1::server_reflection_client::ServerReflectionClient::new(channel.clone());
+        let request = r1::ServerReflectionRequest {
+            host: String::new(),
+            message_request: Some(r1::server_reflection_request::MessageRequest::ListServices(String::new())),
+        };
+        let mut replies =
+            v1.server_reflection_info(tokio_stream::iter([request])).await.unwrap().into_inner();
+        let Some(r1::server_reflection_response::MessageResponse::ListServicesResponse(list)) =
+            replies.next().await.unwrap().unwrap().message_response
+        else {
+            panic!("no service list")
+        };
+        let names: Vec<String> = list.service.into_iter().map(|s| s.name).collect();
+        assert!(names.contains(&"urmotion.v1.Motion".to_owned()), "{names:?}");
+        assert!(names.contains(&"grpc.health.v1.Health".to_owned()), "{names:?}");
+
+        use tonic_reflection::pb::v1alpha as ra;
+        let mut va = ra::server_reflection_client::ServerReflectionClient::new(channel);
+        let request = ra::ServerReflectionRequest {
+            host: String::new(),
+            message_request: Some(ra::server_reflection_request::MessageRequest::FileContainingSymbol(
+                "urmotion.v1.Motion".into(),
+            )),
+        };
+        let mut replies =
+            va.server_reflection_info(tokio_stream::iter([request])).await.unwrap().into_inner();
+        let reply = replies.next().await.unwrap().unwrap();
+        assert!(matches!(
+            reply.message_response,
+            Some(ra::server_reflection_response::MessageResponse::FileDescriptorResponse(_))
+        ));
+    }
+
+    #[tokio::test]
+    async fn servo_follows_clamps_and_the_deadman_rests_the_arm() {
+        let server = Server::start(&[]);
+        let mut motion = client(&server).await;
+        let (tx, rx) = tokio::sync::mpsc::channel(16);
+        let command = |robot: &str, v: [f64; 6]| pb::ServoCommand {
+            robot_id: robot.into(),
+            target: Some(pb::servo_command::Target::JointVelocities(pb::JointVelocities {
+                values: v.to_vec(),
+            })),
+            deadman_ms: Some(100),
+        };
+        // Joint 1 asked for 5 rad/s, past its 2.09 rad/s limit.
+        tx.send(command("ur10", [5.0, 0.0, 0.0, 0.0, 0.0, 0.0])).await.unwrap();
+        let mut replies =
+            motion.servo(tokio_stream::wrappers::ReceiverStream::new(rx)).await.unwrap().into_inner();
+        let mut clamped_seen = false;
+        for _ in 0..10 {
+            tx.send(command("", [5.0, 0.0, 0.0, 0.0, 0.0, 0.0])).await.unwrap();
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        // While it streams: servoing, clamped to the limit (the replies come at 50 Hz).
+        for _ in 0..10 {
+            let reply = replies.next().await.unwrap().unwrap();
+            let state = reply.state.unwrap();
+            if state.mode == "servoing" && reply.clamped {
+                clamped_seen = true;
+                assert!(state.commanded_velocities[0] <= 2.0944 + 1e-9, "{:?}", state.commanded_velocities);
+            }
+        }
+        assert!(clamped_seen, "the replies say the command was clamped");
+        // Go quiet: past the 100 ms deadman the arm is brought to rest.
+        tokio::time::sleep(Duration::from_millis(450)).await;
+        let state =
+            motion.get_state(pb::GetStateRequest { robot_id: "ur10".into() }).await.unwrap().into_inner();
+        assert_eq!(state.mode, "idle", "deadman");
+        assert!(state.commanded_velocities.iter().all(|v| *v == 0.0));
+        // A new command resumes; ending the stream rests the arm again.
+        tx.send(command("", [0.0, 0.0, 0.0, 0.0, 0.0, 0.3])).await.unwrap();
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        let state =
+            motion.get_state(pb::GetStateRequest { robot_id: "ur10".into() }).await.unwrap().into_inner();
+        assert_eq!(state.mode, "servoing");
+        drop(tx);
+        tokio::time::sleep(Duration::from_millis(400)).await;
+        let state =
+            motion.get_state(pb::GetStateRequest { robot_id: "ur10".into() }).await.unwrap().into_inner();
+        assert_eq!(state.mode, "idle", "the stream ending rests the arm");
+        // And a move is accepted again.
+        let m = pb::JointMoveRequest {
+            robot_id: "ur10".into(),
+            joints: state.joints.clone(),
+            duration: 0.5,
+            ..Default::default()
+        };
+        assert!(motion.joint_move(m).await.is_ok());
+    }
 }

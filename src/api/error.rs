@@ -72,6 +72,7 @@ impl Problem {
                 (StatusCode::UNPROCESSABLE_ENTITY, "A joint would exceed its speed limit")
             }
             SessionError::Busy { .. } => (StatusCode::CONFLICT, "A move is running"),
+            SessionError::Servoing => (StatusCode::CONFLICT, "A Servo stream is commanding the arm"),
             SessionError::MoveNotFound { .. } => (StatusCode::NOT_FOUND, "No such move"),
             SessionError::BackendFault { .. } => (StatusCode::SERVICE_UNAVAILABLE, "The robot is in fault"),
             SessionError::ShutDown => (StatusCode::SERVICE_UNAVAILABLE, "The robot session has shut down"),

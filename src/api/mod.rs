@@ -6,6 +6,7 @@
 
 pub mod error;
 pub mod extract;
+pub mod grpc;
 pub mod kinematics;
 pub mod meta;
 pub mod moves;

@@ -58,7 +58,7 @@ impl StreamItem {
     }
 }
 
-fn checked_rate(query: &RateQuery, session: &Session) -> Result<f64, AppError> {
+pub(crate) fn checked_rate(query: &RateQuery, session: &Session) -> Result<f64, AppError> {
     let rate = query.rate.unwrap_or(DEFAULT_RATE);
     if !(rate.is_finite() && rate > 0.0) {
         return Err(crate::session::SessionError::invalid(
@@ -71,7 +71,7 @@ fn checked_rate(query: &RateQuery, session: &Session) -> Result<f64, AppError> {
 }
 
 /// Starts the producer of one client's stream.
-fn spawn_producer(
+pub(crate) fn spawn_producer(
     state: &AppState,
     robot: String,
     session: Session,

@@ -274,6 +274,8 @@ pub struct StateView {
     pub loop_period: f64,
     /// Why the session is in fault.
     pub fault: Option<String>,
+    /// This tick's command was scaled down or a joint held to respect the joint limits.
+    pub clamped: bool,
 }
 
 impl StateView {
@@ -296,6 +298,7 @@ impl StateView {
             current_move: s.current_move.map(|(id, phase)| CurrentMoveView { id, phase }),
             loop_period: s.loop_period,
             fault: s.fault.as_deref().map(str::to_owned),
+            clamped: s.clamped,
         }
     }
 }

@@ -18,11 +18,15 @@ pub(crate) struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub(crate) enum Command {
-    /// Runs the motion service: HTTP on 127.0.0.1:8080, one robot `ur10` on the simulated arm.
+    /// Runs the motion service: HTTP on 127.0.0.1:8080, gRPC on 127.0.0.1:50051, one robot `ur10`
+    /// on the simulated arm.
     Serve {
         /// HTTP listen address (HOST:PORT). Binds to loopback unless told otherwise.
         #[arg(long)]
         http: Option<String>,
+        /// gRPC listen address (HOST:PORT), default 127.0.0.1:50051.
+        #[arg(long)]
+        grpc: Option<String>,
         /// The arm: `sim` (the built-in simulated arm).
         #[arg(long, default_value = "sim")]
         backend: String,

@@ -14,6 +14,7 @@ use urmotion::metrics::Metrics;
 #[derive(Debug)]
 pub(crate) struct ServeOptions {
     pub(crate) http: Option<String>,
+    pub(crate) grpc: Option<String>,
     pub(crate) backend: String,
     pub(crate) model: String,
     pub(crate) id: Option<String>,
@@ -24,10 +25,13 @@ pub(crate) struct ServeOptions {
 
 /// Runs the service until a signal; `Err` is a message for the user.
 pub(crate) fn run(options: ServeOptions) -> Result<(), String> {
-    let (http, robots) = resolve(&options).map_err(|e| e.0)?;
+    let (http, grpc, robots) = resolve(&options).map_err(|e| e.0)?;
     let addr: SocketAddr = http
         .parse()
         .map_err(|e| format!("--http {http}: {e}; give HOST:PORT, for example 127.0.0.1:8080"))?;
+    let grpc_addr: SocketAddr = grpc
+        .parse()
+        .map_err(|e| format!("--grpc {grpc}: {e}; give HOST:PORT, for example 127.0.0.1:50051"))?;
     if !(options.time_scale.is_finite() && options.time_scale > 0.0) {
         return Err(format!("--time-scale {}: must be above 0", options.time_scale));
     }
@@ -39,29 +43,42 @@ pub(crate) fn run(options: ServeOptions) -> Result<(), String> {
         let metrics = Arc::new(Metrics::new());
         let sessions = start_sessions(&robots, &metrics, options.time_scale).map_err(|e| e.0)?;
         let listener = TcpListener::bind(addr).await.map_err(|e| format!("cannot listen on {addr}: {e}"))?;
+        let grpc_listener = TcpListener::bind(grpc_addr)
+            .await
+            .map_err(|e| format!("cannot listen on {grpc_addr} (gRPC): {e}"))?;
         let local = listener.local_addr().map_err(|e| e.to_string())?;
+        let grpc_local = grpc_listener.local_addr().map_err(|e| e.to_string())?;
         let ids: Vec<&String> = sessions.keys().collect();
-        tracing::info!(%local, robots = ?ids, "serving");
-        // The first line on stdout says where, so scripts and tests can wait for it.
+        tracing::info!(http = %local, grpc = %grpc_local, robots = ?ids, "serving");
+        // The first lines on stdout say where, so scripts and tests can wait for them.
         #[allow(clippy::print_stdout)]
         {
             println!("urmotion listening on http://{local}");
+            println!("urmotion grpc listening on {grpc_local}");
         }
         let state = AppState::new(sessions.clone(), metrics, CancellationToken::new());
         // On a signal: first bring every arm to rest (the streams still carry the moves ending
-        // `stopped`), then end the streams and the server.
+        // `stopped`), then end the streams and both servers.
+        let arms_at_rest = CancellationToken::new();
         let stopping: Vec<_> = sessions.into_values().collect();
-        let shutdown = async move {
+        let done = arms_at_rest.clone();
+        tokio::spawn(async move {
             shutdown_signal().await;
             tracing::info!("shutting down: stopping the arms");
             let _ = tokio::task::spawn_blocking(move || stopping.iter().for_each(|s| s.shutdown())).await;
-        };
-        serve(listener, state, shutdown).await.map_err(|e| format!("server error: {e}"))
+            done.cancel();
+        });
+        let http = serve(listener, state.clone(), arms_at_rest.clone().cancelled_owned());
+        let grpc = urmotion::api::grpc::serve_grpc(grpc_listener, state, arms_at_rest.cancelled_owned());
+        let (http, grpc) = tokio::join!(http, grpc);
+        http.map_err(|e| format!("HTTP server error: {e}"))?;
+        grpc.map_err(|e| format!("gRPC server error: {e}"))
     })
 }
 
-fn resolve(options: &ServeOptions) -> Result<(String, Vec<RobotConfig>), ConfigError> {
+fn resolve(options: &ServeOptions) -> Result<(String, String, Vec<RobotConfig>), ConfigError> {
     let default_http = "127.0.0.1:8080".to_owned();
+    let default_grpc = "127.0.0.1:50051".to_owned();
     match &options.config {
         Some(path) => {
             let text = std::fs::read_to_string(path)
@@ -69,10 +86,12 @@ fn resolve(options: &ServeOptions) -> Result<(String, Vec<RobotConfig>), ConfigE
             let file =
                 FileConfig::parse(&text).map_err(|e| ConfigError(format!("{}: {e}", path.display())))?;
             let http = options.http.clone().or(file.http).unwrap_or(default_http);
-            Ok((http, file.robots))
+            let grpc = options.grpc.clone().or(file.grpc).unwrap_or(default_grpc);
+            Ok((http, grpc, file.robots))
         }
         None => Ok((
             options.http.clone().unwrap_or(default_http),
+            options.grpc.clone().unwrap_or(default_grpc),
             vec![RobotConfig {
                 id: options.id.clone().unwrap_or_else(|| options.model.clone()),
                 model: options.model.clone(),

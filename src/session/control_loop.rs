@@ -6,6 +6,7 @@
 
 use std::sync::mpsc::{Receiver, TryRecvError};
 use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use tokio::sync::{broadcast, watch};
 
@@ -13,6 +14,7 @@ use super::clock::Pacer;
 use super::moves::{MoveBook, MoveEvent, MoveId, MovePhase, MoveRequest};
 use super::plan::{Plan, PlanStep};
 use super::sample::{Mode, StateSample};
+use super::servo::{ServoTarget, servo_command};
 use crate::backend::{Backend, BackendError};
 use crate::kinematics::{EffectorPose, Joints, forward};
 use crate::metrics::{Metrics, OutcomeLabel, RobotLabel};
@@ -34,6 +36,13 @@ pub enum LoopCommand {
     },
     /// Bring the arm to rest and end the current move as stopped.
     Stop,
+    /// Follow a servo velocity target until the next one, or rest after `deadman` without one.
+    Servo {
+        /// What to follow.
+        target: ServoTarget,
+        /// How long it holds without a new one.
+        deadman: Duration,
+    },
     /// Stop the arm and end the loop.
     Shutdown,
 }
@@ -45,6 +54,7 @@ enum Activity {
     Idle,
     Moving { id: MoveId, plan: Plan, request: MoveRequest, start_tick: u64, phase: MovePhase },
     Stopping { id: Option<MoveId>, from: Joints, start_tick: u64, shutdown: bool },
+    Servo { target: ServoTarget, received: Instant, deadman: Duration },
     Fault { reason: Arc<str> },
 }
 
@@ -88,6 +98,7 @@ struct Measured {
     desired: Option<EffectorPose>,
     /// `|e_p|`, `|e_o|`.
     errors: (f64, f64),
+    clamped: bool,
 }
 
 /// One phase change, waiting for the end of its tick.
@@ -163,6 +174,7 @@ impl ControlLoop {
             match self.commands.try_recv() {
                 Ok(LoopCommand::Start { id, request }) => self.start(id, request),
                 Ok(LoopCommand::Stop) => self.begin_stop(false),
+                Ok(LoopCommand::Servo { target, deadman }) => self.servo(target, deadman),
                 Ok(LoopCommand::Shutdown) => {
                     if matches!(self.activity, Activity::Fault { .. }) {
                         return false;
@@ -215,11 +227,24 @@ impl ControlLoop {
             Activity::Stopping { shutdown: already, .. } => *already |= shutdown,
             // In fault nothing is commanded, so there is nothing to ramp down.
             Activity::Fault { .. } => {}
-            Activity::Idle | Activity::Moving { .. } => {
+            Activity::Idle | Activity::Moving { .. } | Activity::Servo { .. } => {
                 let id = if let Activity::Moving { id, .. } = self.activity { Some(id) } else { None };
                 self.activity =
                     Activity::Stopping { id, from: self.last_command, start_tick: self.tick, shutdown };
             }
+        }
+    }
+
+    /// A servo target: followed from now on, unless a move runs or the session is in fault or
+    /// shutting down (the session refuses those before they get here).
+    fn servo(&mut self, target: ServoTarget, deadman: Duration) {
+        match self.activity {
+            Activity::Idle
+            | Activity::Servo { .. }
+            | Activity::Stopping { id: None, shutdown: false, .. } => {
+                self.activity = Activity::Servo { target, received: Instant::now(), deadman };
+            }
+            _ => {}
         }
     }
 
@@ -237,8 +262,20 @@ impl ControlLoop {
         let mut actual = None;
         let mut errors = (0.0, 0.0);
         let mut finished = false;
+        let mut clamped = false;
+        // The deadman: a quiet servo client gets the arm brought to rest.
+        if let Activity::Servo { received, deadman, .. } = self.activity {
+            if received.elapsed() > deadman {
+                self.begin_stop(false);
+            }
+        }
         let qdot = match self.activity {
             Activity::Idle | Activity::Fault { .. } => Joints::zeros(),
+            Activity::Servo { target, .. } => {
+                let (qdot, was_clamped) = servo_command(&self.model, &q, &target, self.dt);
+                clamped = was_clamped;
+                qdot
+            }
             Activity::Stopping { from, start_tick, shutdown, .. } => {
                 let s = (self.tick - start_tick) as f64 * self.dt;
                 if s >= STOP_TIME {
@@ -300,6 +337,7 @@ impl ControlLoop {
             pose: actual.unwrap_or_else(|| forward(&self.model, &q)),
             desired,
             errors,
+            clamped,
         };
         self.publish(&measured, measured_period);
         finished
@@ -422,6 +460,7 @@ impl ControlLoop {
     fn publish(&mut self, m: &Measured, measured_period: f64) {
         let (mode, current_move) = match &self.activity {
             Activity::Idle => (Mode::Idle, None),
+            Activity::Servo { .. } => (Mode::Servoing, None),
             Activity::Moving { id, phase, .. } => (Mode::Moving, Some((*id, *phase))),
             Activity::Stopping { id, .. } => (Mode::Stopping, id.map(|id| (id, MovePhase::Running))),
             Activity::Fault { .. } => (Mode::Fault, None),
@@ -437,6 +476,7 @@ impl ControlLoop {
             desired: m.desired,
             position_error: m.errors.0,
             orientation_error: m.errors.1,
+            clamped: m.clamped,
             mode,
             current_move,
             loop_period: measured_period,

@@ -71,6 +71,9 @@ pub enum SessionError {
         /// The running move.
         active: MoveId,
     },
+    /// A Servo stream is commanding the arm.
+    #[error("a Servo stream is commanding the arm; end that stream (or stop the robot) first")]
+    Servoing,
     /// No such move.
     #[error("robot {robot} has no move {id} (it keeps the last {kept} moves)")]
     MoveNotFound {
@@ -103,7 +106,7 @@ impl SessionError {
             Self::UnreachableTarget { .. } | Self::Control(_) => "unreachable_target",
             Self::JointLimit { .. } => "joint_limit",
             Self::JointSpeedLimit { .. } => "joint_speed_limit",
-            Self::Busy { .. } => "busy",
+            Self::Busy { .. } | Self::Servoing => "busy",
             Self::MoveNotFound { .. } => "not_found",
             Self::BackendFault { .. } => "backend_fault",
             Self::ShutDown => "unavailable",

@@ -12,6 +12,7 @@ pub mod moves;
 pub mod plan;
 pub mod prediction;
 pub mod sample;
+pub mod servo;
 
 use std::sync::mpsc;
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -79,6 +80,8 @@ struct Inner {
     commands: Mutex<mpsc::Sender<LoopCommand>>,
     state: watch::Receiver<StateSample>,
     thread: Mutex<Option<JoinHandle<()>>>,
+    /// The Servo stream commanding the arm, if any, and the next stream number.
+    servo: Mutex<(Option<u64>, u64)>,
 }
 
 impl Session {
@@ -105,6 +108,7 @@ impl Session {
             current_move: None,
             loop_period: dt / config.time_scale,
             fault: None,
+            clamped: false,
         };
         let (state_tx, state_rx) = watch::channel(initial);
         let shared = Arc::new(Shared {
@@ -146,6 +150,7 @@ impl Session {
                 commands: Mutex::new(tx),
                 state: state_rx,
                 thread: Mutex::new(Some(thread)),
+                servo: Mutex::new((None, 0)),
             }),
         })
     }
@@ -220,6 +225,9 @@ impl Session {
         if let Some(reason) = &state.fault {
             return Err(SessionError::BackendFault { reason: reason.to_string() });
         }
+        if self.servo_owner().is_some() {
+            return Err(SessionError::Servoing);
+        }
         if !preempt {
             if let Some(active) = self.book().active() {
                 return Err(SessionError::Busy { active });
@@ -264,9 +272,60 @@ impl Session {
     /// Brings the arm to rest (within [`control_loop::STOP_TIME`]) and ends the current move
     /// as `stopped`. Always accepted; returns the move it stops, if any.
     pub fn stop(&self) -> Result<Option<MoveId>, SessionError> {
+        // A stop also ends any Servo stream's hold on the arm: its next command is refused.
+        self.inner.servo.lock().unwrap_or_else(|p| p.into_inner()).0 = None;
         let active = self.book().active();
         self.send(LoopCommand::Stop)?;
         Ok(active)
+    }
+
+    fn servo_owner(&self) -> Option<u64> {
+        self.inner.servo.lock().unwrap_or_else(|p| p.into_inner()).0
+    }
+
+    /// Takes the arm for a Servo stream: refused while a move runs, another stream servos, or
+    /// the robot is in fault. Returns the stream's token.
+    pub fn begin_servo(&self) -> Result<u64, SessionError> {
+        if let Some(reason) = &self.state().fault {
+            return Err(SessionError::BackendFault { reason: reason.to_string() });
+        }
+        let book = self.book();
+        if let Some(active) = book.active() {
+            return Err(SessionError::Busy { active });
+        }
+        let mut servo = self.inner.servo.lock().unwrap_or_else(|p| p.into_inner());
+        if servo.0.is_some() {
+            return Err(SessionError::Servoing);
+        }
+        servo.1 += 1;
+        servo.0 = Some(servo.1);
+        drop(book);
+        Ok(servo.1)
+    }
+
+    /// One servo command of the stream `token`.
+    pub fn servo(
+        &self,
+        token: u64,
+        target: servo::ServoTarget,
+        deadman: std::time::Duration,
+    ) -> Result<(), SessionError> {
+        if self.servo_owner() != Some(token) {
+            return Err(SessionError::Servoing);
+        }
+        if !target.is_finite() {
+            return Err(SessionError::invalid("target", "every velocity must be a finite number"));
+        }
+        self.send(LoopCommand::Servo { target, deadman })
+    }
+
+    /// Ends the Servo stream `token`: the arm is brought to rest.
+    pub fn end_servo(&self, token: u64) {
+        let mut servo = self.inner.servo.lock().unwrap_or_else(|p| p.into_inner());
+        if servo.0 == Some(token) {
+            servo.0 = None;
+            let _ = self.send(LoopCommand::Stop);
+        }
     }
 
     /// Stops the arm, ends the loop and waits for its thread.

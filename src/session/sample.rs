@@ -17,6 +17,8 @@ pub enum Mode {
     Moving,
     /// Bringing the arm to rest after a stop.
     Stopping,
+    /// Following velocity commands of a Servo stream.
+    Servoing,
     /// The backend lost the arm or the arm faulted; nothing moves.
     Fault,
 }
@@ -52,4 +54,6 @@ pub struct StateSample {
     pub loop_period: f64,
     /// Why the session is in fault.
     pub fault: Option<Arc<str>>,
+    /// This tick's command was scaled down (or a joint held) to respect the joint limits.
+    pub clamped: bool,
 }
