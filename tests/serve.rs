@@ -380,7 +380,7 @@ mod grpc {
         let mut saw = false;
         while let Some(s) = tokio::time::timeout(Duration::from_secs(10), states.next()).await.unwrap() {
             let s = s.unwrap();
-            if s.current_move.as_ref().is_some_and(|m| Value::from(m.id) == accepted["id"]) {
+            if s.current_move.as_ref().is_some_and(|m| accepted["id"] == m.id) {
                 saw = true;
                 break;
             }
