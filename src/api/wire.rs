@@ -41,7 +41,11 @@ impl From<&EffectorPose> for PoseView {
             position: pose.position.into(),
             rotation: matrix_rows(&pose.rotation),
             quaternion: QuaternionInput { w: q.w, x: q.i, y: q.j, z: q.k },
-            rotation_vector: pose.rotation.scaled_axis().into(),
+            // Not nalgebra's `scaled_axis`, which returns zero for rotations of exactly π (the
+            // UR home pose is one); the seed-derived axis-angle handles them.
+            rotation_vector: crate::motion::AxisAngle::of_rotation(pose.rotation.matrix())
+                .rotation_vector()
+                .into(),
         }
     }
 }
@@ -477,4 +481,25 @@ pub enum MoveOrPrediction {
     Move(MoveView),
     /// The prediction.
     Prediction(PredictionView),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::forward;
+    use crate::model::RobotModel;
+
+    #[test]
+    fn every_orientation_form_is_right_at_the_180_degree_home_pose() {
+        let model = RobotModel::ur10();
+        let pose = forward(&model, &Joints::from(model.home()));
+        let view = PoseView::from(&pose);
+        let rv = nalgebra::Vector3::from(view.rotation_vector);
+        assert!((rv.norm() - std::f64::consts::PI).abs() < 1e-9, "{rv}");
+        let back = Rotation3::new(rv);
+        assert!((back.matrix() - pose.rotation.matrix()).norm() < 1e-9);
+        let q = view.quaternion;
+        let from_q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q.w, q.x, q.y, q.z));
+        assert!((from_q.to_rotation_matrix().matrix() - pose.rotation.matrix()).norm() < 1e-12);
+    }
 }

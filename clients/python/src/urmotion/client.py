@@ -1,0 +1,445 @@
+"""A small typed wrapper over the generated urmotion.v1 stubs.
+
+Poses and joint vectors go in as anything numpy can read (lists, tuples, arrays) and come out
+as numpy arrays. Units are SI: metres, radians, seconds.
+"""
+from __future__ import annotations
+
+import queue
+import threading
+from dataclasses import dataclass
+from typing import Iterable, Iterator, Mapping, Optional, Sequence, Union
+
+import grpc
+import numpy as np
+
+from .v1 import motion_pb2 as pb
+from .v1 import motion_pb2_grpc as pb_grpc
+
+ArrayLike = Union[Sequence[float], np.ndarray]
+
+
+class UrmotionError(Exception):
+    """A refusal from the service: `code` is the stable urmotion code (`busy`,
+    `invalid_request`, `joint_speed_limit`, ...), `detail` what to change, `status` the gRPC
+    status code."""
+
+    def __init__(self, code: str, detail: str, status: grpc.StatusCode):
+        super().__init__(f"{code}: {detail}")
+        self.code = code
+        self.detail = detail
+        self.status = status
+
+    @classmethod
+    def from_rpc(cls, error: grpc.RpcError) -> "UrmotionError":
+        metadata = dict(error.trailing_metadata() or ())
+        code = metadata.get("urmotion-code", error.code().name.lower())
+        return cls(code, error.details() or "", error.code())
+
+
+@dataclass(frozen=True)
+class Pose:
+    """An effector pose in every form: position (3,), rotation (3, 3), quaternion (w, x, y, z),
+    rotation vector (3,)."""
+
+    position: np.ndarray
+    rotation: np.ndarray
+    quaternion: np.ndarray
+    rotation_vector: np.ndarray
+
+    @classmethod
+    def from_pb(cls, p: pb.Pose) -> "Pose":
+        q = p.quaternion
+        return cls(
+            position=np.array(p.position),
+            rotation=np.array(p.rotation).reshape(3, 3),
+            quaternion=np.array([q.w, q.x, q.y, q.z]),
+            rotation_vector=np.array(p.rotation_vector),
+        )
+
+
+@dataclass(frozen=True)
+class State:
+    """One state sample of a robot."""
+
+    robot: str
+    time: float
+    tick: int
+    mode: str
+    joints: np.ndarray
+    joint_velocities: np.ndarray
+    commanded_velocities: np.ndarray
+    pose: Pose
+    desired: Optional[Pose]
+    position_error: float
+    orientation_error: float
+    move_id: Optional[int]
+    move_phase: Optional[str]
+    loop_period: float
+    fault: Optional[str]
+    clamped: bool
+
+    @classmethod
+    def from_pb(cls, s: pb.State) -> "State":
+        has_move = s.HasField("current_move")
+        return cls(
+            robot=s.robot,
+            time=s.time,
+            tick=s.tick,
+            mode=s.mode,
+            joints=np.array(s.joints),
+            joint_velocities=np.array(s.joint_velocities),
+            commanded_velocities=np.array(s.commanded_velocities),
+            pose=Pose.from_pb(s.pose),
+            desired=Pose.from_pb(s.desired) if s.HasField("desired") else None,
+            position_error=s.position_error,
+            orientation_error=s.orientation_error,
+            move_id=s.current_move.id if has_move else None,
+            move_phase=s.current_move.phase if has_move else None,
+            loop_period=s.loop_period,
+            fault=s.fault if s.HasField("fault") else None,
+            clamped=s.clamped,
+        )
+
+
+def _optional(message, field: str) -> Optional[float]:
+    return getattr(message, field) if message.HasField(field) else None
+
+
+@dataclass(frozen=True)
+class MoveStatus:
+    """A move and where it is: `phase` is accepted, running, settling, succeeded, failed,
+    stopped or preempted."""
+
+    id: int
+    robot: str
+    kind: str
+    phase: str
+    ended: bool
+    duration: float
+    final_position_error: Optional[float]
+    final_orientation_error: Optional[float]
+    final_joint_error: Optional[float]
+    reason: Optional[str]
+
+    @classmethod
+    def from_pb(cls, m: pb.MoveStatus) -> "MoveStatus":
+        return cls(
+            id=m.id,
+            robot=m.robot,
+            kind=m.kind,
+            phase=m.phase,
+            ended=m.ended,
+            duration=m.duration,
+            final_position_error=_optional(m, "final_position_error"),
+            final_orientation_error=_optional(m, "final_orientation_error"),
+            final_joint_error=_optional(m, "final_joint_error"),
+            reason=m.reason if m.HasField("reason") else None,
+        )
+
+
+@dataclass(frozen=True)
+class Progress:
+    """A sample of a running move."""
+
+    time: float
+    phase: str
+    joints: np.ndarray
+    joint_velocities: np.ndarray
+    position: np.ndarray
+    desired_position: Optional[np.ndarray]
+    position_error: float
+    orientation_error: float
+
+
+@dataclass(frozen=True)
+class Feedback:
+    """One item of a move's stream: exactly one of `accepted`/`ended` (a MoveStatus in `move`)
+    or `progress`."""
+
+    kind: str
+    move: Optional[MoveStatus] = None
+    progress: Optional[Progress] = None
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """A dry run: `ok` says whether the move would be accepted; if not, `code` and `detail`
+    say why. Arrays are per joint."""
+
+    ok: bool
+    code: Optional[str]
+    detail: Optional[str]
+    duration: float
+    path_t: np.ndarray
+    path_joints: np.ndarray
+    path_positions: np.ndarray
+    peak_joint_speed: np.ndarray
+    speed_limit: np.ndarray
+    speed_margin: np.ndarray
+    position_margin: np.ndarray
+    min_singular_value: float
+    arrival_time: Optional[float]
+    final_position_error: float
+    final_orientation_error: float
+    shortest_duration: Optional[float]
+
+
+@dataclass(frozen=True)
+class Twist:
+    """An effector velocity for `servo`: linear (m/s) and angular (rad/s), in the base or
+    the tool frame."""
+
+    linear: ArrayLike = (0.0, 0.0, 0.0)
+    angular: ArrayLike = (0.0, 0.0, 0.0)
+    frame: str = "base"
+
+
+@dataclass(frozen=True)
+class JointVelocities:
+    """Joint velocities for `servo` (rad/s, 6 values)."""
+
+    values: ArrayLike
+
+
+@dataclass(frozen=True)
+class ServoFeedback:
+    """What the server streams back during `servo`."""
+
+    state: State
+    clamped: bool
+
+
+def _vector(values: ArrayLike, n: int, what: str) -> list:
+    array = np.asarray(values, dtype=float).reshape(-1)
+    if array.shape != (n,):
+        raise ValueError(f"{what}: expected {n} numbers, got {array.size}")
+    return array.tolist()
+
+
+def _pose_input(target, rotation=None, quaternion=None, rotation_vector=None) -> pb.PoseInput:
+    if isinstance(target, Pose):
+        return pb.PoseInput(position=_vector(target.position, 3, "position"),
+                            rotation=pb.RotationMatrix(values=_vector(target.rotation, 9, "rotation")))
+    if isinstance(target, Mapping):
+        return _pose_input(target["position"], target.get("rotation"), target.get("quaternion"),
+                           target.get("rotation_vector"))
+    message = pb.PoseInput(position=_vector(target, 3, "position"))
+    given = [x is not None for x in (rotation, quaternion, rotation_vector)]
+    if sum(given) > 1:
+        raise ValueError("give one orientation: rotation, quaternion or rotation_vector")
+    if rotation is not None:
+        message.rotation.values.extend(_vector(rotation, 9, "rotation"))
+    elif quaternion is not None:
+        if isinstance(quaternion, Mapping):
+            w, x, y, z = (quaternion[k] for k in "wxyz")
+        else:
+            w, x, y, z = _vector(quaternion, 4, "quaternion")
+        message.quaternion.CopyFrom(pb.Quaternion(w=w, x=x, y=y, z=z))
+    elif rotation_vector is not None:
+        message.rotation_vector.values.extend(_vector(rotation_vector, 3, "rotation_vector"))
+    return message
+
+
+def _gains(gains: Optional[Mapping[str, float]]) -> Optional[pb.Gains]:
+    return pb.Gains(**gains) if gains else None
+
+
+def _feedback(item: pb.MoveFeedback) -> Feedback:
+    kind = item.WhichOneof("kind")
+    if kind == "progress":
+        p = item.progress
+        return Feedback("progress", progress=Progress(
+            time=p.time,
+            phase=p.phase,
+            joints=np.array(p.joints),
+            joint_velocities=np.array(p.joint_velocities),
+            position=np.array(p.pose.position),
+            desired_position=np.array(p.desired.position) if p.HasField("desired") else None,
+            position_error=p.position_error,
+            orientation_error=p.orientation_error,
+        ))
+    return Feedback(kind, move=MoveStatus.from_pb(getattr(item, kind)))
+
+
+def _prediction(p: pb.Prediction) -> Prediction:
+    return Prediction(
+        ok=p.ok,
+        code=p.code if p.HasField("code") else None,
+        detail=p.detail if p.HasField("detail") else None,
+        duration=p.duration,
+        path_t=np.array([pt.t for pt in p.path]),
+        path_joints=np.array([list(pt.joints) for pt in p.path]),
+        path_positions=np.array([list(pt.position) for pt in p.path]),
+        peak_joint_speed=np.array(p.peak_joint_speed),
+        speed_limit=np.array(p.speed_limit),
+        speed_margin=np.array(p.speed_margin),
+        position_margin=np.array(p.position_margin),
+        min_singular_value=p.min_singular_value,
+        arrival_time=_optional(p, "arrival_time"),
+        final_position_error=p.final_position_error,
+        final_orientation_error=p.final_orientation_error,
+        shortest_duration=_optional(p, "shortest_duration"),
+    )
+
+
+class Client:
+    """A connection to an urmotion server's gRPC port, for one robot.
+
+    >>> with Client("127.0.0.1:50051") as client:   # doctest: +SKIP
+    ...     for feedback in client.move([-0.5, -0.3, 0.6], duration=2.0):
+    ...         print(feedback)
+    """
+
+    def __init__(self, addr: str = "127.0.0.1:50051", robot: str = "ur10", timeout: Optional[float] = 10.0):
+        self.addr = addr
+        self.robot = robot
+        self.timeout = timeout
+        self._channel = grpc.insecure_channel(addr)
+        self._stub = pb_grpc.MotionStub(self._channel)
+
+    def __enter__(self) -> "Client":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Closes the connection; streams still open end."""
+        self._channel.close()
+
+    def _call(self, method, request, **kwargs):
+        try:
+            return method(request, timeout=self.timeout, **kwargs)
+        except grpc.RpcError as error:
+            raise UrmotionError.from_rpc(error) from None
+
+    def _stream(self, responses) -> Iterator:
+        try:
+            yield from responses
+        except grpc.RpcError as error:
+            if error.code() != grpc.StatusCode.CANCELLED:
+                raise UrmotionError.from_rpc(error) from None
+        finally:
+            responses.cancel()
+
+    def robots(self) -> list:
+        """The robots the server holds, as dicts."""
+        reply = self._call(self._stub.ListRobots, pb.ListRobotsRequest())
+        return [{"id": r.id, "model": r.model, "backend": r.backend, "rate_hz": r.rate_hz, "mode": r.mode,
+                 "speed_limits": np.array(r.speed_limits)} for r in reply.robots]
+
+    def state(self) -> State:
+        """The latest state sample."""
+        return State.from_pb(self._call(self._stub.GetState, pb.GetStateRequest(robot_id=self.robot)))
+
+    def stream_state(self, rate: float = 25.0) -> Iterator[State]:
+        """State samples at `rate` Hz until you stop iterating."""
+        responses = self._stub.StreamState(pb.StreamStateRequest(robot_id=self.robot, rate=rate))
+        for s in self._stream(responses):
+            yield State.from_pb(s)
+
+    def move(self, target, duration: float, *, rotation=None, quaternion=None, rotation_vector=None,
+             gains: Optional[Mapping[str, float]] = None, preempt: bool = False, rate: float = 25.0,
+             settle_timeout: Optional[float] = None) -> Iterator[Feedback]:
+        """A straight-line move of the effector to `target` (a position, a `Pose`, or a dict with
+        `position` and one orientation), streamed: `accepted`, `progress`..., `ended`.
+        Without an orientation the current one is kept. Leaving the loop early does not stop
+        the move; call `stop()`. Refusals raise `UrmotionError` before anything moves."""
+        request = pb.MoveRequest(robot_id=self.robot, target=_pose_input(target, rotation, quaternion, rotation_vector),
+                                 duration=duration, gains=_gains(gains), preempt=preempt, rate=rate,
+                                 settle_timeout=settle_timeout)
+        return self._move_stream(self._stub.Move, request)
+
+    def joint_move(self, joints: ArrayLike, duration: float, *, preempt: bool = False, rate: float = 25.0,
+                   gains: Optional[Mapping[str, float]] = None) -> Iterator[Feedback]:
+        """A quintic move in joint space, streamed like `move`."""
+        request = pb.JointMoveRequest(robot_id=self.robot, joints=_vector(joints, 6, "joints"), duration=duration,
+                                      preempt=preempt, rate=rate, gains=_gains(gains))
+        return self._move_stream(self._stub.JointMove, request)
+
+    def _move_stream(self, method, request) -> Iterator[Feedback]:
+        try:
+            responses = method(request)
+            first = next(responses)
+        except grpc.RpcError as error:
+            raise UrmotionError.from_rpc(error) from None
+
+        def items():
+            yield _feedback(first)
+            for item in self._stream(responses):
+                yield _feedback(item)
+
+        return items()
+
+    def move_and_wait(self, target, duration: float, **kwargs) -> MoveStatus:
+        """Runs `move` to its end and returns the ended move."""
+        last = None
+        for feedback in self.move(target, duration, **kwargs):
+            last = feedback
+        assert last is not None and last.move is not None
+        return last.move
+
+    def dry_run(self, target, duration: float, *, rotation=None, quaternion=None, rotation_vector=None,
+                gains: Optional[Mapping[str, float]] = None) -> Prediction:
+        """Predicts a move without moving: path, peak joint speeds against limits, margins."""
+        request = pb.MoveRequest(robot_id=self.robot, target=_pose_input(target, rotation, quaternion, rotation_vector),
+                                 duration=duration, gains=_gains(gains), dry_run=True)
+        try:
+            reply = next(self._stub.Move(request, timeout=self.timeout))
+        except grpc.RpcError as error:
+            raise UrmotionError.from_rpc(error) from None
+        return _prediction(reply.prediction)
+
+    def stop(self) -> Optional[int]:
+        """Brings the arm to rest (within 0.2 s); returns the id of the move it stopped."""
+        reply = self._call(self._stub.Stop, pb.StopRequest(robot_id=self.robot))
+        return reply.stopped_move if reply.HasField("stopped_move") else None
+
+    def forward_kinematics(self, joints: ArrayLike, model: str = "ur10") -> Pose:
+        """The effector pose at `joints` for `model`."""
+        reply = self._call(self._stub.ForwardKinematics, pb.KinematicsRequest(model=model, joints=_vector(joints, 6, "joints")))
+        return Pose.from_pb(reply.pose)
+
+    def jacobian(self, joints: ArrayLike, model: str = "ur10") -> np.ndarray:
+        """The 6x6 Jacobian at the effector point (rows vx vy vz wx wy wz, base frame)."""
+        reply = self._call(self._stub.Jacobian, pb.KinematicsRequest(model=model, joints=_vector(joints, 6, "joints")))
+        return np.array(reply.jacobian).reshape(6, 6)
+
+    def servo(self, commands: Iterable[Union[Twist, JointVelocities]], deadman_ms: int = 100) -> Iterator[ServoFeedback]:
+        """Streams velocity `commands` (Twist or JointVelocities) at your own rate and yields
+        the server's state replies. Nothing sent for `deadman_ms`, or `commands` running out,
+        brings the arm to rest."""
+        outbox: "queue.Queue" = queue.Queue()
+        done = object()
+
+        def to_pb(command, first: bool) -> pb.ServoCommand:
+            message = pb.ServoCommand(robot_id=self.robot if first else "")
+            if first:
+                message.deadman_ms = deadman_ms
+            if isinstance(command, Twist):
+                frame = pb.FRAME_TOOL if command.frame == "tool" else pb.FRAME_BASE
+                message.twist.CopyFrom(pb.Twist(linear=_vector(command.linear, 3, "linear"),
+                                                angular=_vector(command.angular, 3, "angular"), frame=frame))
+            else:
+                message.joint_velocities.values.extend(_vector(command.values, 6, "joint velocities"))
+            return message
+
+        def feed():
+            try:
+                for k, command in enumerate(commands):
+                    outbox.put(to_pb(command, k == 0))
+            finally:
+                outbox.put(done)
+
+        def requests():
+            while True:
+                item = outbox.get()
+                if item is done:
+                    return
+                yield item
+
+        threading.Thread(target=feed, daemon=True).start()
+        responses = self._stub.Servo(requests())
+        for reply in self._stream(responses):
+            yield ServoFeedback(state=State.from_pb(reply.state), clamped=reply.clamped)

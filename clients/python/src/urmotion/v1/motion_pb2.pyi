@@ -1,0 +1,409 @@
+from google.protobuf.internal import containers as _containers
+from google.protobuf.internal import enum_type_wrapper as _enum_type_wrapper
+from google.protobuf import descriptor as _descriptor
+from google.protobuf import message as _message
+from collections.abc import Iterable as _Iterable, Mapping as _Mapping
+from typing import ClassVar as _ClassVar, Optional as _Optional, Union as _Union
+
+DESCRIPTOR: _descriptor.FileDescriptor
+
+class Frame(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+    __slots__ = ()
+    FRAME_BASE: _ClassVar[Frame]
+    FRAME_TOOL: _ClassVar[Frame]
+FRAME_BASE: Frame
+FRAME_TOOL: Frame
+
+class Quaternion(_message.Message):
+    __slots__ = ("w", "x", "y", "z")
+    W_FIELD_NUMBER: _ClassVar[int]
+    X_FIELD_NUMBER: _ClassVar[int]
+    Y_FIELD_NUMBER: _ClassVar[int]
+    Z_FIELD_NUMBER: _ClassVar[int]
+    w: float
+    x: float
+    y: float
+    z: float
+    def __init__(self, w: _Optional[float] = ..., x: _Optional[float] = ..., y: _Optional[float] = ..., z: _Optional[float] = ...) -> None: ...
+
+class RotationMatrix(_message.Message):
+    __slots__ = ("values",)
+    VALUES_FIELD_NUMBER: _ClassVar[int]
+    values: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, values: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class RotationVector(_message.Message):
+    __slots__ = ("values",)
+    VALUES_FIELD_NUMBER: _ClassVar[int]
+    values: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, values: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class PoseInput(_message.Message):
+    __slots__ = ("position", "rotation", "quaternion", "rotation_vector")
+    POSITION_FIELD_NUMBER: _ClassVar[int]
+    ROTATION_FIELD_NUMBER: _ClassVar[int]
+    QUATERNION_FIELD_NUMBER: _ClassVar[int]
+    ROTATION_VECTOR_FIELD_NUMBER: _ClassVar[int]
+    position: _containers.RepeatedScalarFieldContainer[float]
+    rotation: RotationMatrix
+    quaternion: Quaternion
+    rotation_vector: RotationVector
+    def __init__(self, position: _Optional[_Iterable[float]] = ..., rotation: _Optional[_Union[RotationMatrix, _Mapping]] = ..., quaternion: _Optional[_Union[Quaternion, _Mapping]] = ..., rotation_vector: _Optional[_Union[RotationVector, _Mapping]] = ...) -> None: ...
+
+class Pose(_message.Message):
+    __slots__ = ("position", "rotation", "quaternion", "rotation_vector")
+    POSITION_FIELD_NUMBER: _ClassVar[int]
+    ROTATION_FIELD_NUMBER: _ClassVar[int]
+    QUATERNION_FIELD_NUMBER: _ClassVar[int]
+    ROTATION_VECTOR_FIELD_NUMBER: _ClassVar[int]
+    position: _containers.RepeatedScalarFieldContainer[float]
+    rotation: _containers.RepeatedScalarFieldContainer[float]
+    quaternion: Quaternion
+    rotation_vector: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, position: _Optional[_Iterable[float]] = ..., rotation: _Optional[_Iterable[float]] = ..., quaternion: _Optional[_Union[Quaternion, _Mapping]] = ..., rotation_vector: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class Gains(_message.Message):
+    __slots__ = ("kp", "ko", "damping")
+    KP_FIELD_NUMBER: _ClassVar[int]
+    KO_FIELD_NUMBER: _ClassVar[int]
+    DAMPING_FIELD_NUMBER: _ClassVar[int]
+    kp: float
+    ko: float
+    damping: float
+    def __init__(self, kp: _Optional[float] = ..., ko: _Optional[float] = ..., damping: _Optional[float] = ...) -> None: ...
+
+class Tolerance(_message.Message):
+    __slots__ = ("position", "orientation", "joint")
+    POSITION_FIELD_NUMBER: _ClassVar[int]
+    ORIENTATION_FIELD_NUMBER: _ClassVar[int]
+    JOINT_FIELD_NUMBER: _ClassVar[int]
+    position: float
+    orientation: float
+    joint: float
+    def __init__(self, position: _Optional[float] = ..., orientation: _Optional[float] = ..., joint: _Optional[float] = ...) -> None: ...
+
+class Robot(_message.Message):
+    __slots__ = ("id", "model", "backend", "rate_hz", "mode", "speed_limits", "position_min", "position_max")
+    ID_FIELD_NUMBER: _ClassVar[int]
+    MODEL_FIELD_NUMBER: _ClassVar[int]
+    BACKEND_FIELD_NUMBER: _ClassVar[int]
+    RATE_HZ_FIELD_NUMBER: _ClassVar[int]
+    MODE_FIELD_NUMBER: _ClassVar[int]
+    SPEED_LIMITS_FIELD_NUMBER: _ClassVar[int]
+    POSITION_MIN_FIELD_NUMBER: _ClassVar[int]
+    POSITION_MAX_FIELD_NUMBER: _ClassVar[int]
+    id: str
+    model: str
+    backend: str
+    rate_hz: float
+    mode: str
+    speed_limits: _containers.RepeatedScalarFieldContainer[float]
+    position_min: _containers.RepeatedScalarFieldContainer[float]
+    position_max: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, id: _Optional[str] = ..., model: _Optional[str] = ..., backend: _Optional[str] = ..., rate_hz: _Optional[float] = ..., mode: _Optional[str] = ..., speed_limits: _Optional[_Iterable[float]] = ..., position_min: _Optional[_Iterable[float]] = ..., position_max: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class ListRobotsRequest(_message.Message):
+    __slots__ = ()
+    def __init__(self) -> None: ...
+
+class ListRobotsResponse(_message.Message):
+    __slots__ = ("robots",)
+    ROBOTS_FIELD_NUMBER: _ClassVar[int]
+    robots: _containers.RepeatedCompositeFieldContainer[Robot]
+    def __init__(self, robots: _Optional[_Iterable[_Union[Robot, _Mapping]]] = ...) -> None: ...
+
+class GetStateRequest(_message.Message):
+    __slots__ = ("robot_id",)
+    ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
+    robot_id: str
+    def __init__(self, robot_id: _Optional[str] = ...) -> None: ...
+
+class CurrentMove(_message.Message):
+    __slots__ = ("id", "phase")
+    ID_FIELD_NUMBER: _ClassVar[int]
+    PHASE_FIELD_NUMBER: _ClassVar[int]
+    id: int
+    phase: str
+    def __init__(self, id: _Optional[int] = ..., phase: _Optional[str] = ...) -> None: ...
+
+class State(_message.Message):
+    __slots__ = ("robot", "time", "tick", "mode", "joints", "joint_velocities", "commanded_velocities", "commanded_joints", "pose", "desired", "position_error", "orientation_error", "current_move", "loop_period", "fault", "clamped")
+    ROBOT_FIELD_NUMBER: _ClassVar[int]
+    TIME_FIELD_NUMBER: _ClassVar[int]
+    TICK_FIELD_NUMBER: _ClassVar[int]
+    MODE_FIELD_NUMBER: _ClassVar[int]
+    JOINTS_FIELD_NUMBER: _ClassVar[int]
+    JOINT_VELOCITIES_FIELD_NUMBER: _ClassVar[int]
+    COMMANDED_VELOCITIES_FIELD_NUMBER: _ClassVar[int]
+    COMMANDED_JOINTS_FIELD_NUMBER: _ClassVar[int]
+    POSE_FIELD_NUMBER: _ClassVar[int]
+    DESIRED_FIELD_NUMBER: _ClassVar[int]
+    POSITION_ERROR_FIELD_NUMBER: _ClassVar[int]
+    ORIENTATION_ERROR_FIELD_NUMBER: _ClassVar[int]
+    CURRENT_MOVE_FIELD_NUMBER: _ClassVar[int]
+    LOOP_PERIOD_FIELD_NUMBER: _ClassVar[int]
+    FAULT_FIELD_NUMBER: _ClassVar[int]
+    CLAMPED_FIELD_NUMBER: _ClassVar[int]
+    robot: str
+    time: float
+    tick: int
+    mode: str
+    joints: _containers.RepeatedScalarFieldContainer[float]
+    joint_velocities: _containers.RepeatedScalarFieldContainer[float]
+    commanded_velocities: _containers.RepeatedScalarFieldContainer[float]
+    commanded_joints: _containers.RepeatedScalarFieldContainer[float]
+    pose: Pose
+    desired: Pose
+    position_error: float
+    orientation_error: float
+    current_move: CurrentMove
+    loop_period: float
+    fault: str
+    clamped: bool
+    def __init__(self, robot: _Optional[str] = ..., time: _Optional[float] = ..., tick: _Optional[int] = ..., mode: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., joint_velocities: _Optional[_Iterable[float]] = ..., commanded_velocities: _Optional[_Iterable[float]] = ..., commanded_joints: _Optional[_Iterable[float]] = ..., pose: _Optional[_Union[Pose, _Mapping]] = ..., desired: _Optional[_Union[Pose, _Mapping]] = ..., position_error: _Optional[float] = ..., orientation_error: _Optional[float] = ..., current_move: _Optional[_Union[CurrentMove, _Mapping]] = ..., loop_period: _Optional[float] = ..., fault: _Optional[str] = ..., clamped: _Optional[bool] = ...) -> None: ...
+
+class StreamStateRequest(_message.Message):
+    __slots__ = ("robot_id", "rate")
+    ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
+    RATE_FIELD_NUMBER: _ClassVar[int]
+    robot_id: str
+    rate: float
+    def __init__(self, robot_id: _Optional[str] = ..., rate: _Optional[float] = ...) -> None: ...
+
+class MoveRequest(_message.Message):
+    __slots__ = ("robot_id", "target", "duration", "gains", "tolerance", "settle_timeout", "preempt", "dry_run", "rate")
+    ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
+    TARGET_FIELD_NUMBER: _ClassVar[int]
+    DURATION_FIELD_NUMBER: _ClassVar[int]
+    GAINS_FIELD_NUMBER: _ClassVar[int]
+    TOLERANCE_FIELD_NUMBER: _ClassVar[int]
+    SETTLE_TIMEOUT_FIELD_NUMBER: _ClassVar[int]
+    PREEMPT_FIELD_NUMBER: _ClassVar[int]
+    DRY_RUN_FIELD_NUMBER: _ClassVar[int]
+    RATE_FIELD_NUMBER: _ClassVar[int]
+    robot_id: str
+    target: PoseInput
+    duration: float
+    gains: Gains
+    tolerance: Tolerance
+    settle_timeout: float
+    preempt: bool
+    dry_run: bool
+    rate: float
+    def __init__(self, robot_id: _Optional[str] = ..., target: _Optional[_Union[PoseInput, _Mapping]] = ..., duration: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., preempt: _Optional[bool] = ..., dry_run: _Optional[bool] = ..., rate: _Optional[float] = ...) -> None: ...
+
+class JointMoveRequest(_message.Message):
+    __slots__ = ("robot_id", "joints", "duration", "gains", "tolerance", "settle_timeout", "preempt", "dry_run", "rate")
+    ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
+    JOINTS_FIELD_NUMBER: _ClassVar[int]
+    DURATION_FIELD_NUMBER: _ClassVar[int]
+    GAINS_FIELD_NUMBER: _ClassVar[int]
+    TOLERANCE_FIELD_NUMBER: _ClassVar[int]
+    SETTLE_TIMEOUT_FIELD_NUMBER: _ClassVar[int]
+    PREEMPT_FIELD_NUMBER: _ClassVar[int]
+    DRY_RUN_FIELD_NUMBER: _ClassVar[int]
+    RATE_FIELD_NUMBER: _ClassVar[int]
+    robot_id: str
+    joints: _containers.RepeatedScalarFieldContainer[float]
+    duration: float
+    gains: Gains
+    tolerance: Tolerance
+    settle_timeout: float
+    preempt: bool
+    dry_run: bool
+    rate: float
+    def __init__(self, robot_id: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., duration: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., preempt: _Optional[bool] = ..., dry_run: _Optional[bool] = ..., rate: _Optional[float] = ...) -> None: ...
+
+class MoveStatus(_message.Message):
+    __slots__ = ("id", "robot", "kind", "phase", "ended", "duration", "accepted_at", "started_at", "ended_at", "final_position_error", "final_orientation_error", "final_joint_error", "reason")
+    ID_FIELD_NUMBER: _ClassVar[int]
+    ROBOT_FIELD_NUMBER: _ClassVar[int]
+    KIND_FIELD_NUMBER: _ClassVar[int]
+    PHASE_FIELD_NUMBER: _ClassVar[int]
+    ENDED_FIELD_NUMBER: _ClassVar[int]
+    DURATION_FIELD_NUMBER: _ClassVar[int]
+    ACCEPTED_AT_FIELD_NUMBER: _ClassVar[int]
+    STARTED_AT_FIELD_NUMBER: _ClassVar[int]
+    ENDED_AT_FIELD_NUMBER: _ClassVar[int]
+    FINAL_POSITION_ERROR_FIELD_NUMBER: _ClassVar[int]
+    FINAL_ORIENTATION_ERROR_FIELD_NUMBER: _ClassVar[int]
+    FINAL_JOINT_ERROR_FIELD_NUMBER: _ClassVar[int]
+    REASON_FIELD_NUMBER: _ClassVar[int]
+    id: int
+    robot: str
+    kind: str
+    phase: str
+    ended: bool
+    duration: float
+    accepted_at: float
+    started_at: float
+    ended_at: float
+    final_position_error: float
+    final_orientation_error: float
+    final_joint_error: float
+    reason: str
+    def __init__(self, id: _Optional[int] = ..., robot: _Optional[str] = ..., kind: _Optional[str] = ..., phase: _Optional[str] = ..., ended: _Optional[bool] = ..., duration: _Optional[float] = ..., accepted_at: _Optional[float] = ..., started_at: _Optional[float] = ..., ended_at: _Optional[float] = ..., final_position_error: _Optional[float] = ..., final_orientation_error: _Optional[float] = ..., final_joint_error: _Optional[float] = ..., reason: _Optional[str] = ...) -> None: ...
+
+class Progress(_message.Message):
+    __slots__ = ("time", "joints", "joint_velocities", "pose", "desired", "position_error", "orientation_error", "phase")
+    TIME_FIELD_NUMBER: _ClassVar[int]
+    JOINTS_FIELD_NUMBER: _ClassVar[int]
+    JOINT_VELOCITIES_FIELD_NUMBER: _ClassVar[int]
+    POSE_FIELD_NUMBER: _ClassVar[int]
+    DESIRED_FIELD_NUMBER: _ClassVar[int]
+    POSITION_ERROR_FIELD_NUMBER: _ClassVar[int]
+    ORIENTATION_ERROR_FIELD_NUMBER: _ClassVar[int]
+    PHASE_FIELD_NUMBER: _ClassVar[int]
+    time: float
+    joints: _containers.RepeatedScalarFieldContainer[float]
+    joint_velocities: _containers.RepeatedScalarFieldContainer[float]
+    pose: Pose
+    desired: Pose
+    position_error: float
+    orientation_error: float
+    phase: str
+    def __init__(self, time: _Optional[float] = ..., joints: _Optional[_Iterable[float]] = ..., joint_velocities: _Optional[_Iterable[float]] = ..., pose: _Optional[_Union[Pose, _Mapping]] = ..., desired: _Optional[_Union[Pose, _Mapping]] = ..., position_error: _Optional[float] = ..., orientation_error: _Optional[float] = ..., phase: _Optional[str] = ...) -> None: ...
+
+class PathPoint(_message.Message):
+    __slots__ = ("t", "joints", "joint_velocities", "position")
+    T_FIELD_NUMBER: _ClassVar[int]
+    JOINTS_FIELD_NUMBER: _ClassVar[int]
+    JOINT_VELOCITIES_FIELD_NUMBER: _ClassVar[int]
+    POSITION_FIELD_NUMBER: _ClassVar[int]
+    t: float
+    joints: _containers.RepeatedScalarFieldContainer[float]
+    joint_velocities: _containers.RepeatedScalarFieldContainer[float]
+    position: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, t: _Optional[float] = ..., joints: _Optional[_Iterable[float]] = ..., joint_velocities: _Optional[_Iterable[float]] = ..., position: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class Prediction(_message.Message):
+    __slots__ = ("ok", "code", "detail", "duration", "dt", "ticks", "path", "peak_joint_speed", "speed_limit", "speed_margin", "position_margin", "min_singular_value", "arrival_time", "final_position_error", "final_orientation_error", "final_joint_error", "shortest_duration")
+    OK_FIELD_NUMBER: _ClassVar[int]
+    CODE_FIELD_NUMBER: _ClassVar[int]
+    DETAIL_FIELD_NUMBER: _ClassVar[int]
+    DURATION_FIELD_NUMBER: _ClassVar[int]
+    DT_FIELD_NUMBER: _ClassVar[int]
+    TICKS_FIELD_NUMBER: _ClassVar[int]
+    PATH_FIELD_NUMBER: _ClassVar[int]
+    PEAK_JOINT_SPEED_FIELD_NUMBER: _ClassVar[int]
+    SPEED_LIMIT_FIELD_NUMBER: _ClassVar[int]
+    SPEED_MARGIN_FIELD_NUMBER: _ClassVar[int]
+    POSITION_MARGIN_FIELD_NUMBER: _ClassVar[int]
+    MIN_SINGULAR_VALUE_FIELD_NUMBER: _ClassVar[int]
+    ARRIVAL_TIME_FIELD_NUMBER: _ClassVar[int]
+    FINAL_POSITION_ERROR_FIELD_NUMBER: _ClassVar[int]
+    FINAL_ORIENTATION_ERROR_FIELD_NUMBER: _ClassVar[int]
+    FINAL_JOINT_ERROR_FIELD_NUMBER: _ClassVar[int]
+    SHORTEST_DURATION_FIELD_NUMBER: _ClassVar[int]
+    ok: bool
+    code: str
+    detail: str
+    duration: float
+    dt: float
+    ticks: int
+    path: _containers.RepeatedCompositeFieldContainer[PathPoint]
+    peak_joint_speed: _containers.RepeatedScalarFieldContainer[float]
+    speed_limit: _containers.RepeatedScalarFieldContainer[float]
+    speed_margin: _containers.RepeatedScalarFieldContainer[float]
+    position_margin: _containers.RepeatedScalarFieldContainer[float]
+    min_singular_value: float
+    arrival_time: float
+    final_position_error: float
+    final_orientation_error: float
+    final_joint_error: float
+    shortest_duration: float
+    def __init__(self, ok: _Optional[bool] = ..., code: _Optional[str] = ..., detail: _Optional[str] = ..., duration: _Optional[float] = ..., dt: _Optional[float] = ..., ticks: _Optional[int] = ..., path: _Optional[_Iterable[_Union[PathPoint, _Mapping]]] = ..., peak_joint_speed: _Optional[_Iterable[float]] = ..., speed_limit: _Optional[_Iterable[float]] = ..., speed_margin: _Optional[_Iterable[float]] = ..., position_margin: _Optional[_Iterable[float]] = ..., min_singular_value: _Optional[float] = ..., arrival_time: _Optional[float] = ..., final_position_error: _Optional[float] = ..., final_orientation_error: _Optional[float] = ..., final_joint_error: _Optional[float] = ..., shortest_duration: _Optional[float] = ...) -> None: ...
+
+class MoveFeedback(_message.Message):
+    __slots__ = ("accepted", "progress", "ended", "prediction")
+    ACCEPTED_FIELD_NUMBER: _ClassVar[int]
+    PROGRESS_FIELD_NUMBER: _ClassVar[int]
+    ENDED_FIELD_NUMBER: _ClassVar[int]
+    PREDICTION_FIELD_NUMBER: _ClassVar[int]
+    accepted: MoveStatus
+    progress: Progress
+    ended: MoveStatus
+    prediction: Prediction
+    def __init__(self, accepted: _Optional[_Union[MoveStatus, _Mapping]] = ..., progress: _Optional[_Union[Progress, _Mapping]] = ..., ended: _Optional[_Union[MoveStatus, _Mapping]] = ..., prediction: _Optional[_Union[Prediction, _Mapping]] = ...) -> None: ...
+
+class StopRequest(_message.Message):
+    __slots__ = ("robot_id",)
+    ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
+    robot_id: str
+    def __init__(self, robot_id: _Optional[str] = ...) -> None: ...
+
+class StopResponse(_message.Message):
+    __slots__ = ("robot", "stopped_move", "rest_within")
+    ROBOT_FIELD_NUMBER: _ClassVar[int]
+    STOPPED_MOVE_FIELD_NUMBER: _ClassVar[int]
+    REST_WITHIN_FIELD_NUMBER: _ClassVar[int]
+    robot: str
+    stopped_move: int
+    rest_within: float
+    def __init__(self, robot: _Optional[str] = ..., stopped_move: _Optional[int] = ..., rest_within: _Optional[float] = ...) -> None: ...
+
+class KinematicsRequest(_message.Message):
+    __slots__ = ("model", "joints")
+    MODEL_FIELD_NUMBER: _ClassVar[int]
+    JOINTS_FIELD_NUMBER: _ClassVar[int]
+    model: str
+    joints: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, model: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class ForwardKinematicsResponse(_message.Message):
+    __slots__ = ("model", "joints", "pose")
+    MODEL_FIELD_NUMBER: _ClassVar[int]
+    JOINTS_FIELD_NUMBER: _ClassVar[int]
+    POSE_FIELD_NUMBER: _ClassVar[int]
+    model: str
+    joints: _containers.RepeatedScalarFieldContainer[float]
+    pose: Pose
+    def __init__(self, model: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., pose: _Optional[_Union[Pose, _Mapping]] = ...) -> None: ...
+
+class JacobianResponse(_message.Message):
+    __slots__ = ("model", "joints", "jacobian", "singular_values")
+    MODEL_FIELD_NUMBER: _ClassVar[int]
+    JOINTS_FIELD_NUMBER: _ClassVar[int]
+    JACOBIAN_FIELD_NUMBER: _ClassVar[int]
+    SINGULAR_VALUES_FIELD_NUMBER: _ClassVar[int]
+    model: str
+    joints: _containers.RepeatedScalarFieldContainer[float]
+    jacobian: _containers.RepeatedScalarFieldContainer[float]
+    singular_values: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, model: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., jacobian: _Optional[_Iterable[float]] = ..., singular_values: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class Twist(_message.Message):
+    __slots__ = ("linear", "angular", "frame")
+    LINEAR_FIELD_NUMBER: _ClassVar[int]
+    ANGULAR_FIELD_NUMBER: _ClassVar[int]
+    FRAME_FIELD_NUMBER: _ClassVar[int]
+    linear: _containers.RepeatedScalarFieldContainer[float]
+    angular: _containers.RepeatedScalarFieldContainer[float]
+    frame: Frame
+    def __init__(self, linear: _Optional[_Iterable[float]] = ..., angular: _Optional[_Iterable[float]] = ..., frame: _Optional[_Union[Frame, str]] = ...) -> None: ...
+
+class JointVelocities(_message.Message):
+    __slots__ = ("values",)
+    VALUES_FIELD_NUMBER: _ClassVar[int]
+    values: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, values: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class ServoCommand(_message.Message):
+    __slots__ = ("robot_id", "twist", "joint_velocities", "deadman_ms")
+    ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
+    TWIST_FIELD_NUMBER: _ClassVar[int]
+    JOINT_VELOCITIES_FIELD_NUMBER: _ClassVar[int]
+    DEADMAN_MS_FIELD_NUMBER: _ClassVar[int]
+    robot_id: str
+    twist: Twist
+    joint_velocities: JointVelocities
+    deadman_ms: int
+    def __init__(self, robot_id: _Optional[str] = ..., twist: _Optional[_Union[Twist, _Mapping]] = ..., joint_velocities: _Optional[_Union[JointVelocities, _Mapping]] = ..., deadman_ms: _Optional[int] = ...) -> None: ...
+
+class ServoFeedback(_message.Message):
+    __slots__ = ("state", "clamped")
+    STATE_FIELD_NUMBER: _ClassVar[int]
+    CLAMPED_FIELD_NUMBER: _ClassVar[int]
+    state: State
+    clamped: bool
+    def __init__(self, state: _Optional[_Union[State, _Mapping]] = ..., clamped: _Optional[bool] = ...) -> None: ...

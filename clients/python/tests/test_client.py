@@ -1,0 +1,123 @@
+"""The wrapper against the real server: state, moves, streams, errors, kinematics."""
+import json
+import time
+import urllib.request
+
+import numpy as np
+import pytest
+
+from urmotion import Client, Pose, UrmotionError
+
+HOME = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])
+
+
+def test_state_and_robots(client):
+    state = client.state()
+    assert state.mode == "idle"
+    np.testing.assert_allclose(state.joints, HOME, atol=1e-12)
+    np.testing.assert_allclose(state.pose.position, [-0.688, -0.163941, 0.6471], atol=1e-9)
+    assert state.pose.rotation.shape == (3, 3)
+    assert abs(np.linalg.norm(state.pose.quaternion) - 1) < 1e-12
+    robots = client.robots()
+    assert [r["id"] for r in robots] == ["ur10"]
+    assert robots[0]["rate_hz"] == 125.0
+
+
+def test_move_streams_accepted_progress_ended(client):
+    target = client.state().pose.position + np.array([0.1, 0.0, 0.0])
+    items = list(client.move(target, duration=1.5, rate=20))
+    assert items[0].kind == "accepted" and items[0].move.phase == "accepted"
+    progress = [i.progress for i in items if i.kind == "progress"]
+    assert len(progress) > 15
+    assert all(p.joints.shape == (6,) for p in progress)
+    assert {p.phase for p in progress} <= {"running", "settling"}
+    last = items[-1]
+    assert last.kind == "ended" and last.move.phase == "succeeded"
+    assert last.move.final_position_error <= 2e-4
+    np.testing.assert_allclose(client.state().pose.position, target, atol=1e-3)
+
+
+def test_numpy_friendly_targets_and_orientations(client):
+    start = client.state().pose
+    # A Pose as target (keeps its rotation), and a dict with a rotation vector.
+    moved = Pose(position=start.position + [0.0, 0.05, 0.0], rotation=start.rotation,
+                 quaternion=start.quaternion, rotation_vector=start.rotation_vector)
+    assert client.move_and_wait(moved, 1.0).phase == "succeeded"
+    end = client.move_and_wait({"position": start.position, "rotation_vector": start.rotation_vector}, 1.0)
+    assert end.phase == "succeeded"
+    with pytest.raises(ValueError):
+        list(client.move([0.1, 0.2], 1.0))
+
+
+def test_stream_state_rate(client):
+    stream = client.stream_state(rate=20)
+    samples = [next(stream) for _ in range(11)]
+    stream.close()
+    times = np.array([s.time for s in samples[1:]])
+    assert np.all(np.diff(times) >= 0.0499)
+
+
+def test_errors_carry_code_and_detail(client):
+    with pytest.raises(UrmotionError) as refusal:
+        list(client.move([-0.9, -0.2, 0.3], duration=0.3))
+    assert refusal.value.code == "joint_speed_limit"
+    assert "shortest duration" in refusal.value.detail
+    with pytest.raises(UrmotionError) as refusal:
+        list(client.move([-0.5, -0.3, 0.6], duration=2, rotation=np.diag([1.0, 1.0, -1.0])))
+    assert refusal.value.code == "invalid_request" and "target.rotation" in refusal.value.detail
+    with pytest.raises(UrmotionError) as refusal:
+        list(client.joint_move([0, 0, 0, 0, 0, 7], duration=2))
+    assert refusal.value.code == "joint_limit"
+    with pytest.raises(UrmotionError) as refusal:
+        Client(client.addr, robot="ur9").state()
+    assert refusal.value.code == "not_found"
+    np.testing.assert_allclose(client.state().joints, HOME, atol=1e-12)  # nothing moved
+
+
+def test_busy_and_stop(client):
+    running = client.move(client.state().pose.position + [0.2, 0, 0], duration=4.0)
+    assert next(running).kind == "accepted"
+    with pytest.raises(UrmotionError) as refusal:
+        list(client.move([-0.6, -0.3, 0.6], duration=2))
+    assert refusal.value.code == "busy"
+    time.sleep(0.5)
+    stopped = client.stop()
+    assert stopped is not None
+    ended = [f for f in running if f.kind == "ended"]
+    assert ended[0].move.phase == "stopped"
+    assert client.state().mode == "idle"
+
+
+def test_leaving_a_move_stream_does_not_stop_the_move(server, client):
+    stream = client.move(client.state().pose.position + [0.1, 0, 0], duration=1.0)
+    accepted = next(stream).move
+    stream.close()  # the client goes away
+    time.sleep(0.3)
+    assert client.state().mode == "moving"
+    deadline = time.time() + 10
+    while time.time() < deadline:
+        with urllib.request.urlopen(f"{server.http}/v1/robots/ur10/moves/{accepted.id}") as r:
+            move = json.load(r)
+        if move["ended"]:
+            break
+        time.sleep(0.1)
+    assert move["phase"] == "succeeded"
+
+
+def test_dry_run_moves_nothing(client):
+    before = client.state().joints
+    p = client.dry_run([-0.9, -0.2, 0.3], duration=0.3)
+    assert not p.ok and p.code == "joint_speed_limit" and p.shortest_duration > 0.3
+    assert p.path_joints.shape[1] == 6 and len(p.path_t) == len(p.path_joints) > 5
+    assert (p.speed_margin < 0).any()
+    ok = client.dry_run([-0.6, -0.2, 0.5], duration=3.0)
+    assert ok.ok and ok.code is None and ok.min_singular_value > 0
+    np.testing.assert_array_equal(client.state().joints, before)
+
+
+def test_kinematics(client):
+    pose = client.forward_kinematics(np.zeros(6))
+    np.testing.assert_allclose(pose.position, [-1.1843, -0.256141, 0.0116], atol=1e-12)
+    j = client.jacobian(HOME, model="ur10")
+    assert j.shape == (6, 6)
+    assert abs(j[0, 1] + 0.5198) < 1e-9
