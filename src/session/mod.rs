@@ -245,9 +245,11 @@ impl Session {
             return Err(SessionError::Busy { active });
         }
         let status = book.accept(kind, request, state.time);
+        // `accepted` goes out before the loop can hear of the move (it needs the book's lock to
+        // publish `running`), so every stream sees the phases in order.
+        let _ = self.inner.shared.events.send(MoveEvent { status: status.clone() });
         self.send(LoopCommand::Start { id: status.id, request })?;
         drop(book);
-        let _ = self.inner.shared.events.send(MoveEvent { status: status.clone() });
         Ok(status)
     }
 
