@@ -218,6 +218,25 @@ async fn several_clients_at_once() {
 }
 
 #[tokio::test]
+async fn a_client_that_does_not_read_is_told_what_it_missed() {
+    // 125 Hz at 50x real time: 6250 samples a second into a stream nobody reads.
+    let server = Server::start(&["--time-scale", "50"]);
+    let client = reqwest::Client::new();
+    let sse = client.get(server.url("/v1/robots/ur10/events?rate=125")).send().await.unwrap();
+    tokio::time::sleep(Duration::from_secs(3)).await;
+    // The loop and the server went on meanwhile.
+    let state: Value =
+        client.get(server.url("/v1/robots/ur10/state")).send().await.unwrap().json().await.unwrap();
+    assert!(state["tick"].as_u64().unwrap() > 10_000, "{}", state["tick"]);
+    let events = tokio::time::timeout(Duration::from_secs(30), read_sse(sse, |name, _| name == "lagged"))
+        .await
+        .unwrap();
+    let (name, lag) = events.last().unwrap();
+    assert_eq!(name, "lagged");
+    assert!(lag["skipped"].as_u64().unwrap() > 0, "{lag}");
+}
+
+#[tokio::test]
 async fn sigterm_mid_move_stops_the_arm_closes_streams_and_exits_zero() {
     let mut server = Server::start(&["--time-scale", "2"]);
     let client = reqwest::Client::new();
