@@ -347,3 +347,23 @@ async fn a_faulted_robot_refuses_moves_with_503() {
     let (status, _, _, _) = call(&state, "POST", "/v1/robots/ur10/stop", None).await;
     assert_eq!(status, StatusCode::ACCEPTED);
 }
+
+#[tokio::test]
+async fn the_dashboard_or_how_to_build_it_is_at_the_root() {
+    let state = state(1.0);
+    let (status, ct, page, _) = call(&state, "GET", "/", None).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(ct.as_deref(), Some("text/html; charset=utf-8"));
+    let page = page.as_str().unwrap().to_owned();
+    if urmotion::api::web::available() {
+        let script = page.split("src=\"").nth(1).and_then(|rest| rest.split('"').next()).unwrap().to_owned();
+        assert!(script.starts_with("/assets/"), "{script}");
+        let (status, ct, _, _) = call(&state, "GET", &script, None).await;
+        assert_eq!((status, ct.as_deref()), (StatusCode::OK, Some("text/javascript; charset=utf-8")));
+        assert!(!page.contains("http://") && !page.contains("https://"), "no request leaves the origin");
+    } else {
+        assert!(page.contains("npm"), "says how to build it: {page}");
+    }
+    let (status, ct, _, _) = call(&state, "GET", "/assets/nope.js", None).await;
+    assert_eq!((status, ct.as_deref()), (StatusCode::NOT_FOUND, Some("application/problem+json")));
+}

@@ -13,6 +13,7 @@ pub mod moves;
 pub mod openapi;
 pub mod robots;
 pub mod streams;
+pub mod web;
 pub mod wire;
 
 use std::collections::BTreeMap;
@@ -86,7 +87,8 @@ impl AppState {
 /// The router with every route of `design.md`.
 pub fn app(state: AppState) -> Router {
     Router::new()
-        .route("/", get(meta::index))
+        .route("/", get(web::index))
+        .route("/assets/{*path}", get(web::assets))
         .route("/v1/health", get(meta::health))
         .route("/v1/robots", get(robots::list_robots))
         .route("/v1/robots/{id}/state", get(robots::get_state))

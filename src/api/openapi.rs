@@ -27,7 +27,7 @@ use crate::session::{Mode, MoveKind, MovePhase, Tolerance};
     ),
     components(schemas(
         Problem, PoseInput, QuaternionInput, PoseView, MoveBody, JointMoveBody, MoveView, MoveTargetView, MoveOrPrediction,
-        StateView, JointsView, ErrorsView, CurrentMoveView, RobotView, PredictionView, PathPoint,
+        StateView, JointsView, ErrorsView, CurrentMoveView, RobotView, MdhView, PredictionView, PathPoint,
         KinematicsBody, ForwardView, JacobianView, StopView, HealthView, Gains, Tolerance, Mode, MovePhase, MoveKind,
     )),
     tags(

@@ -26,6 +26,7 @@ pub async fn list_robots(State(state): State<AppState>) -> Json<Vec<RobotView>> 
                     speed_limits: limits.speed_max,
                     position_min: limits.position_min,
                     position_max: limits.position_max,
+                    mdh: super::wire::MdhView::from(session.model().table()),
                     href: format!("/v1/robots/{id}/state"),
                 }
             })

@@ -326,8 +326,37 @@ pub struct RobotView {
     pub position_min: [f64; 6],
     /// Joint position limits, upper (rad).
     pub position_max: [f64; 6],
+    /// The model's modified-DH table, for clients that draw the arm.
+    pub mdh: MdhView,
     /// `/v1/robots/{id}/state`.
     pub href: String,
+}
+
+/// A modified-DH table (Craig): `T_j = Rx(α_{j−1})·Tx(a_{j−1})·Rz(q_j + θ_offset_j)·Tz(r_j)`.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct MdhView {
+    /// `α_{j−1}` (rad).
+    pub alpha_prev: [f64; 6],
+    /// `a_{j−1}` (m).
+    pub a_prev: [f64; 6],
+    /// `r_j` (m).
+    pub r: [f64; 6],
+    /// `θ_offset_j` (rad).
+    pub theta_offset: [f64; 6],
+    /// `r7`: the effector point along `z6` (m).
+    pub effector_offset: f64,
+}
+
+impl From<&crate::model::MdhTable> for MdhView {
+    fn from(t: &crate::model::MdhTable) -> Self {
+        Self {
+            alpha_prev: t.joints.map(|j| j.alpha_prev),
+            a_prev: t.joints.map(|j| j.a_prev),
+            r: t.joints.map(|j| j.r),
+            theta_offset: t.joints.map(|j| j.theta_offset),
+            effector_offset: t.effector_offset,
+        }
+    }
 }
 
 /// The dry run of a move.

@@ -1,0 +1,143 @@
+// The dashboard in a real browser: Debian's Chromium driven by playwright-core, against the
+// real `urmotion serve` binary on free ports. Screenshots go to clients/web/test-results/.
+import { test, before, after } from "node:test";
+import assert from "node:assert/strict";
+import { spawn } from "node:child_process";
+import { mkdtempSync, mkdirSync } from "node:fs";
+import { tmpdir } from "node:os";
+import { join, dirname } from "node:path";
+import { fileURLToPath } from "node:url";
+import { createInterface } from "node:readline";
+import { chromium } from "playwright-core";
+
+const here = dirname(fileURLToPath(import.meta.url));
+const repo = join(here, "..", "..", "..");
+const binary = process.env.URMOTION_BIN || join(repo, "target", "debug", "urmotion");
+const shots = join(here, "..", "test-results");
+mkdirSync(shots, { recursive: true });
+
+let server, base, browser, page;
+const consoleErrors = [];
+
+async function startServer() {
+  const child = spawn(binary, ["serve", "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0"], { stdio: ["ignore", "pipe", "ignore"] });
+  const lines = createInterface({ input: child.stdout });
+  const first = await new Promise((resolve, reject) => {
+    lines.once("line", resolve);
+    child.once("exit", (code) => reject(new Error(`server exited ${code}`)));
+  });
+  return { child, base: first.replace("urmotion listening on ", "").trim() };
+}
+
+async function state() {
+  const r = await fetch(`${base}/v1/robots/ur10/state`);
+  return r.json();
+}
+
+async function waitFor(predicate, timeoutMs = 15000) {
+  const start = Date.now();
+  for (;;) {
+    const value = await predicate();
+    if (value) return value;
+    if (Date.now() - start > timeoutMs) throw new Error("timed out");
+    await new Promise((r) => setTimeout(r, 50));
+  }
+}
+
+before(async () => {
+  ({ child: server, base } = await startServer());
+  // A fresh profile each run; playwright passes it as --user-data-dir and adds --headless.
+  browser = await chromium.launchPersistentContext(mkdtempSync(join(tmpdir(), "urmotion-chromium-")), {
+    executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
+    headless: true,
+    viewport: { width: 1600, height: 1000 },
+    args: ["--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
+      "--disable-component-update", "--disable-sync", "--disable-quic"],
+  });
+  page = browser.pages()[0] || (await browser.newPage());
+  page.on("console", (m) => { if (m.type() === "error") consoleErrors.push(m.text()); });
+  page.on("pageerror", (e) => consoleErrors.push(String(e)));
+  page.on("request", (r) => { if (!r.url().startsWith(base) && !r.url().startsWith("data:")) consoleErrors.push(`off-origin request ${r.url()}`); });
+  await page.goto(`${base}/`);
+});
+
+after(async () => {
+  await browser?.close();
+  server?.kill("SIGTERM");
+});
+
+test("the page loads with no console errors and the plots receive data", async () => {
+  await page.waitForFunction(() => window.dashboard?.samples > 20, null, { timeout: 15000 });
+  const points = await page.evaluate(() => window.dashboard.plots.map((p) => p.data[0].length));
+  assert.equal(points.length, 4);
+  for (const n of points) assert.ok(n > 10, `plot points ${points}`);
+  assert.equal(await page.textContent("#s-mode"), "idle");
+  assert.equal(await page.textContent("#s-model"), "ur10");
+  assert.match(await page.textContent("#s-loop"), /125 Hz, jitter \d+ µs/);
+  // The 3D arm's tip, from the model table in the browser, is where the server's FK puts it.
+  assert.ok(await page.evaluate(() => window.dashboard.tipError) < 1e-9);
+  await page.screenshot({ path: join(shots, "loaded.png") });
+  assert.deepEqual(consoleErrors, []);
+});
+
+test("preview draws the predicted path and moves nothing", async () => {
+  const before = (await state()).joints.position;
+  await page.fill("#m-x", "-0.5");
+  await page.fill("#m-y", "-0.3");
+  await page.fill("#m-z", "0.5");
+  await page.fill("#m-duration", "2");
+  await page.click("#m-preview");
+  await page.waitForFunction(() => window.dashboard.previewPoints > 10);
+  assert.match(await page.textContent("#message"), /preview: reachable/);
+  assert.equal(await page.isVisible("#prediction"), true);
+  assert.equal((await page.$$("#prediction tbody tr")).length, 6);
+  assert.deepEqual((await state()).joints.position, before);
+  await page.screenshot({ path: join(shots, "preview.png") });
+});
+
+test("a move sent from the form moves the arm", async () => {
+  await page.click("#m-go");
+  const arrived = await waitFor(async () => {
+    const s = await state();
+    const [x, y, z] = s.pose.position;
+    return s.mode === "idle" && Math.abs(x + 0.5) < 1e-3 && Math.abs(y + 0.3) < 1e-3 && Math.abs(z - 0.5) < 1e-3 && s;
+  });
+  assert.ok(arrived);
+  await page.waitForFunction(() => /succeeded/.test(document.querySelector("#message").textContent));
+  await page.screenshot({ path: join(shots, "moved.png") });
+});
+
+test("Stop stops a move mid-way", async () => {
+  await page.fill("#m-x", "-0.8");
+  await page.fill("#m-y", "-0.2");
+  await page.fill("#m-z", "0.6");
+  await page.fill("#m-duration", "5");
+  await page.click("#m-go");
+  await page.waitForFunction(() => document.querySelector("#s-mode").textContent === "moving");
+  await new Promise((r) => setTimeout(r, 800));
+  await page.screenshot({ path: join(shots, "moving.png") });
+  await page.click("#stop");
+  const rest = await waitFor(async () => {
+    const s = await state();
+    return s.mode === "idle" && s;
+  }, 3000);
+  assert.ok(Math.abs(rest.pose.position[0] + 0.8) > 0.01, "it stopped before the target");
+  await page.waitForFunction(() => /stopped/.test(document.querySelector("#message").textContent));
+  await page.screenshot({ path: join(shots, "stopped.png") });
+});
+
+test("an invalid form input shows the server's error", async () => {
+  await page.fill("#m-duration", "-1");
+  await page.click("#m-go");
+  await page.waitForFunction(() => document.querySelector("#message").className === "error");
+  assert.match(await page.textContent("#message"), /duration: must be a finite number/);
+  await page.fill("#m-duration", "2");
+  await page.fill("#m-x", "abc");
+  await page.click("#m-go");
+  await page.waitForFunction(() => /target\.position/.test(document.querySelector("#message").textContent));
+  await page.screenshot({ path: join(shots, "invalid.png") });
+  // The only console lines are Chromium's notes of the two 422 answers this test provoked.
+  const unexpected = consoleErrors.filter((e) => !/status of 422/.test(e));
+  assert.deepEqual(unexpected, []);
+  assert.equal(consoleErrors.length, 2);
+});
