@@ -19,8 +19,8 @@ mkdirSync(shots, { recursive: true });
 let server, base, browser, page;
 const consoleErrors = [];
 
-async function startServer() {
-  const child = spawn(binary, ["serve", "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0"], { stdio: ["ignore", "pipe", "ignore"] });
+async function startServer(...extra) {
+  const child = spawn(binary, ["serve", "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0", ...extra], { stdio: ["ignore", "pipe", "ignore"] });
   const lines = createInterface({ input: child.stdout });
   const first = await new Promise((resolve, reject) => {
     lines.once("line", resolve);
@@ -140,4 +140,44 @@ test("an invalid form input shows the server's error", async () => {
   const unexpected = consoleErrors.filter((e) => !/status of 422/.test(e));
   assert.deepEqual(unexpected, []);
   assert.equal(consoleErrors.length, 2);
+});
+
+test("a joint move from its form, previewed first", async () => {
+  const target = [20, -80, 80, -90, -90, 10];
+  for (let j = 0; j < 6; j++) await page.fill(`#j-${j}`, String(target[j]));
+  await page.fill("#j-duration", "2");
+  const before = (await state()).joints.position;
+  await page.click("#j-preview");
+  await page.waitForFunction(() => /preview: reachable/.test(document.querySelector("#message").textContent));
+  assert.deepEqual((await state()).joints.position, before);
+  await page.click("#j-go");
+  const arrived = await waitFor(async () => {
+    const s = await state();
+    const ok = s.joints.position.every((q, j) => Math.abs(q - (target[j] * Math.PI) / 180) < 2e-3);
+    return s.mode === "idle" && ok && s;
+  });
+  assert.ok(arrived);
+  await page.screenshot({ path: join(shots, "joint-move.png") });
+});
+
+test("a selector switches between several robots", async () => {
+  const dir = mkdtempSync(join(tmpdir(), "urmotion-config-"));
+  const config = join(dir, "robots.toml");
+  const { writeFileSync } = await import("node:fs");
+  writeFileSync(config, '[[robot]]\nid = "left"\nmodel = "ur10"\n\n[[robot]]\nid = "right"\nmodel = "ur5e"\n');
+  const two = await startServer("--config", config);
+  const second = await browser.newPage();
+  try {
+    await second.goto(`${two.base}/`);
+    await second.waitForFunction(() => window.dashboard?.samples > 5);
+    assert.equal(await second.textContent("#s-model"), "ur10");
+    assert.deepEqual(await second.$$eval("#robot option", (o) => o.map((x) => x.value)), ["left", "right"]);
+    await second.selectOption("#robot", "right");
+    await second.waitForFunction(() => document.querySelector("#s-model").textContent === "ur5e");
+    await second.waitForFunction(() => window.dashboard.samples > 5 && /500 Hz/.test(document.querySelector("#s-loop").textContent));
+    await second.screenshot({ path: join(shots, "two-robots.png") });
+  } finally {
+    await second.close();
+    two.child.kill("SIGTERM");
+  }
 });
