@@ -294,6 +294,14 @@ impl MotionService {
     }
 }
 
+/// The HTTP kinematics body of a gRPC request (`model` defaults to `ur10` there too).
+fn kinematics_body(r: pb::KinematicsRequest) -> Result<wire::KinematicsBody, Status> {
+    Ok(wire::KinematicsBody {
+        model: if r.model.is_empty() { "ur10".into() } else { r.model },
+        joints: fixed::<6>("joints", &r.joints)?,
+    })
+}
+
 fn servo_target(command: &pb::ServoCommand) -> Result<ServoTarget, Status> {
     match &command.target {
         Some(pb::servo_command::Target::Twist(t)) => Ok(ServoTarget::Twist {
@@ -408,11 +416,7 @@ impl Motion for MotionService {
         &self,
         request: Request<pb::KinematicsRequest>,
     ) -> Result<Response<pb::ForwardKinematicsResponse>, Status> {
-        let r = request.into_inner();
-        let body = wire::KinematicsBody {
-            model: if r.model.is_empty() { "ur10".into() } else { r.model },
-            joints: fixed::<6>("joints", &r.joints)?,
-        };
+        let body = kinematics_body(request.into_inner())?;
         let axum::Json(view) =
             super::kinematics::forward(super::extract::ApiJson(body)).await.map_err(Status::from)?;
         Ok(Response::new(pb::ForwardKinematicsResponse {
@@ -426,11 +430,7 @@ impl Motion for MotionService {
         &self,
         request: Request<pb::KinematicsRequest>,
     ) -> Result<Response<pb::JacobianResponse>, Status> {
-        let r = request.into_inner();
-        let body = wire::KinematicsBody {
-            model: if r.model.is_empty() { "ur10".into() } else { r.model },
-            joints: fixed::<6>("joints", &r.joints)?,
-        };
+        let body = kinematics_body(request.into_inner())?;
         let axum::Json(view) =
             super::kinematics::jacobian(super::extract::ApiJson(body)).await.map_err(Status::from)?;
         Ok(Response::new(pb::JacobianResponse {
