@@ -228,7 +228,7 @@ function connect(robot) {
     view.target(m);
     if (m.ended) {
       const err = m.final_position_error != null ? `, position error ${(m.final_position_error * 1e3).toFixed(3)} mm` : "";
-      say(`move ${m.id} ${m.phase}${err}${m.reason ? ` (${m.reason})` : ""}`, m.phase === "succeeded" ? "ok" : "error");
+      say(`move ${m.id} ${m.phase}${err}${m.reason ? ` (${m.reason})` : ""}`, m.phase === "failed" ? "error" : "ok");
     }
   });
   source.onerror = () => say("the event stream was interrupted; it reconnects by itself", "error");
