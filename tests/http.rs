@@ -355,6 +355,13 @@ async fn the_dashboard_or_how_to_build_it_is_at_the_root() {
     assert_eq!(status, StatusCode::OK);
     assert_eq!(ct.as_deref(), Some("text/html; charset=utf-8"));
     let page = page.as_str().unwrap().to_owned();
+    // CI builds once without the dashboard and says so, so that branch is checked too.
+    if std::env::var_os("URMOTION_SKIP_WEB").is_some() {
+        assert!(
+            !urmotion::api::web::available(),
+            "built with URMOTION_SKIP_WEB, yet the dashboard is embedded"
+        );
+    }
     if urmotion::api::web::available() {
         let script = page.split("src=\"").nth(1).and_then(|rest| rest.split('"').next()).unwrap().to_owned();
         assert!(script.starts_with("/assets/"), "{script}");
