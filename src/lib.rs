@@ -10,8 +10,9 @@
 //! - [`backend`]: the arm behind a small trait; [`backend::sim`] is the built-in integrator.
 //! - [`session`]: one robot session per arm: the control-loop thread, the move lifecycle, the
 //!   dry run that validates a move before anything moves, and the state fan-out.
-//! - [`api`]: the HTTP face of the sessions (axum): routes, problem+json errors, SSE and
-//!   WebSocket streams, the OpenAPI document. Thin adapters, no robotics logic.
+//! - [`api`]: the faces of the sessions: HTTP (axum: routes, problem+json errors, SSE and
+//!   WebSocket streams, the OpenAPI document, the embedded dashboard) and gRPC ([`api::grpc`],
+//!   tonic, with health and reflection). Thin adapters, no robotics logic.
 //! - [`metrics`]: the Prometheus registry the sessions and the API share.
 //! - [`config`]: the robots to serve, from flags or a TOML file.
 //! - [`simulate`]: one move run offline on the simulated arm, with its trace, summary and
