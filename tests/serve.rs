@@ -68,6 +68,11 @@ impl Drop for Server {
     }
 }
 
+/// POSTs `body` as JSON and returns the JSON answer, whatever its status.
+async fn post_json(client: &reqwest::Client, url: &str, body: &Value) -> Value {
+    client.post(url).json(body).send().await.unwrap().json().await.unwrap()
+}
+
 /// Reads SSE events (`event`, parsed `data`) until `stop` says so or the stream ends.
 async fn read_sse(
     response: reqwest::Response,
@@ -111,15 +116,12 @@ async fn sse_shows_the_arm_going_there_and_the_move_succeeding() {
     assert_eq!(sse.headers()["content-type"], "text/event-stream");
     let reader = tokio::spawn(read_sse(sse, |name, v| name == "move" && v["ended"] == true));
     tokio::time::sleep(Duration::from_millis(100)).await;
-    let accepted: Value = client
-        .post(server.url("/v1/robots/ur10/moves"))
-        .json(&json!({"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 2.0}))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let accepted: Value = post_json(
+        &client,
+        &server.url("/v1/robots/ur10/moves"),
+        &json!({"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 2.0}),
+    )
+    .await;
     let events = tokio::time::timeout(Duration::from_secs(20), reader).await.unwrap().unwrap();
     let phases: Vec<&str> = events
         .iter()
@@ -242,15 +244,12 @@ async fn sigterm_mid_move_stops_the_arm_closes_streams_and_exits_zero() {
     let client = reqwest::Client::new();
     let sse = client.get(server.url("/v1/robots/ur10/events?rate=20")).send().await.unwrap();
     let reader = tokio::spawn(read_sse(sse, |_, _| false));
-    let accepted: Value = client
-        .post(server.url("/v1/robots/ur10/moves"))
-        .json(&json!({"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 6.0}))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let accepted: Value = post_json(
+        &client,
+        &server.url("/v1/robots/ur10/moves"),
+        &json!({"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 6.0}),
+    )
+    .await;
     tokio::time::sleep(Duration::from_millis(500)).await;
     let status = tokio::task::spawn_blocking(move || server.terminate()).await.unwrap();
     assert_eq!(status.code(), Some(0));
@@ -282,15 +281,12 @@ async fn a_config_file_serves_several_robots() {
     assert_eq!(robots[1]["rate_hz"], 250.0);
     let before: Value =
         client.get(server.url("/v1/robots/right/state")).send().await.unwrap().json().await.unwrap();
-    let moved: Value = client
-        .post(server.url("/v1/robots/left/joint_moves?wait=true"))
-        .json(&json!({"joints": [0.2, -1.4, 1.4, -1.6, -1.6, 0.1], "duration": 1.0}))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let moved: Value = post_json(
+        &client,
+        &server.url("/v1/robots/left/joint_moves?wait=true"),
+        &json!({"joints": [0.2, -1.4, 1.4, -1.6, -1.6, 0.1], "duration": 1.0}),
+    )
+    .await;
     assert_eq!(moved["phase"], "succeeded");
     let after: Value =
         client.get(server.url("/v1/robots/right/state")).send().await.unwrap().json().await.unwrap();

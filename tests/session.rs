@@ -202,7 +202,8 @@ async fn a_slow_subscriber_skips_and_is_told_how_many() {
 async fn dry_run_predicts_without_moving() {
     let s = session(40.0);
     let before = s.state();
-    let p = s.predict(&pose_move(0.2, 2.0)).unwrap();
+    let (p, verdict) = s.dry_run(&pose_move(0.2, 2.0)).unwrap();
+    assert_eq!(verdict, Ok(()));
     assert!(p.arrival_time.unwrap() >= 2.0);
     assert!(p.path.len() <= urmotion::session::prediction::PATH_POINTS + 1 && p.path.len() > 10);
     assert!(p.min_singular_value > 0.0);

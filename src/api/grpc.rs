@@ -235,8 +235,7 @@ impl MotionService {
         if dry_run {
             let s = session.clone();
             let view = tokio::task::spawn_blocking(move || -> Result<PredictionView, SessionError> {
-                let p = s.predict(&request)?;
-                let verdict = s.verdict(&request, &p);
+                let (p, verdict) = s.dry_run(&request)?;
                 Ok(PredictionView::new(&p, verdict, s.model()))
             })
             .await
@@ -369,8 +368,8 @@ impl Motion for MotionService {
 
     async fn r#move(&self, request: Request<pb::MoveRequest>) -> Result<Response<Self::MoveStream>, Status> {
         let r = request.into_inner();
-        let self_robot = self.robot(&r.robot_id)?;
-        drop(self_robot);
+        // An unknown robot is NOT_FOUND whatever the target says.
+        self.robot(&r.robot_id)?;
         let (position, rotation) =
             pose_input(r.target)?.validate("target").map_err(|e| session_status(e.into()))?;
         let request = MoveRequest {

@@ -69,8 +69,7 @@ async fn submit(
     let s = session.clone();
     if dry_run {
         let view = tokio::task::spawn_blocking(move || -> Result<PredictionView, AppError> {
-            let prediction = s.predict(&request)?;
-            let verdict = s.verdict(&request, &prediction);
+            let (prediction, verdict) = s.dry_run(&request)?;
             Ok(PredictionView::new(&prediction, verdict, s.model()))
         })
         .await

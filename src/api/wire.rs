@@ -50,7 +50,7 @@ impl From<&EffectorPose> for PoseView {
     }
 }
 
-/// Optional move settings shared by Cartesian and joint moves.
+/// `settle_timeout` when a move body leaves it out (s).
 fn default_settle_timeout() -> f64 {
     DEFAULT_SETTLE_TIMEOUT
 }

@@ -346,17 +346,16 @@ impl ControlLoop {
     /// Phase bookkeeping of a running move after its step at time `t`.
     fn advance_move(&mut self, q: &Joints, t: f64, step: &PlanStep) {
         let Activity::Moving { id, plan, request, phase, .. } = &mut self.activity else { return };
-        let (id, duration, tolerance, timeout) =
-            (*id, plan.duration(), request.tolerance, request.settle_timeout);
+        let (id, duration, timeout) = (*id, plan.duration(), request.settle_timeout);
         if t < duration {
             return;
         }
+        let arrived = plan.arrived(step, &request.tolerance);
         if *phase == MovePhase::Running {
             *phase = MovePhase::Settling;
             self.transition(id, MovePhase::Settling, None, None);
         }
-        let Activity::Moving { plan, .. } = &self.activity else { return };
-        if plan.arrived(step, &tolerance) {
+        if arrived {
             self.end_move(id, MovePhase::Succeeded, None, Some(q));
             self.activity = Activity::Idle;
         } else if t >= duration + timeout {
@@ -439,6 +438,13 @@ impl ControlLoop {
         self.activity = Activity::Fault { reason: error.to_string().into() };
     }
 
+    fn fault_reason(&self) -> Option<Arc<str>> {
+        match &self.activity {
+            Activity::Fault { reason } => Some(reason.clone()),
+            _ => None,
+        }
+    }
+
     fn publish_fault(&mut self, measured_period: f64) -> bool {
         let previous = self.shared.state.borrow().clone();
         let sample = StateSample {
@@ -447,10 +453,7 @@ impl ControlLoop {
             mode: Mode::Fault,
             current_move: None,
             loop_period: measured_period,
-            fault: match &self.activity {
-                Activity::Fault { reason } => Some(reason.clone()),
-                _ => None,
-            },
+            fault: self.fault_reason(),
             ..previous
         };
         self.send(sample);
@@ -480,10 +483,7 @@ impl ControlLoop {
             mode,
             current_move,
             loop_period: measured_period,
-            fault: match &self.activity {
-                Activity::Fault { reason } => Some(reason.clone()),
-                _ => None,
-            },
+            fault: self.fault_reason(),
         };
         self.send(sample);
     }

@@ -204,17 +204,18 @@ impl Session {
         book.active().and_then(|id| book.get(id).cloned())
     }
 
-    /// Checks `request` and rolls it out from the current joints, moving nothing.
-    pub fn predict(&self, request: &MoveRequest) -> Result<Prediction, SessionError> {
+    /// The dry run: checks `request`, rolls it out from the current joints and says whether it
+    /// would be accepted (the refusal a submission would get), moving nothing. The prediction and
+    /// its verdict come from the same joints.
+    pub fn dry_run(
+        &self,
+        request: &MoveRequest,
+    ) -> Result<(Prediction, Result<(), SessionError>), SessionError> {
         self.validate(request)?;
-        let state = self.state();
-        prediction::predict(&self.inner.model, request, &state.joints, self.inner.info.dt)
-    }
-
-    /// The refusal a prediction calls for, if any.
-    pub fn verdict(&self, request: &MoveRequest, prediction: &Prediction) -> Result<(), SessionError> {
-        let state = self.state();
-        prediction::verdict(&self.inner.model, request, &state.joints, self.inner.info.dt, prediction)
+        let (model, q, dt) = (&self.inner.model, self.state().joints, self.inner.info.dt);
+        let prediction = prediction::predict(model, request, &q, dt)?;
+        let verdict = prediction::verdict(model, request, &q, dt, &prediction);
+        Ok((prediction, verdict))
     }
 
     /// Validates, dry-runs and starts a move. With `preempt: false` a running move makes this
