@@ -16,8 +16,10 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
-use crate::backend::CommandMode;
+use crate::backend::rtde::RtdeBackend;
+use crate::backend::rtde::address::RtdeAddress;
 use crate::backend::sim::SimulatedArm;
+use crate::backend::{Backend, CommandMode};
 use crate::kinematics::Joints;
 use crate::metrics::Metrics;
 use crate::model::RobotModel;
@@ -29,10 +31,12 @@ use crate::session::{Session, SessionConfig};
 pub struct ConfigError(pub String);
 
 /// Where a robot's arm is.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum BackendSpec {
     /// The built-in simulated arm.
     Sim,
+    /// A UR controller over RTDE.
+    Rtde(RtdeAddress),
 }
 
 impl BackendSpec {
@@ -40,8 +44,11 @@ impl BackendSpec {
     pub fn parse(text: &str) -> Result<Self, ConfigError> {
         match text {
             "sim" => Ok(Self::Sim),
-            t if t.starts_with("coppeliasim://") || t.starts_with("rtde://") => Err(ConfigError(format!(
-                "backend `{t}`: this build drives the simulated arm only (`sim`); the CoppeliaSim and RTDE backends are not implemented yet"
+            t if t.starts_with("rtde://") => {
+                RtdeAddress::parse(t).map(Self::Rtde).map_err(|e| ConfigError(format!("backend {e}")))
+            }
+            t if t.starts_with("coppeliasim://") => Err(ConfigError(format!(
+                "backend `{t}`: the CoppeliaSim backend is not implemented yet; use `sim` or `rtde://HOST`"
             ))),
             t => Err(ConfigError(format!(
                 "backend `{t}`: expected `sim`, `coppeliasim://HOST:PORT` or `rtde://HOST`"
@@ -121,18 +128,40 @@ pub fn start_sessions(
         }
         let model =
             RobotModel::named(&robot.model).map_err(|e| ConfigError(format!("robot `{}`: {e}", robot.id)))?;
-        let rate = robot.rate.unwrap_or(model.cycle().rate_hz());
-        if !(rate.is_finite() && (1.0..=2000.0).contains(&rate)) {
-            return Err(ConfigError(format!("robot `{}`: rate {rate} Hz is outside 1..2000 Hz", robot.id)));
+        if let Some(rate) = robot.rate {
+            if !(rate.is_finite() && (1.0..=2000.0).contains(&rate)) {
+                return Err(ConfigError(format!(
+                    "robot `{}`: rate {rate} Hz is outside 1..2000 Hz",
+                    robot.id
+                )));
+            }
         }
-        let BackendSpec::Sim = BackendSpec::parse(&robot.backend)?;
-        let q0 = robot.initial_joints.unwrap_or(model.home());
-        if !q0.iter().all(|q| q.is_finite()) {
-            return Err(ConfigError(format!("robot `{}`: initial_joints must be finite", robot.id)));
+        let spec = BackendSpec::parse(&robot.backend)
+            .map_err(|e| ConfigError(format!("robot `{}`: {e}", robot.id)))?;
+        if robot.initial_joints.is_some() && spec != BackendSpec::Sim {
+            return Err(ConfigError(format!(
+                "robot `{}`: initial_joints only applies to the simulated arm; a real arm starts where it is",
+                robot.id
+            )));
         }
-        let arm = SimulatedArm::new(Joints::from(q0), 1.0 / rate, CommandMode::Velocity);
+        let (backend, rate): (Box<dyn Backend>, f64) = match spec {
+            BackendSpec::Sim => {
+                let rate = robot.rate.unwrap_or(model.cycle().rate_hz());
+                let q0 = robot.initial_joints.unwrap_or(model.home());
+                if !q0.iter().all(|q| q.is_finite()) {
+                    return Err(ConfigError(format!("robot `{}`: initial_joints must be finite", robot.id)));
+                }
+                (Box::new(SimulatedArm::new(Joints::from(q0), 1.0 / rate, CommandMode::Velocity)), rate)
+            }
+            BackendSpec::Rtde(address) => {
+                let backend = RtdeBackend::connect(address, &model, robot.rate)
+                    .map_err(|e| ConfigError(format!("robot `{}`: {e}", robot.id)))?;
+                let rate = backend.cycle().map_or(model.cycle().rate_hz(), |c| 1.0 / c.as_secs_f64());
+                (Box::new(backend), rate)
+            }
+        };
         let config = SessionConfig { id: robot.id.clone(), model, rate_hz: rate, time_scale };
-        let session = Session::spawn(config, Box::new(arm), metrics.clone())
+        let session = Session::spawn(config, backend, metrics.clone())
             .map_err(|e| ConfigError(format!("robot `{}`: {e}", robot.id)))?;
         sessions.insert(robot.id.clone(), session);
     }
@@ -154,7 +183,10 @@ mod tests {
         assert_eq!(config.robots[0].model, "ur10");
         assert!(FileConfig::parse("[[robot]]\nid = \"a\"\ncolour = 1\n").unwrap_err().0.contains("colour"));
         assert!(FileConfig::parse("http = \"x\"\n").unwrap_err().0.contains("[[robot]]"));
-        assert!(BackendSpec::parse("rtde://10.0.0.2").unwrap_err().0.contains("not implemented"));
+        assert!(
+            matches!(BackendSpec::parse("rtde://10.0.0.2"), Ok(BackendSpec::Rtde(a)) if a.rtde_port == 30004)
+        );
+        assert!(BackendSpec::parse("rtde://10.0.0.2?nope=1").unwrap_err().0.contains("unknown setting"));
         assert_eq!(BackendSpec::parse("sim"), Ok(BackendSpec::Sim));
     }
 }

@@ -75,6 +75,7 @@ impl Problem {
             SessionError::Servoing => (StatusCode::CONFLICT, "A Servo stream is commanding the arm"),
             SessionError::MoveNotFound { .. } => (StatusCode::NOT_FOUND, "No such move"),
             SessionError::BackendFault { .. } => (StatusCode::SERVICE_UNAVAILABLE, "The robot is in fault"),
+            SessionError::FaultNotCleared { .. } => (StatusCode::CONFLICT, "The fault is not cleared"),
             SessionError::ShutDown => (StatusCode::SERVICE_UNAVAILABLE, "The robot session has shut down"),
         };
         let mut p = Self::new(status, e.code(), title, e.to_string());

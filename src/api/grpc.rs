@@ -45,7 +45,9 @@ pub fn status_of(problem: &Problem) -> Status {
     let code = match problem.code.as_str() {
         "invalid_request" | "payload_too_large" => tonic::Code::InvalidArgument,
         "not_found" => tonic::Code::NotFound,
-        "unreachable_target" | "joint_limit" | "joint_speed_limit" => tonic::Code::FailedPrecondition,
+        "unreachable_target" | "joint_limit" | "joint_speed_limit" | "fault_not_cleared" => {
+            tonic::Code::FailedPrecondition
+        }
         "busy" => tonic::Code::Aborted,
         "backend_fault" | "unavailable" => tonic::Code::Unavailable,
         "unauthorized" => tonic::Code::Unauthenticated,
@@ -409,6 +411,16 @@ impl Motion for MotionService {
             stopped_move,
             rest_within: crate::session::control_loop::STOP_TIME,
         }))
+    }
+
+    async fn clear_fault(
+        &self,
+        request: Request<pb::ClearFaultRequest>,
+    ) -> Result<Response<pb::State>, Status> {
+        let id = request.into_inner().robot_id;
+        let session = self.robot(&id)?;
+        session.clear_fault().await.map_err(session_status)?;
+        Ok(Response::new(state(&StateView::new(&id, &session.state()))))
     }
 
     async fn forward_kinematics(

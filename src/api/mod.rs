@@ -96,6 +96,7 @@ pub fn app(state: AppState) -> Router {
         .route("/v1/robots/{id}/moves/{move_id}", get(moves::get_move))
         .route("/v1/robots/{id}/joint_moves", post(moves::post_joint_move))
         .route("/v1/robots/{id}/stop", post(moves::stop))
+        .route("/v1/robots/{id}/clear_fault", post(robots::clear_fault))
         .route("/v1/robots/{id}/events", get(streams::events))
         .route("/v1/robots/{id}/ws", get(streams::ws))
         .route("/v1/kinematics/forward", post(kinematics::forward))

@@ -19,7 +19,7 @@ use crate::session::{Mode, MoveKind, MovePhase, Tolerance};
                        SI units throughout (m, rad, s). Errors are application/problem+json with a stable `code`."
     ),
     paths(
-        meta::health, robots::list_robots, robots::get_state,
+        meta::health, robots::list_robots, robots::get_state, robots::clear_fault,
         moves::post_move, moves::get_move, moves::post_joint_move, moves::stop,
         streams::events, streams::ws,
         kinematics::forward, kinematics::jacobian,

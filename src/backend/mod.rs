@@ -6,6 +6,7 @@
 //! An `Err` from [`Backend::read`] or [`Backend::command`] means the arm cannot be trusted
 //! now (disconnected, faulted); the session turns it into a fault.
 
+pub mod rtde;
 pub mod sim;
 
 use crate::kinematics::Joints;
@@ -94,6 +95,14 @@ pub enum BackendError {
     },
 }
 
+impl BackendError {
+    /// Whether the connection itself is gone (so the session must reconnect), rather than the
+    /// arm refusing commands over a working one.
+    pub fn is_transport(&self) -> bool {
+        matches!(self, Self::Disconnected { .. } | Self::Timeout { .. })
+    }
+}
+
 /// A robot arm, real or simulated. `Send` so a session can own it on its control thread.
 ///
 /// The session calls [`read`](Backend::read) then [`command`](Backend::command) once per tick.
@@ -119,8 +128,16 @@ pub trait Backend: Send {
         false
     }
 
-    /// Tries to get the arm back after an error; `Ok` when it can be commanded again.
+    /// Tries to restore the connection after a transport error (the session retries with
+    /// backoff while in fault); `Ok` once the arm can be read again. Never moves the arm or
+    /// restarts anything on it: that is [`recover`](Backend::recover)'s, on a client's request.
     fn reconnect(&mut self) -> Result<(), BackendError> {
+        Ok(())
+    }
+
+    /// A client asked to clear a fault: make the arm commandable again (restart a controller
+    /// program, …) or say what still prevents it (protective stop, power off, …).
+    fn recover(&mut self) -> Result<(), BackendError> {
         Ok(())
     }
 

@@ -24,6 +24,11 @@ use crate::model::RobotModel;
 /// linearly to zero over this time.
 pub const STOP_TIME: f64 = 0.2;
 
+/// First wait before reconnecting to a lost backend; doubled after each failed attempt.
+pub const RECONNECT_BACKOFF: Duration = Duration::from_millis(100);
+/// Longest wait between reconnection attempts.
+pub const MAX_RECONNECT_BACKOFF: Duration = Duration::from_secs(2);
+
 /// What the API side asks of the loop.
 #[derive(Debug)]
 pub enum LoopCommand {
@@ -43,6 +48,11 @@ pub enum LoopCommand {
         /// How long it holds without a new one.
         deadman: Duration,
     },
+    /// Leave `fault` if the backend can command the arm again; the reply says why not.
+    ClearFault {
+        /// Where the answer goes.
+        reply: tokio::sync::oneshot::Sender<Result<(), BackendError>>,
+    },
     /// Stop the arm and end the loop.
     Shutdown,
 }
@@ -55,7 +65,26 @@ enum Activity {
     Moving { id: MoveId, plan: Plan, request: MoveRequest, start_tick: u64, phase: MovePhase },
     Stopping { id: Option<MoveId>, from: Joints, start_tick: u64, shutdown: bool },
     Servo { target: ServoTarget, received: Instant, deadman: Duration },
-    Fault { reason: Arc<str> },
+    Fault { reason: Arc<str>, link: Link },
+}
+
+/// The backend's connection while in fault.
+#[derive(Debug, Clone, Copy)]
+enum Link {
+    /// Readable: the loop keeps publishing measured joints, commands nothing.
+    Up,
+    /// Lost: the loop reconnects at `next_attempt`, then waits `backoff` longer each time.
+    Down { next_attempt: Instant, backoff: Duration },
+}
+
+impl Link {
+    fn after(error: &BackendError) -> Self {
+        if error.is_transport() {
+            Self::Down { next_attempt: Instant::now() + RECONNECT_BACKOFF, backoff: RECONNECT_BACKOFF }
+        } else {
+            Self::Up
+        }
+    }
 }
 
 /// Everything the loop shares with the API side.
@@ -175,6 +204,10 @@ impl ControlLoop {
                 Ok(LoopCommand::Start { id, request }) => self.start(id, request),
                 Ok(LoopCommand::Stop) => self.begin_stop(false),
                 Ok(LoopCommand::Servo { target, deadman }) => self.servo(target, deadman),
+                Ok(LoopCommand::ClearFault { reply }) => {
+                    // The client may have given up waiting; the outcome is in the state anyway.
+                    let _ = reply.send(self.clear_fault());
+                }
                 Ok(LoopCommand::Shutdown) => {
                     if matches!(self.activity, Activity::Fault { .. }) {
                         return false;
@@ -199,7 +232,7 @@ impl ControlLoop {
             self.end_move(id, MovePhase::Failed, Some("the session is shutting down".into()), None);
             return;
         }
-        if let Activity::Fault { reason } = &self.activity {
+        if let Activity::Fault { reason, .. } = &self.activity {
             let reason = format!("backend_fault: {reason}");
             self.end_move(id, MovePhase::Failed, Some(reason), None);
             return;
@@ -248,8 +281,84 @@ impl ControlLoop {
         }
     }
 
+    /// A client's request to leave `fault`: reconnect if needed, let the backend recover.
+    fn clear_fault(&mut self) -> Result<(), BackendError> {
+        let Activity::Fault { link, .. } = self.activity else { return Ok(()) };
+        let result = match link {
+            Link::Down { .. } => self.backend.reconnect().and_then(|()| self.backend.recover()),
+            Link::Up => self.backend.recover(),
+        };
+        match &result {
+            Ok(()) => {
+                tracing::info!(robot = %self.robot.robot, "fault cleared");
+                self.activity = Activity::Idle;
+                self.last_command = Joints::zeros();
+            }
+            Err(e) => {
+                tracing::warn!(robot = %self.robot.robot, error = %e, "fault not cleared");
+                // What prevents it now is what the state should say.
+                self.activity = Activity::Fault { reason: e.to_string().into(), link: Link::after(e) };
+            }
+        }
+        result
+    }
+
+    /// A tick in fault: nothing is commanded; the joints are still read and published while
+    /// the backend is readable, and a lost backend is reconnected with backoff.
+    fn fault_tick(&mut self, measured_period: f64) -> bool {
+        let Activity::Fault { link, .. } = &mut self.activity else { return false };
+        match *link {
+            Link::Down { next_attempt, backoff } => {
+                let now = Instant::now();
+                if now >= next_attempt {
+                    match self.backend.reconnect() {
+                        Ok(()) => {
+                            tracing::info!(robot = %self.robot.robot, "backend reconnected; clear the fault to command it");
+                            *link = Link::Up;
+                        }
+                        Err(e) => {
+                            tracing::debug!(robot = %self.robot.robot, error = %e, "reconnect failed");
+                            let backoff = (backoff * 2).min(MAX_RECONNECT_BACKOFF);
+                            *link = Link::Down { next_attempt: Instant::now() + backoff, backoff };
+                        }
+                    }
+                } else if self.backend.paces_loop() {
+                    // The backend paced the loop; while it is gone, nothing else does.
+                    std::thread::sleep((next_attempt - now).min(Duration::from_millis(20)));
+                }
+                self.publish_fault(measured_period)
+            }
+            Link::Up => match self.backend.read() {
+                Ok(state) => {
+                    let q = state.position;
+                    let measured = Measured {
+                        q,
+                        velocity: state.velocity.unwrap_or_else(Joints::zeros),
+                        qdot: Joints::zeros(),
+                        pose: forward(&self.model, &q),
+                        desired: None,
+                        errors: (0.0, 0.0),
+                        clamped: false,
+                    };
+                    self.publish(&measured, measured_period);
+                    false
+                }
+                Err(e) => {
+                    *link = Link::after(&e);
+                    if matches!(link, Link::Up) {
+                        std::thread::sleep(Duration::from_millis(20).min(self.pacer.period()));
+                    }
+                    self.publish_fault(measured_period)
+                }
+            },
+        }
+    }
+
     /// One tick of work; `true` when the loop should end.
     fn step(&mut self, measured_period: f64) -> bool {
+        if matches!(self.activity, Activity::Fault { .. }) {
+            return self.fault_tick(measured_period);
+        }
         let state = match self.backend.read() {
             Ok(state) => state,
             Err(e) => {
@@ -435,12 +544,12 @@ impl ControlLoop {
         if let Activity::Moving { id, .. } | Activity::Stopping { id: Some(id), .. } = self.activity {
             self.end_move(id, MovePhase::Failed, Some(format!("backend_fault: {error}")), None);
         }
-        self.activity = Activity::Fault { reason: error.to_string().into() };
+        self.activity = Activity::Fault { reason: error.to_string().into(), link: Link::after(error) };
     }
 
     fn fault_reason(&self) -> Option<Arc<str>> {
         match &self.activity {
-            Activity::Fault { reason } => Some(reason.clone()),
+            Activity::Fault { reason, .. } => Some(reason.clone()),
             _ => None,
         }
     }

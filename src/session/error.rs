@@ -90,6 +90,12 @@ pub enum SessionError {
         /// What happened.
         reason: String,
     },
+    /// A fault could not be cleared: the arm still cannot be commanded.
+    #[error("the fault is not cleared: {reason}")]
+    FaultNotCleared {
+        /// What still prevents it, and what to do.
+        reason: String,
+    },
     /// The controller could not follow the planned move.
     #[error("the controller cannot follow this move: {0}")]
     Control(#[from] ControlError),
@@ -109,6 +115,7 @@ impl SessionError {
             Self::Busy { .. } | Self::Servoing => "busy",
             Self::MoveNotFound { .. } => "not_found",
             Self::BackendFault { .. } => "backend_fault",
+            Self::FaultNotCleared { .. } => "fault_not_cleared",
             Self::ShutDown => "unavailable",
         }
     }

@@ -282,6 +282,25 @@ impl Session {
         Ok(active)
     }
 
+    /// Leaves `fault` once the backend can command the arm again (reconnected, controller
+    /// program restarted, …). Not in fault: nothing to do. Otherwise the error says what still
+    /// prevents it; the session stays in fault and nothing moves.
+    pub async fn clear_fault(&self) -> Result<(), SessionError> {
+        let (reply, answer) = tokio::sync::oneshot::channel();
+        self.send(LoopCommand::ClearFault { reply })?;
+        match answer.await {
+            Ok(Ok(())) => {
+                // Answer once the published state has left fault, so the caller sees it.
+                let mut state = self.watch_state();
+                let left = state.wait_for(|s| s.mode != Mode::Fault);
+                let _ = tokio::time::timeout(std::time::Duration::from_secs(1), left).await;
+                Ok(())
+            }
+            Ok(Err(e)) => Err(SessionError::FaultNotCleared { reason: e.to_string() }),
+            Err(_) => Err(SessionError::ShutDown),
+        }
+    }
+
     fn servo_owner(&self) -> Option<u64> {
         self.inner.servo.lock().unwrap_or_else(|p| p.into_inner()).0
     }

@@ -396,6 +396,11 @@ class Client:
         reply = self._call(self._stub.Stop, pb.StopRequest(robot_id=self.robot))
         return reply.stopped_move if reply.HasField("stopped_move") else None
 
+    def clear_fault(self) -> "State":
+        """Leaves `fault` once the arm can be commanded again and returns the state; raises
+        UrmotionError (code `fault_not_cleared`) with what still prevents it."""
+        return State.from_pb(self._call(self._stub.ClearFault, pb.ClearFaultRequest(robot_id=self.robot)))
+
     def forward_kinematics(self, joints: ArrayLike, model: str = "ur10") -> Pose:
         """The effector pose at `joints` for `model`."""
         reply = self._call(self._stub.ForwardKinematics, pb.KinematicsRequest(model=model, joints=_vector(joints, 6, "joints")))

@@ -332,6 +332,12 @@ class StopRequest(_message.Message):
     robot_id: str
     def __init__(self, robot_id: _Optional[str] = ...) -> None: ...
 
+class ClearFaultRequest(_message.Message):
+    __slots__ = ("robot_id",)
+    ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
+    robot_id: str
+    def __init__(self, robot_id: _Optional[str] = ...) -> None: ...
+
 class StopResponse(_message.Message):
     __slots__ = ("robot", "stopped_move", "rest_within")
     ROBOT_FIELD_NUMBER: _ClassVar[int]

@@ -64,6 +64,11 @@ class MotionStub:
                 request_serializer=urmotion_dot_v1_dot_motion__pb2.StopRequest.SerializeToString,
                 response_deserializer=urmotion_dot_v1_dot_motion__pb2.StopResponse.FromString,
                 _registered_method=True)
+        self.ClearFault = channel.unary_unary(
+                '/urmotion.v1.Motion/ClearFault',
+                request_serializer=urmotion_dot_v1_dot_motion__pb2.ClearFaultRequest.SerializeToString,
+                response_deserializer=urmotion_dot_v1_dot_motion__pb2.State.FromString,
+                _registered_method=True)
         self.ForwardKinematics = channel.unary_unary(
                 '/urmotion.v1.Motion/ForwardKinematics',
                 request_serializer=urmotion_dot_v1_dot_motion__pb2.KinematicsRequest.SerializeToString,
@@ -128,6 +133,15 @@ class MotionServicer:
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
+    def ClearFault(self, request, context):
+        """Leaves `fault` once the arm can be commanded again (the backend reconnects and, over
+        RTDE, sends its controller program again) and returns the state. FAILED_PRECONDITION
+        with the reason (a protective stop, power off, ...) when it cannot; nothing moves.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
     def ForwardKinematics(self, request, context):
         """Forward kinematics of the effector point O7, for any model.
         """
@@ -183,6 +197,11 @@ def add_MotionServicer_to_server(servicer, server):
                     servicer.Stop,
                     request_deserializer=urmotion_dot_v1_dot_motion__pb2.StopRequest.FromString,
                     response_serializer=urmotion_dot_v1_dot_motion__pb2.StopResponse.SerializeToString,
+            ),
+            'ClearFault': grpc.unary_unary_rpc_method_handler(
+                    servicer.ClearFault,
+                    request_deserializer=urmotion_dot_v1_dot_motion__pb2.ClearFaultRequest.FromString,
+                    response_serializer=urmotion_dot_v1_dot_motion__pb2.State.SerializeToString,
             ),
             'ForwardKinematics': grpc.unary_unary_rpc_method_handler(
                     servicer.ForwardKinematics,
@@ -362,6 +381,33 @@ class Motion:
             '/urmotion.v1.Motion/Stop',
             urmotion_dot_v1_dot_motion__pb2.StopRequest.SerializeToString,
             urmotion_dot_v1_dot_motion__pb2.StopResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def ClearFault(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/urmotion.v1.Motion/ClearFault',
+            urmotion_dot_v1_dot_motion__pb2.ClearFaultRequest.SerializeToString,
+            urmotion_dot_v1_dot_motion__pb2.State.FromString,
             options,
             channel_credentials,
             insecure,

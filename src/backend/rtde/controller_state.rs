@@ -1,0 +1,227 @@
+//! What the controller reports each cycle (the backend's output recipe), and whether that
+//! allows commanding the arm.
+
+use super::codec::Value;
+use super::program::state;
+
+/// The output recipe, in order; the two program registers follow at the register base.
+pub const OUTPUTS: [&str; 13] = [
+    "timestamp",
+    "actual_q",
+    "actual_qd",
+    "target_q",
+    "target_qd",
+    "actual_TCP_pose",
+    "robot_mode",
+    "safety_mode",
+    "runtime_state",
+    "robot_status_bits",
+    "safety_status_bits",
+    "speed_scaling",
+    "target_speed_fraction",
+];
+
+/// Below this speed scaling (or slider fraction) `speedj` no longer realises the commanded
+/// velocities and the Cartesian loop would fight it.
+pub const MIN_SPEED_SCALING: f64 = 0.99;
+
+/// One output package, decoded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerState {
+    /// Seconds since controller start.
+    pub timestamp: f64,
+    /// Measured joints (rad).
+    pub actual_q: [f64; 6],
+    /// Measured joint velocities (rad/s).
+    pub actual_qd: [f64; 6],
+    /// The controller's own target joints (rad).
+    pub target_q: [f64; 6],
+    /// The controller's target joint velocities (rad/s).
+    pub target_qd: [f64; 6],
+    /// Tool pose, x y z (m) and rotation vector (rad), base frame.
+    pub actual_tcp_pose: [f64; 6],
+    /// 7 running.
+    pub robot_mode: i32,
+    /// 1 normal.
+    pub safety_mode: i32,
+    /// 2 playing.
+    pub runtime_state: u32,
+    /// bit0 power on, bit1 program running.
+    pub robot_status_bits: u32,
+    /// bit2 protective stop, bit7 e-stop, …
+    pub safety_status_bits: u32,
+    /// Trajectory limiter scaling 0..1.
+    pub speed_scaling: f64,
+    /// Speed slider 0..1.
+    pub target_speed_fraction: f64,
+    /// The last sequence number the program acted on.
+    pub program_sequence: i32,
+    /// The program's state register (1 streaming, 2 held, 0 exited).
+    pub program_state: i32,
+}
+
+fn vector(v: Option<&Value>) -> Option<[f64; 6]> {
+    match v {
+        Some(Value::Vector6d(x)) => Some(*x),
+        _ => None,
+    }
+}
+
+fn scalar(v: Option<&Value>) -> Option<f64> {
+    v.and_then(Value::as_f64)
+}
+
+fn int(v: Option<&Value>) -> Option<i32> {
+    match v {
+        Some(Value::Int32(x)) => Some(*x),
+        _ => None,
+    }
+}
+
+fn uint(v: Option<&Value>) -> Option<u32> {
+    match v {
+        Some(Value::Uint32(x)) => Some(*x),
+        _ => None,
+    }
+}
+
+/// `robot_mode` in words.
+pub fn robot_mode_name(mode: i32) -> &'static str {
+    match mode {
+        -1 => "NO_CONTROLLER",
+        0 => "DISCONNECTED",
+        1 => "CONFIRM_SAFETY",
+        2 => "BOOTING",
+        3 => "POWER_OFF",
+        4 => "POWER_ON",
+        5 => "IDLE",
+        6 => "BACKDRIVE",
+        7 => "RUNNING",
+        8 => "UPDATING_FIRMWARE",
+        _ => "UNKNOWN",
+    }
+}
+
+/// `safety_mode` in words.
+pub fn safety_mode_name(mode: i32) -> &'static str {
+    match mode {
+        1 => "NORMAL",
+        2 => "REDUCED",
+        3 => "PROTECTIVE_STOP",
+        4 => "RECOVERY",
+        5 => "SAFEGUARD_STOP",
+        6 => "SYSTEM_EMERGENCY_STOP",
+        7 => "ROBOT_EMERGENCY_STOP",
+        8 => "VIOLATION",
+        9 => "FAULT",
+        10 => "VALIDATE_JOINT_ID",
+        11 => "UNDEFINED_SAFETY_MODE",
+        12 => "AUTOMATIC_MODE_SAFEGUARD_STOP",
+        13 => "SYSTEM_THREE_POSITION_ENABLING_STOP",
+        _ => "UNKNOWN",
+    }
+}
+
+/// `runtime_state` in words.
+pub fn runtime_state_name(state: u32) -> &'static str {
+    match state {
+        0 => "STOPPING",
+        1 => "STOPPED",
+        2 => "PLAYING",
+        3 => "PAUSING",
+        4 => "PAUSED",
+        5 => "RESUMING",
+        _ => "UNKNOWN",
+    }
+}
+
+impl ControllerState {
+    /// Decodes the values of the output recipe ([`OUTPUTS`] then the two registers).
+    pub fn from_values(values: &[Value]) -> Option<Self> {
+        let v = |i: usize| values.get(i);
+        Some(Self {
+            timestamp: scalar(v(0))?,
+            actual_q: vector(v(1))?,
+            actual_qd: vector(v(2))?,
+            target_q: vector(v(3))?,
+            target_qd: vector(v(4))?,
+            actual_tcp_pose: vector(v(5))?,
+            robot_mode: int(v(6))?,
+            safety_mode: int(v(7))?,
+            runtime_state: uint(v(8))?,
+            robot_status_bits: uint(v(9))?,
+            safety_status_bits: uint(v(10))?,
+            speed_scaling: scalar(v(11))?,
+            target_speed_fraction: scalar(v(12))?,
+            program_sequence: int(v(13))?,
+            program_state: int(v(14))?,
+        })
+    }
+
+    /// Whether the arm's safety system and power allow motion; otherwise what to do about it.
+    pub fn safety_obstacle(&self) -> Option<String> {
+        let advice = match self.safety_mode {
+            1 | 2 => None,
+            3 => Some(
+                "protective stop: find and remove its cause, then unlock it on the teach pendant (or `unlock protective stop` on the dashboard server)",
+            ),
+            5 | 12 | 13 => {
+                Some("safeguard stop: the safeguard input is open; close it (or reset the safety device)")
+            }
+            6 | 7 => Some(
+                "emergency stop: release the emergency-stop button, then power on and release the brakes",
+            ),
+            4 => Some("recovery mode: move the arm back inside its joint limits from the teach pendant"),
+            8 | 9 => {
+                Some("safety violation or fault: see the teach pendant log, then restart the safety system")
+            }
+            _ => Some("the safety system is not in normal mode: see the teach pendant"),
+        };
+        if let Some(advice) = advice {
+            return Some(format!("safety mode {}: {advice}", safety_mode_name(self.safety_mode)));
+        }
+        if self.robot_mode != 7 {
+            return Some(format!(
+                "robot mode {}: power the arm on and release the brakes (teach pendant, or `power on` then `brake release` on the dashboard server)",
+                robot_mode_name(self.robot_mode)
+            ));
+        }
+        None
+    }
+
+    /// Whether the urmotion program is running and listening to the registers.
+    pub fn program_running(&self) -> bool {
+        self.runtime_state == 2 && matches!(self.program_state, state::STREAMING | state::HELD)
+    }
+
+    /// Whether `speedj` runs at the commanded speeds; otherwise why not.
+    pub fn speed_obstacle(&self) -> Option<String> {
+        if self.speed_scaling < MIN_SPEED_SCALING {
+            return Some(format!(
+                "speed scaling is {:.2}: the controller slows the arm (reduced mode or its trajectory limiter), so it no longer follows the commanded velocities",
+                self.speed_scaling
+            ));
+        }
+        if self.target_speed_fraction < MIN_SPEED_SCALING {
+            return Some(format!(
+                "the speed slider is at {:.0} %: set it to 100 % on the teach pendant so the arm follows the commanded velocities",
+                self.target_speed_fraction * 100.0
+            ));
+        }
+        None
+    }
+
+    /// Everything that prevents streaming velocities now, as one reason.
+    pub fn obstacle(&self) -> Option<String> {
+        if let Some(reason) = self.safety_obstacle() {
+            return Some(reason);
+        }
+        if !self.program_running() {
+            return Some(format!(
+                "the urmotion program is not running on the controller (runtime state {}): it was stopped from the teach pendant or the dashboard server, or the controller's RTDE watchdog stopped it; clear the fault to send it again",
+                runtime_state_name(self.runtime_state)
+            ));
+        }
+        self.speed_obstacle()
+    }
+}

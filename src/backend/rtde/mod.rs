@@ -1,0 +1,492 @@
+//! A real UR controller over RTDE, velocity-commanded through a small URScript program.
+//!
+//! - [`codec`] — RTDE packages and values (pure).
+//! - [`variables`] — variable names and their official types.
+//! - [`connection`] — a blocking RTDE client (handshake, recipes, reader thread).
+//! - [`program`] — the URScript program (`urmotion_speedj.script`) and its registers.
+//! - [`controller_state`] — the output recipe decoded, and what stops the arm being commanded.
+//! - [`dashboard`] — a dashboard-server client.
+//! - [`address`] — `rtde://HOST?…`.
+//!
+//! Each tick the session reads the newest output package (which paces the loop at the
+//! controller's cycle) and sends one input package: a new sequence number, mode `speedj` and
+//! the joint velocities. The program acts on them in the next control step; when the sequence
+//! stops advancing it stops the arm itself.
+
+pub mod address;
+pub mod codec;
+pub mod connection;
+pub mod controller_state;
+pub mod dashboard;
+pub mod program;
+pub mod variables;
+
+use std::io::Write;
+use std::net::TcpStream;
+use std::time::{Duration, Instant};
+
+use self::address::RtdeAddress;
+use self::codec::{ControllerVersion, Value};
+use self::connection::{InputRecipe, RtdeConnection, RtdeError};
+use self::controller_state::{ControllerState, OUTPUTS};
+use self::dashboard::Dashboard;
+use self::program::{ProgramParameters, mode, register};
+use super::{Backend, BackendError, CommandMode, JointCommand, JointState};
+use crate::kinematics::Joints;
+use crate::model::RobotModel;
+
+/// How long to wait for a connection to the controller.
+const CONNECT_TIMEOUT: Duration = Duration::from_secs(2);
+/// How long a freshly sent program may take to report that it runs.
+const PROGRAM_START_TIMEOUT: Duration = Duration::from_secs(3);
+
+impl From<RtdeError> for BackendError {
+    fn from(e: RtdeError) -> Self {
+        match e {
+            RtdeError::Silent { waited_ms, .. } => Self::Timeout { timeout_ms: waited_ms },
+            RtdeError::Refused { .. } => Self::NotReady { reason: e.to_string() },
+            RtdeError::Io { .. } | RtdeError::Protocol { .. } | RtdeError::Closed { .. } => {
+                Self::Disconnected { reason: e.to_string() }
+            }
+        }
+    }
+}
+
+/// A setup problem found before the session starts: the service should not start.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RtdeSetupError {
+    /// The controller cannot be reached or refused the recipes.
+    #[error(transparent)]
+    Connection(#[from] RtdeError),
+    /// The address does not resolve.
+    #[error("{0}")]
+    Address(String),
+    /// The controller connected but its stream does not work.
+    #[error("the controller at {host}: {error}")]
+    Stream {
+        /// Host.
+        host: String,
+        /// What failed.
+        error: BackendError,
+    },
+    /// The model does not match the controller.
+    #[error(
+        "the controller at {host} runs software {version} ({family}, {rate} Hz), but the model `{model}` is a {model_family} arm cycling at {model_rate} Hz: pick the model of the arm on that controller with --model"
+    )]
+    ModelMismatch {
+        /// Host.
+        host: String,
+        /// Controller version.
+        version: ControllerVersion,
+        /// CB3 or e-Series.
+        family: &'static str,
+        /// Controller rate.
+        rate: f64,
+        /// Model name.
+        model: &'static str,
+        /// Its family.
+        model_family: &'static str,
+        /// Its rate.
+        model_rate: f64,
+    },
+    /// The asked rate is not one the controller can stream at.
+    #[error(
+        "rate {asked} Hz: a {family} controller streams at {rate} Hz divided by a whole number (e.g. {rate}, {half}); pick one of those or leave --rate out"
+    )]
+    Rate {
+        /// Asked.
+        asked: f64,
+        /// CB3 or e-Series.
+        family: &'static str,
+        /// Controller rate.
+        rate: f64,
+        /// Half of it.
+        half: f64,
+    },
+}
+
+fn family(rate: f64) -> &'static str {
+    if rate > 125.0 { "e-Series" } else { "CB3" }
+}
+
+/// One established RTDE connection with the backend's recipes.
+#[derive(Debug)]
+struct Link {
+    rtde: RtdeConnection,
+    inputs: InputRecipe,
+    /// Output packages consumed so far.
+    seen: u64,
+}
+
+/// The RTDE backend.
+#[derive(Debug)]
+pub struct RtdeBackend {
+    address: RtdeAddress,
+    version: ControllerVersion,
+    rate_hz: f64,
+    params: ProgramParameters,
+    link: Option<Link>,
+    latest: Option<ControllerState>,
+    sequence: i32,
+    /// Commands sent since the program was (re)started, for the lag check.
+    sent_since_start: u32,
+}
+
+fn output_names(base: usize) -> Vec<String> {
+    let mut names: Vec<String> = OUTPUTS.iter().map(|n| n.to_string()).collect();
+    names.push(format!("output_int_register_{}", base + register::SEQUENCE));
+    names.push(format!("output_int_register_{}", base + register::MODE));
+    names
+}
+
+fn input_names(base: usize) -> Vec<String> {
+    let mut names = vec![
+        format!("input_int_register_{}", base + register::SEQUENCE),
+        format!("input_int_register_{}", base + register::MODE),
+    ];
+    names.extend((0..6).map(|i| format!("input_double_register_{}", base + register::VELOCITY + i)));
+    names.push(format!("input_double_register_{}", base + register::ACCELERATION));
+    names
+}
+
+impl RtdeBackend {
+    /// Connects to the controller, checks that `model` is the arm it drives, sets up the
+    /// recipes and starts the program if the arm is ready (if it is not, the first tick
+    /// faults with the reason and a cleared fault starts it).
+    pub fn connect(
+        address: RtdeAddress,
+        model: &RobotModel,
+        rate: Option<f64>,
+    ) -> Result<Self, RtdeSetupError> {
+        let addr = address.socket(address.rtde_port).map_err(RtdeSetupError::Address)?;
+        let probe = RtdeConnection::connect(addr, CONNECT_TIMEOUT)?;
+        let version = probe.version();
+        drop(probe);
+        let controller_rate = version.rate_hz();
+        let model_rate = model.cycle().rate_hz();
+        if (controller_rate - model_rate).abs() > 1e-9 {
+            return Err(RtdeSetupError::ModelMismatch {
+                host: address.host.clone(),
+                version,
+                family: family(controller_rate),
+                rate: controller_rate,
+                model: model.name(),
+                model_family: family(model_rate),
+                model_rate,
+            });
+        }
+        let rate_hz = match rate {
+            None => controller_rate,
+            Some(asked) => {
+                let k = controller_rate / asked;
+                if !(k >= 1.0 && (k - k.round()).abs() < 1e-9) {
+                    return Err(RtdeSetupError::Rate {
+                        asked,
+                        family: family(controller_rate),
+                        rate: controller_rate,
+                        half: controller_rate / 2.0,
+                    });
+                }
+                asked
+            }
+        };
+        let step = Duration::from_secs_f64(1.0 / controller_rate);
+        let params = ProgramParameters::new(address.register_base, step, address.watchdog);
+        let mut backend = Self {
+            address,
+            version,
+            rate_hz,
+            params,
+            link: None,
+            latest: None,
+            sequence: 0,
+            sent_since_start: 0,
+        };
+        backend.open()?;
+        if let Err(error) = backend.read_fresh() {
+            return Err(RtdeSetupError::Stream { host: backend.address.host.clone(), error });
+        }
+        if let Some(dashboard) = backend.dashboard() {
+            let mut dashboard = dashboard;
+            if let Ok(polyscope) = dashboard.command("PolyscopeVersion") {
+                tracing::info!(%polyscope, "dashboard server");
+            }
+        }
+        match backend.recover() {
+            Ok(()) => {
+                tracing::info!(host = %backend.address.host, version = %version, "urmotion program running")
+            }
+            Err(e) => tracing::warn!(host = %backend.address.host, error = %e, "the arm is not ready yet"),
+        }
+        Ok(backend)
+    }
+
+    /// The controller's software version.
+    pub fn version(&self) -> ControllerVersion {
+        self.version
+    }
+
+    /// The latest controller state.
+    pub fn controller_state(&self) -> Option<ControllerState> {
+        self.latest
+    }
+
+    /// The program the backend sends.
+    pub fn program(&self) -> String {
+        self.params.render()
+    }
+
+    fn open(&mut self) -> Result<(), RtdeError> {
+        self.link = None;
+        let addr = self.address.socket(self.address.rtde_port).map_err(|reason| RtdeError::Io {
+            context: "cannot resolve",
+            addr: std::net::SocketAddr::from(([0, 0, 0, 0], self.address.rtde_port)),
+            reason,
+        })?;
+        let mut rtde = RtdeConnection::connect(addr, CONNECT_TIMEOUT)?;
+        let outputs = output_names(self.address.register_base);
+        let outputs: Vec<&str> = outputs.iter().map(String::as_str).collect();
+        rtde.setup_outputs(self.rate_hz, &outputs)?;
+        let inputs = input_names(self.address.register_base);
+        let inputs: Vec<&str> = inputs.iter().map(String::as_str).collect();
+        let inputs = rtde.setup_inputs(&inputs)?;
+        rtde.start()?;
+        self.link = Some(Link { rtde, inputs, seen: 0 });
+        Ok(())
+    }
+
+    fn dashboard(&self) -> Option<Dashboard> {
+        let addr = self.address.socket(self.address.dashboard_port).ok()?;
+        match Dashboard::connect(addr, CONNECT_TIMEOUT) {
+            Ok(d) => Some(d),
+            Err(e) => {
+                tracing::warn!(%addr, error = %e, "no dashboard server");
+                None
+            }
+        }
+    }
+
+    /// Waits for the next output package and decodes it.
+    fn read_fresh(&mut self) -> Result<ControllerState, BackendError> {
+        let Some(link) = &mut self.link else {
+            return Err(BackendError::Disconnected { reason: "not connected to the controller".into() });
+        };
+        let (count, values) = match link.rtde.next_output(link.seen, self.address.timeout) {
+            Ok(output) => output,
+            Err(e) => {
+                if !matches!(e, RtdeError::Silent { .. }) {
+                    self.link = None;
+                }
+                return Err(e.into());
+            }
+        };
+        link.seen = count;
+        let state = ControllerState::from_values(&values).ok_or_else(|| BackendError::Disconnected {
+            reason: "an output package does not hold the recipe's variables".into(),
+        })?;
+        self.latest = Some(state);
+        Ok(state)
+    }
+
+    fn send(&mut self, mode: i32, qd: &Joints) -> Result<(), BackendError> {
+        let Some(link) = &mut self.link else {
+            return Err(BackendError::Disconnected { reason: "not connected to the controller".into() });
+        };
+        self.sequence = self.sequence.wrapping_add(1);
+        let values = [
+            Value::Int32(self.sequence),
+            Value::Int32(mode),
+            Value::Double(qd[0]),
+            Value::Double(qd[1]),
+            Value::Double(qd[2]),
+            Value::Double(qd[3]),
+            Value::Double(qd[4]),
+            Value::Double(qd[5]),
+            Value::Double(self.address.acceleration),
+        ];
+        if let Err(e) = link.rtde.send_inputs(&link.inputs, &values) {
+            self.link = None;
+            return Err(e.into());
+        }
+        self.sent_since_start = self.sent_since_start.saturating_add(1);
+        Ok(())
+    }
+
+    fn send_program(&self) -> Result<(), BackendError> {
+        let addr = self
+            .address
+            .socket(self.address.script_port)
+            .map_err(|reason| BackendError::Disconnected { reason })?;
+        let cannot = |e: std::io::Error| BackendError::Disconnected {
+            reason: format!("cannot send the program to {addr} (script port): {e}"),
+        };
+        let mut stream = TcpStream::connect_timeout(&addr, CONNECT_TIMEOUT).map_err(cannot)?;
+        stream.write_all(self.params.render().as_bytes()).map_err(cannot)?;
+        stream.flush().map_err(cannot)?;
+        Ok(())
+    }
+
+    /// Commands sent that the program has not acted on, once it has had time to act.
+    fn lagging(&self, state: &ControllerState) -> Option<u32> {
+        let lag = self.sequence.wrapping_sub(state.program_sequence).unsigned_abs();
+        (self.sent_since_start > self.params.timeout_steps + 2 && lag > self.params.timeout_steps)
+            .then_some(lag)
+    }
+}
+
+impl Backend for RtdeBackend {
+    fn kind(&self) -> &'static str {
+        "rtde"
+    }
+
+    fn command_mode(&self) -> CommandMode {
+        CommandMode::Velocity
+    }
+
+    fn cycle(&self) -> Option<Duration> {
+        Some(Duration::from_secs_f64(1.0 / self.rate_hz))
+    }
+
+    /// Reading waits for the controller's next output package: the controller's clock paces
+    /// the loop.
+    fn paces_loop(&self) -> bool {
+        true
+    }
+
+    fn reconnect(&mut self) -> Result<(), BackendError> {
+        self.open()?;
+        self.read_fresh()?;
+        Ok(())
+    }
+
+    fn recover(&mut self) -> Result<(), BackendError> {
+        if self.link.is_none() {
+            self.reconnect()?;
+        }
+        let state = self.read_fresh()?;
+        if let Some(reason) = state.safety_obstacle() {
+            return Err(BackendError::NotReady { reason });
+        }
+        if !state.program_running() {
+            if self.version.is_e_series() {
+                if let Some(mut dashboard) = self.dashboard() {
+                    if let Ok(answer) = dashboard.command("is in remote control") {
+                        if answer.trim() == "false" {
+                            return Err(BackendError::NotReady {
+                                reason: "the controller is in local control and refuses external programs: switch the teach pendant to Remote Control".into(),
+                            });
+                        }
+                    }
+                }
+            }
+            // Hold first, so the program never sees a stale speedj left in the registers.
+            self.send(mode::HOLD, &Joints::zeros())?;
+            self.send_program()?;
+            let deadline = Instant::now() + PROGRAM_START_TIMEOUT;
+            loop {
+                let state = self.read_fresh()?;
+                if state.program_running() {
+                    break;
+                }
+                if let Some(reason) = state.safety_obstacle() {
+                    return Err(BackendError::NotReady { reason });
+                }
+                if Instant::now() > deadline {
+                    let program_state =
+                        self.dashboard().and_then(|mut d| d.command("programState").ok()).unwrap_or_default();
+                    return Err(BackendError::NotReady {
+                        reason: format!(
+                            "sent the urmotion program, but it did not start within {} s (runtime state {}{}); check the teach pendant's log",
+                            PROGRAM_START_TIMEOUT.as_secs(),
+                            controller_state::runtime_state_name(state.runtime_state),
+                            if program_state.is_empty() {
+                                String::new()
+                            } else {
+                                format!(", dashboard: {program_state}")
+                            }
+                        ),
+                    });
+                }
+            }
+        }
+        self.sent_since_start = 0;
+        if let Some(reason) = self.read_fresh()?.speed_obstacle() {
+            return Err(BackendError::NotReady { reason });
+        }
+        Ok(())
+    }
+
+    fn read(&mut self) -> Result<JointState, BackendError> {
+        let state = self.read_fresh()?;
+        Ok(JointState {
+            position: Joints::from(state.actual_q),
+            velocity: Some(Joints::from(state.actual_qd)),
+        })
+    }
+
+    fn command(&mut self, command: &JointCommand) -> Result<(), BackendError> {
+        let JointCommand::Velocity(qd) = command else {
+            return Err(BackendError::WrongCommandMode {
+                expected: CommandMode::Velocity,
+                got: command.mode(),
+            });
+        };
+        if !qd.iter().all(|x| x.is_finite()) {
+            return Err(BackendError::NonFiniteCommand);
+        }
+        let Some(state) = self.latest else {
+            return Err(BackendError::NotReady { reason: "no state from the controller yet".into() });
+        };
+        if let Some(reason) = state.obstacle() {
+            return Err(BackendError::NotReady { reason });
+        }
+        if let Some(lag) = self.lagging(&state) {
+            return Err(BackendError::NotReady {
+                reason: format!(
+                    "the urmotion program has not acted on the last {lag} commands: they do not reach it (another RTDE client writing its registers?)"
+                ),
+            });
+        }
+        self.send(mode::SPEEDJ, qd)
+    }
+}
+
+impl Drop for RtdeBackend {
+    /// Ends the program cleanly (it stops the arm with `stopj` on its way out).
+    fn drop(&mut self) {
+        if self.link.is_some() {
+            let _ = self.send(mode::QUIT, &Joints::zeros());
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_recipes_use_nine_registers_from_the_base() {
+        assert_eq!(
+            input_names(24),
+            [
+                "input_int_register_24",
+                "input_int_register_25",
+                "input_double_register_24",
+                "input_double_register_25",
+                "input_double_register_26",
+                "input_double_register_27",
+                "input_double_register_28",
+                "input_double_register_29",
+                "input_double_register_30",
+            ]
+        );
+        let outputs = output_names(30);
+        assert_eq!(&outputs[13..], ["output_int_register_30", "output_int_register_31"]);
+        for name in &outputs {
+            assert!(variables::output_type(name).is_some(), "{name}");
+        }
+        for name in input_names(40) {
+            assert!(variables::input_type(&name).is_some(), "{name}");
+        }
+    }
+}

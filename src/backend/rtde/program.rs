@@ -1,0 +1,127 @@
+//! The URScript program the RTDE backend runs on the controller (`urmotion_speedj.script`).
+//!
+//! It reads the velocity command from input registers each control step and calls `speedj`;
+//! its own watchdog stops the arm when the sequence number stops advancing, and
+//! `rtde_set_watchdog` stops the program when the RTDE input stream dies (rtde.md §10).
+
+use std::time::Duration;
+
+/// The program text with `{{…}}` placeholders.
+const TEMPLATE: &str = include_str!("urmotion_speedj.script");
+
+/// The program's name (`def urmotion_speedj():`).
+pub const PROGRAM_NAME: &str = "urmotion_speedj";
+
+/// What the program is rendered with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProgramParameters {
+    /// First register of the recipe (24: the range meant for external RTDE clients).
+    pub register_base: usize,
+    /// Control steps without a new sequence number after which the arm is stopped.
+    pub timeout_steps: u32,
+    /// Deceleration of the watchdog's `stopj` (rad/s², leading joint).
+    pub stop_deceleration: f64,
+    /// Minimum input-package rate below which the controller stops the program (Hz).
+    pub rtde_watchdog_hz: f64,
+}
+
+/// Register offsets from [`ProgramParameters::register_base`].
+pub mod register {
+    /// Input int: sequence number. Output int: the last sequence acted on.
+    pub const SEQUENCE: usize = 0;
+    /// Input int: 0 hold, 1 speedj, -1 quit. Output int: 1 streaming, 2 held, 0 exited.
+    pub const MODE: usize = 1;
+    /// Input doubles 0..6: joint velocities.
+    pub const VELOCITY: usize = 0;
+    /// Input double 6: acceleration.
+    pub const ACCELERATION: usize = 6;
+}
+
+/// Values of the mode register.
+pub mod mode {
+    /// Hold the arm at rest.
+    pub const HOLD: i32 = 0;
+    /// Follow the streamed joint velocities.
+    pub const SPEEDJ: i32 = 1;
+    /// Stop and end the program.
+    pub const QUIT: i32 = -1;
+}
+
+/// Values of the program-state output register.
+pub mod state {
+    /// The program ended.
+    pub const EXITED: i32 = 0;
+    /// Following the streamed velocities.
+    pub const STREAMING: i32 = 1;
+    /// Holding the arm at rest (hold mode, or the sequence went stale).
+    pub const HELD: i32 = 2;
+}
+
+impl ProgramParameters {
+    /// Parameters for a controller cycle of `step` with a watchdog of `watchdog`.
+    pub fn new(register_base: usize, step: Duration, watchdog: Duration) -> Self {
+        let steps = (watchdog.as_secs_f64() / step.as_secs_f64()).ceil().max(1.0);
+        Self {
+            register_base,
+            timeout_steps: steps as u32,
+            stop_deceleration: 10.0,
+            // The controller's watchdog as a second layer, no tighter than the program's.
+            rtde_watchdog_hz: (1.0 / watchdog.as_secs_f64()).clamp(1.0, 100.0),
+        }
+    }
+
+    /// The program text, ending with a newline (the controller ignores a script without one).
+    pub fn render(&self) -> String {
+        TEMPLATE
+            .replace("{{register_base}}", &self.register_base.to_string())
+            .replace("{{timeout_steps}}", &self.timeout_steps.to_string())
+            .replace("{{stop_deceleration}}", &format!("{:.1}", self.stop_deceleration))
+            .replace("{{rtde_watchdog_hz}}", &format!("{:.1}", self.rtde_watchdog_hz))
+    }
+
+    /// Recognises a rendered program and reads its parameters back (what the emulator runs).
+    pub fn parse(program: &str) -> Option<Self> {
+        let mut lines = program.lines().map(str::trim);
+        if lines.next()? != format!("def {PROGRAM_NAME}():") {
+            return None;
+        }
+        let value = |name: &str| {
+            program
+                .lines()
+                .map(str::trim)
+                .find_map(|l| l.strip_prefix(name)?.trim().strip_prefix('='))
+                .map(str::trim)
+        };
+        let watchdog = program.lines().map(str::trim).find_map(|l| l.strip_prefix("rtde_set_watchdog("))?;
+        let hz = watchdog.split(',').nth(1)?.trim();
+        Some(Self {
+            register_base: value("register_base")?.parse().ok()?,
+            timeout_steps: value("timeout_steps")?.parse().ok()?,
+            stop_deceleration: value("stop_deceleration")?.parse().ok()?,
+            rtde_watchdog_hz: hz.parse().ok()?,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn renders_the_recipe_registers_and_the_watchdog_and_parses_back() {
+        let p = ProgramParameters::new(24, Duration::from_millis(8), Duration::from_millis(100));
+        assert_eq!(p.timeout_steps, 13, "ceil(100 ms / 8 ms)");
+        assert_eq!(p.rtde_watchdog_hz, 10.0);
+        let text = p.render();
+        assert!(text.starts_with("def urmotion_speedj():\n"));
+        assert!(text.ends_with("end\n"), "a script needs its final newline");
+        assert!(!text.contains("{{"), "every placeholder is filled");
+        assert!(text.contains("rtde_set_watchdog(\"input_int_register_24\", 10.0, \"stop\")"));
+        assert!(text.contains("speedj(qd, read_input_float_register(register_base + 6), get_steptime())"));
+        assert_eq!(ProgramParameters::parse(&text), Some(p));
+        let e_series = ProgramParameters::new(30, Duration::from_millis(2), Duration::from_millis(50));
+        assert_eq!(e_series.timeout_steps, 25);
+        assert_eq!(ProgramParameters::parse(&e_series.render()), Some(e_series));
+        assert_eq!(ProgramParameters::parse("def other():\n  textmsg(1)\nend\n"), None);
+    }
+}
