@@ -7,7 +7,9 @@
 //! - [`kinematics`]: forward kinematics of the effector point `O7` and its 6×6 Jacobian.
 //! - [`motion`]: the seed's control law: quintic trajectory with axis-angle orientation
 //!   interpolation, tracking errors `e_p`, `e_o`, `L`, and the damped-least-squares controller.
-//! - [`backend`]: the arm behind a small trait; [`backend::sim`] is the built-in integrator.
+//! - [`backend`]: the arm behind a small trait; [`backend::sim`] is the built-in integrator,
+//!   [`backend::rtde`] a real UR controller over RTDE with a URScript `speedj` program.
+//! - [`emulate`]: protocol-faithful peers for the real backends (`urmotion emulate ur`).
 //! - [`session`]: one robot session per arm: the control-loop thread, the move lifecycle, the
 //!   dry run that validates a move before anything moves, and the state fan-out.
 //! - [`api`]: the faces of the sessions: HTTP (axum: routes, problem+json errors, SSE and
@@ -23,6 +25,7 @@
 pub mod api;
 pub mod backend;
 pub mod config;
+pub mod emulate;
 pub mod kinematics;
 pub mod metrics;
 pub mod model;

@@ -41,14 +41,18 @@ fn main() -> ExitCode {
             let _ = io::stdout().lock().write_all(urmotion::api::openapi::document().as_bytes());
             ExitCode::SUCCESS
         }
+        Command::Emulate { peer } => {
+            init_tracing();
+            match cli::emulate::run(peer) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(message) => {
+                    eprintln!("urmotion emulate: {message}");
+                    ExitCode::from(2)
+                }
+            }
+        }
         Command::Serve { http, grpc, backend, model, id, rate, config, time_scale } => {
-            tracing_subscriber::fmt()
-                .with_env_filter(
-                    tracing_subscriber::EnvFilter::try_from_default_env()
-                        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
-                )
-                .with_writer(io::stderr)
-                .init();
+            init_tracing();
             let options =
                 cli::serve::ServeOptions { http, grpc, backend, model, id, rate, config, time_scale };
             match cli::serve::run(options) {
@@ -60,6 +64,16 @@ fn main() -> ExitCode {
             }
         }
     }
+}
+
+fn init_tracing() {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(io::stderr)
+        .init();
 }
 
 fn fk(model: &str) -> ExitCode {

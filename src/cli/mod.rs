@@ -1,5 +1,6 @@
 //! The `urmotion` command line: clap definitions and the subcommands' edges.
 
+pub(crate) mod emulate;
 pub(crate) mod fk;
 pub(crate) mod serve;
 pub(crate) mod simulate;
@@ -27,7 +28,8 @@ pub(crate) enum Command {
         /// gRPC listen address (HOST:PORT), default 127.0.0.1:50051.
         #[arg(long)]
         grpc: Option<String>,
-        /// The arm: `sim` (the built-in simulated arm).
+        /// The arm: `sim` (the built-in simulated arm) or `rtde://HOST` (a UR controller; settings
+        /// as `?rtde_port=…&script_port=…&dashboard_port=…&watchdog_ms=…`).
         #[arg(long, default_value = "sim")]
         backend: String,
         /// Robot model (see `urmotion models`).
@@ -70,6 +72,37 @@ pub(crate) enum Command {
     },
     /// Lists the robot models, their limits and controller cycle, one JSON object a line.
     Models,
+    /// Runs a protocol-faithful peer of a real backend.
+    Emulate {
+        #[command(subcommand)]
+        peer: Peer,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+pub(crate) enum Peer {
+    /// A UR controller: RTDE (30004), script (30002) and dashboard (29999) on ADDR, running
+    /// urmotion's URScript program. Fault switches: `emulator …` commands on the dashboard port.
+    Ur {
+        /// Address to bind; use distinct loopback addresses (127.0.0.2, 127.0.0.3, …) for several.
+        #[arg(long, default_value = "127.0.0.1")]
+        listen: std::net::IpAddr,
+        /// The arm: a CB3 model (ur10, ur5, ur3: 125 Hz) or an e-Series one (ur10e, …: 500 Hz).
+        #[arg(long, default_value = "ur10")]
+        model: String,
+        /// RTDE port (0 picks a free one).
+        #[arg(long, default_value_t = 30004)]
+        rtde_port: u16,
+        /// Script port (the secondary interface).
+        #[arg(long, default_value_t = 30002)]
+        script_port: u16,
+        /// Dashboard server port.
+        #[arg(long, default_value_t = 29999)]
+        dashboard_port: u16,
+        /// Start joints (rad, six comma-separated numbers); default the model's home pose.
+        #[arg(long, value_delimiter = ',', num_args = 6, allow_negative_numbers = true)]
+        joints: Option<Vec<f64>>,
+    },
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

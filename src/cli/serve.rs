@@ -103,7 +103,7 @@ fn resolve(options: &ServeOptions) -> Result<(String, String, Vec<RobotConfig>),
     }
 }
 
-async fn shutdown_signal() {
+pub(crate) async fn shutdown_signal() {
     let interrupt = async {
         let _ = tokio::signal::ctrl_c().await;
     };

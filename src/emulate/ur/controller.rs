@@ -1,0 +1,588 @@
+//! The emulated UR controller's state, advanced one control step at a time.
+//!
+//! No I/O and no clock: the servers write registers and press buttons, a pacer thread calls
+//! [`Controller::step`] every cycle (8 ms CB3, 2 ms e-Series), and [`Controller::snapshot`]
+//! is what the RTDE stream reports. The only program it runs is urmotion's own
+//! (`urmotion_speedj.script`), whose loop it emulates exactly: read the registers, count stale
+//! steps, `speedj` with the acceleration limit or `stopj`, write the acted-on sequence.
+
+use std::collections::HashMap;
+
+use crate::backend::rtde::codec::{ControllerVersion, Value};
+use crate::backend::rtde::program::{ProgramParameters, mode, register, state};
+use crate::backend::rtde::variables::register_index;
+use crate::kinematics::{Joints, forward_and_jacobian};
+use crate::model::RobotModel;
+use crate::motion::AxisAngle;
+
+/// Registers on a controller (rtde.md §7).
+pub const REGISTERS: usize = 48;
+/// Deceleration when the program is gone or stopped (rad/s², leading joint).
+pub const PROGRAM_STOP_DECELERATION: f64 = 10.0;
+/// Deceleration of a protective or emergency stop (rad/s², leading joint).
+pub const SAFETY_STOP_DECELERATION: f64 = 40.0;
+
+/// robot_mode values used here.
+pub mod robot_mode {
+    /// Powered off.
+    pub const POWER_OFF: i32 = 3;
+    /// Powered, brakes held.
+    pub const IDLE: i32 = 5;
+    /// Normal operation.
+    pub const RUNNING: i32 = 7;
+}
+
+/// safety_mode values used here.
+pub mod safety_mode {
+    /// Normal.
+    pub const NORMAL: i32 = 1;
+    /// Protective stop.
+    pub const PROTECTIVE_STOP: i32 = 3;
+    /// Robot emergency stop.
+    pub const ROBOT_EMERGENCY_STOP: i32 = 7;
+}
+
+/// urmotion's program, running.
+#[derive(Debug, Clone)]
+struct RunningProgram {
+    params: ProgramParameters,
+    last_sequence: i32,
+    stale: u32,
+    /// The RTDE watchdog's variable, and the step its input package last arrived.
+    watchdog_variable: String,
+    watchdog_last_update: u64,
+}
+
+/// What the RTDE stream reports after a step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Control steps since start.
+    pub step: u64,
+    /// Seconds since controller start.
+    pub timestamp: f64,
+    /// Joints (rad).
+    pub q: [f64; 6],
+    /// Joint velocities (rad/s).
+    pub qd: [f64; 6],
+    /// Joint accelerations (rad/s²).
+    pub qdd: [f64; 6],
+    /// The speeds the program asks for (rad/s).
+    pub target_qd: [f64; 6],
+    /// Flange pose, x y z, rotation vector.
+    pub tcp_pose: [f64; 6],
+    /// Flange twist.
+    pub tcp_speed: [f64; 6],
+    /// robot_mode.
+    pub robot_mode: i32,
+    /// safety_mode.
+    pub safety_mode: i32,
+    /// Whether a program runs.
+    pub program_running: bool,
+    /// Trajectory-limiter scaling.
+    pub speed_scaling: f64,
+    /// Speed slider.
+    pub speed_slider: f64,
+    /// Output int registers.
+    pub output_int: [i32; REGISTERS],
+    /// Output double registers.
+    pub output_double: [f64; REGISTERS],
+    /// Input int registers (readable as outputs too).
+    pub input_int: [i32; REGISTERS],
+    /// Input double registers.
+    pub input_double: [f64; REGISTERS],
+}
+
+/// The emulated controller.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    model: RobotModel,
+    version: ControllerVersion,
+    dt: f64,
+    step: u64,
+    q: Joints,
+    qd: Joints,
+    qdd: Joints,
+    target_qd: Joints,
+    robot_mode: i32,
+    safety_mode: i32,
+    program: Option<RunningProgram>,
+    last_program: Option<String>,
+    speed_scaling: f64,
+    speed_slider: f64,
+    input_int: [i32; REGISTERS],
+    input_double: [f64; REGISTERS],
+    output_int: [i32; REGISTERS],
+    output_double: [f64; REGISTERS],
+    /// Step at which each input variable was last written.
+    input_updates: HashMap<String, u64>,
+    /// Why the last program ended, for the log and the dashboard.
+    last_stop_reason: Option<String>,
+}
+
+impl Controller {
+    /// A powered, brake-released controller at `q`, no program running.
+    pub fn new(model: RobotModel, q: Joints) -> Self {
+        let e_series = model.cycle().rate_hz() > 125.0;
+        let version = if e_series {
+            ControllerVersion { major: 5, minor: 11, bugfix: 1, build: 108318 }
+        } else {
+            ControllerVersion { major: 3, minor: 15, bugfix: 8, build: 106339 }
+        };
+        Self {
+            dt: model.cycle().period_s(),
+            model,
+            version,
+            step: 0,
+            q,
+            qd: Joints::zeros(),
+            qdd: Joints::zeros(),
+            target_qd: Joints::zeros(),
+            robot_mode: robot_mode::RUNNING,
+            safety_mode: safety_mode::NORMAL,
+            program: None,
+            last_program: None,
+            speed_scaling: 1.0,
+            speed_slider: 1.0,
+            input_int: [0; REGISTERS],
+            input_double: [0.0; REGISTERS],
+            output_int: [0; REGISTERS],
+            output_double: [0.0; REGISTERS],
+            input_updates: HashMap::new(),
+            last_stop_reason: None,
+        }
+    }
+
+    /// The software version it reports.
+    pub fn version(&self) -> ControllerVersion {
+        self.version
+    }
+
+    /// The control period (s).
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The model it emulates.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// Why the last program ended, if it did.
+    pub fn last_stop_reason(&self) -> Option<&str> {
+        self.last_stop_reason.as_deref()
+    }
+
+    /// Whether a program runs.
+    pub fn program_running(&self) -> bool {
+        self.program.is_some()
+    }
+
+    /// robot_mode.
+    pub fn robot_mode(&self) -> i32 {
+        self.robot_mode
+    }
+
+    /// safety_mode.
+    pub fn safety_mode(&self) -> i32 {
+        self.safety_mode
+    }
+
+    /// An input package arrived: apply its values (in the cycle they arrive, rtde.md §3).
+    pub fn write_inputs(&mut self, names: &[String], values: &[Value]) {
+        for (name, value) in names.iter().zip(values) {
+            self.input_updates.insert(name.clone(), self.step);
+            let index = register_index(name).filter(|i| *i < REGISTERS);
+            match (name.as_str(), value, index) {
+                (n, Value::Int32(v), Some(i)) if n.starts_with("input_int_register_") => {
+                    self.input_int[i] = *v
+                }
+                (n, Value::Double(v), Some(i)) if n.starts_with("input_double_register_") => {
+                    self.input_double[i] = *v;
+                }
+                ("speed_slider_fraction", Value::Double(v), _) if self.slider_mask_set() => {
+                    self.speed_slider = v.clamp(0.0, 1.0);
+                }
+                // Digital and analog outputs, bit registers: accepted, nothing to emulate.
+                _ => {}
+            }
+        }
+    }
+
+    fn slider_mask_set(&self) -> bool {
+        self.input_updates.contains_key("speed_slider_mask")
+    }
+
+    /// A script arrived on the script port. Returns what happened, for the log.
+    pub fn load_program(&mut self, text: &str) -> Result<(), String> {
+        let name = text.lines().next().unwrap_or_default().trim().to_string();
+        let Some(params) = ProgramParameters::parse(text) else {
+            // A main program replaces the running one; a `sec` program runs beside it.
+            if name.starts_with("def ") {
+                self.stop_program(&format!("replaced by `{name}`"));
+            }
+            return Err(format!(
+                "`{name}` is not urmotion's program; this emulator runs only that one (src/backend/rtde/urmotion_speedj.script)"
+            ));
+        };
+        self.last_program = Some(text.to_string());
+        self.start(params)
+    }
+
+    /// `play` on the dashboard: run the last program again.
+    pub fn play(&mut self) -> Result<(), String> {
+        let Some(text) = self.last_program.clone() else { return Err("no program loaded".into()) };
+        match ProgramParameters::parse(&text) {
+            Some(params) => self.start(params),
+            None => Err("the loaded program is not runnable".into()),
+        }
+    }
+
+    fn start(&mut self, params: ProgramParameters) -> Result<(), String> {
+        if self.safety_mode != safety_mode::NORMAL {
+            return Err(format!("cannot start a program in safety mode {}", self.safety_mode));
+        }
+        if self.robot_mode != robot_mode::RUNNING {
+            return Err(format!("cannot start a program in robot mode {}", self.robot_mode));
+        }
+        let base = params.register_base;
+        if base + register::ACCELERATION >= REGISTERS {
+            return Err(format!("register_base {base} leaves the register file"));
+        }
+        // A new program replaces a running one (rtde.md §10).
+        self.output_int[base + register::MODE] = state::HELD;
+        self.program = Some(RunningProgram {
+            params,
+            last_sequence: self.input_int[base + register::SEQUENCE],
+            stale: params.timeout_steps,
+            watchdog_variable: format!("input_int_register_{}", base + register::SEQUENCE),
+            watchdog_last_update: self.step,
+        });
+        self.last_stop_reason = None;
+        Ok(())
+    }
+
+    /// Stops the program (dashboard `stop`, a safety stop, the watchdog, or its end).
+    pub fn stop_program(&mut self, reason: &str) {
+        if let Some(program) = self.program.take() {
+            let base = program.params.register_base;
+            self.output_int[base + register::MODE] = state::EXITED;
+            tracing::info!(reason, "program stopped");
+            self.last_stop_reason = Some(reason.to_string());
+        }
+    }
+
+    /// A protective stop (as a collision or a joint limit would trigger).
+    pub fn protective_stop(&mut self, reason: &str) {
+        self.safety_mode = safety_mode::PROTECTIVE_STOP;
+        self.stop_program(&format!("protective stop: {reason}"));
+    }
+
+    /// `unlock protective stop`.
+    pub fn unlock_protective_stop(&mut self) -> bool {
+        if self.safety_mode == safety_mode::PROTECTIVE_STOP {
+            self.safety_mode = safety_mode::NORMAL;
+            true
+        } else {
+            false
+        }
+    }
+
+    /// The emergency-stop button: power is cut, the brakes hold the arm.
+    pub fn emergency_stop(&mut self) {
+        self.safety_mode = safety_mode::ROBOT_EMERGENCY_STOP;
+        self.robot_mode = robot_mode::POWER_OFF;
+        self.stop_program("emergency stop");
+    }
+
+    /// Releasing the emergency-stop button: safety normal, the arm still powered off.
+    pub fn release_emergency_stop(&mut self) {
+        if self.safety_mode == safety_mode::ROBOT_EMERGENCY_STOP {
+            self.safety_mode = safety_mode::NORMAL;
+        }
+    }
+
+    /// `power on`: IDLE (brakes held). Not in an emergency stop.
+    pub fn power_on(&mut self) -> bool {
+        if self.safety_mode == safety_mode::ROBOT_EMERGENCY_STOP {
+            return false;
+        }
+        if self.robot_mode == robot_mode::POWER_OFF {
+            self.robot_mode = robot_mode::IDLE;
+        }
+        true
+    }
+
+    /// `power off`.
+    pub fn power_off(&mut self) {
+        self.robot_mode = robot_mode::POWER_OFF;
+        self.stop_program("powered off");
+    }
+
+    /// `brake release`: RUNNING once powered.
+    pub fn brake_release(&mut self) -> bool {
+        if self.robot_mode == robot_mode::IDLE {
+            self.robot_mode = robot_mode::RUNNING;
+        }
+        self.robot_mode == robot_mode::RUNNING
+    }
+
+    /// Sets the trajectory-limiter speed scaling (0..1), as reduced mode would.
+    pub fn set_speed_scaling(&mut self, scaling: f64) {
+        self.speed_scaling = scaling.clamp(0.0, 1.0);
+    }
+
+    /// Sets the speed slider (0..1).
+    pub fn set_speed_slider(&mut self, fraction: f64) {
+        self.speed_slider = fraction.clamp(0.0, 1.0);
+    }
+
+    /// One iteration of urmotion's program loop: the speeds it asks for and the acceleration.
+    fn run_program(&mut self) -> (Joints, f64) {
+        let Some(program) = &mut self.program else { return (Joints::zeros(), PROGRAM_STOP_DECELERATION) };
+        // rtde_set_watchdog(variable, hz, "stop"): the input package carrying it must arrive
+        // at least `hz` times a second.
+        let rate = 1.0 / self.dt;
+        let allowed = (rate / program.params.rtde_watchdog_hz).ceil() as u64;
+        if let Some(step) = self.input_updates.get(&program.watchdog_variable) {
+            program.watchdog_last_update = program.watchdog_last_update.max(*step);
+        }
+        if self.step.saturating_sub(program.watchdog_last_update) > allowed {
+            self.stop_program("RTDE watchdog: the input registers stopped updating");
+            return (Joints::zeros(), PROGRAM_STOP_DECELERATION);
+        }
+        let p = program.params;
+        let base = p.register_base;
+        let sequence = self.input_int[base + register::SEQUENCE];
+        let command = self.input_int[base + register::MODE];
+        if sequence != program.last_sequence {
+            program.last_sequence = sequence;
+            program.stale = 0;
+        } else {
+            program.stale = program.stale.saturating_add(1);
+        }
+        self.output_int[base + register::SEQUENCE] = sequence;
+        if command == mode::QUIT {
+            self.stop_program("the program ended (mode -1)");
+            return (Joints::zeros(), p.stop_deceleration);
+        }
+        if command == mode::SPEEDJ && program.stale < p.timeout_steps {
+            self.output_int[base + register::MODE] = state::STREAMING;
+            let v = base + register::VELOCITY;
+            let qd = Joints::from_fn(|i, _| self.input_double[v + i]);
+            let a = self.input_double[base + register::ACCELERATION];
+            if qd.iter().all(|x| x.is_finite()) && a.is_finite() && a > 0.0 {
+                return (qd, a);
+            }
+            // A real controller faults the program on a bad argument.
+            self.stop_program("speedj: non-finite speeds or a non-positive acceleration");
+            return (Joints::zeros(), PROGRAM_STOP_DECELERATION);
+        }
+        self.output_int[base + register::MODE] = state::HELD;
+        (Joints::zeros(), p.stop_deceleration)
+    }
+
+    /// Advances one control step.
+    pub fn step(&mut self) {
+        let (mut target, mut acceleration) = self.run_program();
+        if self.safety_mode != safety_mode::NORMAL {
+            target = Joints::zeros();
+            acceleration = SAFETY_STOP_DECELERATION;
+        }
+        let previous = self.qd;
+        if self.robot_mode != robot_mode::RUNNING {
+            // Brakes: the arm holds where it is.
+            self.qd = Joints::zeros();
+        } else {
+            let limits = self.model.limits();
+            let scale = self.speed_scaling * self.speed_slider;
+            // speedj: the controller never exceeds the joint speed limits.
+            let target =
+                Joints::from_fn(|i, _| (target[i] * scale).clamp(-limits.speed_max[i], limits.speed_max[i]));
+            self.target_qd = target;
+            // Ramp toward the target with the leading joint at `acceleration`, all joints
+            // arriving together.
+            let change = target - self.qd;
+            let lead = change.amax();
+            let max_change = acceleration * self.dt;
+            self.qd += if lead > max_change { change * (max_change / lead) } else { change };
+        }
+        self.qdd = (self.qd - previous) / self.dt;
+        self.q += self.qd * self.dt;
+        let limits = *self.model.limits();
+        for i in 0..6 {
+            if !limits.contains_position(i, self.q[i]) {
+                self.q[i] = self.q[i].clamp(limits.position_min[i], limits.position_max[i]);
+                self.qd = Joints::zeros();
+                self.protective_stop(&format!("joint {} reached its position limit", i + 1));
+            }
+        }
+        self.step += 1;
+    }
+
+    /// What the RTDE stream reports now.
+    pub fn snapshot(&self) -> Snapshot {
+        let (pose, jacobian) = forward_and_jacobian(&self.model, &self.q);
+        let rv = AxisAngle::of_rotation(pose.rotation.matrix()).rotation_vector();
+        let twist = jacobian * self.qd;
+        Snapshot {
+            step: self.step,
+            timestamp: self.step as f64 * self.dt,
+            q: self.q.into(),
+            qd: self.qd.into(),
+            qdd: self.qdd.into(),
+            target_qd: self.target_qd.into(),
+            tcp_pose: [pose.position.x, pose.position.y, pose.position.z, rv.x, rv.y, rv.z],
+            tcp_speed: twist.into(),
+            robot_mode: self.robot_mode,
+            safety_mode: self.safety_mode,
+            program_running: self.program.is_some(),
+            speed_scaling: self.speed_scaling,
+            speed_slider: self.speed_slider,
+            output_int: self.output_int,
+            output_double: self.output_double,
+            input_int: self.input_int,
+            input_double: self.input_double,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::time::Duration;
+
+    use super::*;
+
+    fn running(q: Joints) -> (Controller, ProgramParameters) {
+        let mut c = Controller::new(RobotModel::ur10(), q);
+        let p = ProgramParameters::new(24, Duration::from_millis(8), Duration::from_millis(100));
+        c.load_program(&p.render()).unwrap();
+        (c, p)
+    }
+
+    fn command(c: &mut Controller, sequence: i32, qd: [f64; 6], a: f64) {
+        let mut names = vec!["input_int_register_24".to_string(), "input_int_register_25".to_string()];
+        names.extend((24..31).map(|i| format!("input_double_register_{i}")));
+        let mut values = vec![Value::Int32(sequence), Value::Int32(mode::SPEEDJ)];
+        values.extend(qd.iter().map(|v| Value::Double(*v)));
+        values.push(Value::Double(a));
+        c.write_inputs(&names, &values);
+    }
+
+    #[test]
+    fn speedj_ramps_at_the_acceleration_then_holds_the_speed() {
+        let (mut c, _) = running(Joints::zeros());
+        let qd = [0.4, -0.2, 0.0, 0.0, 0.1, 0.0];
+        for k in 1..=30 {
+            command(&mut c, k, qd, 10.0);
+            c.step();
+            let s = c.snapshot();
+            // The leading joint gains at most a·dt per step, and all joints arrive together.
+            assert!(s.qd[0] <= (k as f64 * 10.0 * 0.008).min(0.4) + 1e-12);
+            assert!((s.qd[1] + s.qd[0] / 2.0).abs() < 1e-12 && (s.qd[4] - s.qd[0] / 4.0).abs() < 1e-12);
+        }
+        let s = c.snapshot();
+        assert!((Joints::from(s.qd) - Joints::from(qd)).norm() < 1e-12);
+        assert_eq!(s.output_int[25], state::STREAMING);
+        assert_eq!(s.output_int[24], 30);
+        assert!(s.program_running);
+    }
+
+    #[test]
+    fn the_watchdog_stops_the_arm_when_the_sequence_stops_advancing() {
+        let (mut c, p) = running(Joints::zeros());
+        for k in 1..=20 {
+            command(&mut c, k, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0], 20.0);
+            c.step();
+        }
+        assert!((c.snapshot().qd[0] - 1.0).abs() < 1e-12);
+        // The registers keep their last value (the service died), so the program sees the
+        // same sequence: after timeout_steps it holds, then decelerates at stop_deceleration.
+        let mut held_at = None;
+        for step in 1..=100u32 {
+            c.step();
+            let s = c.snapshot();
+            if s.output_int[25] == state::HELD && held_at.is_none() {
+                held_at = Some(step);
+            }
+        }
+        assert_eq!(held_at, Some(p.timeout_steps));
+        assert_eq!(c.snapshot().qd, [0.0; 6]);
+        // The controller's own RTDE watchdog (10 Hz: 13 steps at 125 Hz) stopped the program too.
+        assert!(!c.program_running());
+        assert!(c.last_stop_reason().unwrap().contains("RTDE watchdog"));
+    }
+
+    #[test]
+    fn stale_registers_of_an_earlier_session_do_not_move_the_arm() {
+        let mut c = Controller::new(RobotModel::ur10(), Joints::zeros());
+        command(&mut c, 7, [1.0; 6], 20.0);
+        let p = ProgramParameters::new(24, Duration::from_millis(8), Duration::from_millis(100));
+        c.load_program(&p.render()).unwrap();
+        for _ in 0..5 {
+            // Someone keeps the RTDE input alive without advancing the sequence.
+            command(&mut c, 7, [1.0; 6], 20.0);
+            c.step();
+        }
+        assert_eq!(c.snapshot().qd, [0.0; 6]);
+        assert_eq!(c.snapshot().output_int[25], state::HELD);
+    }
+
+    #[test]
+    fn a_protective_stop_stops_the_program_and_needs_an_unlock_and_a_new_start() {
+        let (mut c, p) = running(Joints::zeros());
+        for k in 1..=20 {
+            command(&mut c, k, [0.5; 6], 20.0);
+            c.step();
+        }
+        c.protective_stop("test");
+        for k in 21..=40 {
+            command(&mut c, k, [0.5; 6], 20.0);
+            c.step();
+        }
+        assert_eq!(c.snapshot().qd, [0.0; 6]);
+        assert!(!c.program_running());
+        assert!(c.load_program(&p.render()).is_err(), "no program starts in a protective stop");
+        assert!(c.unlock_protective_stop());
+        c.play().unwrap();
+        assert!(c.program_running());
+    }
+
+    #[test]
+    fn emergency_stop_needs_release_power_on_and_brake_release() {
+        let (mut c, _) = running(Joints::zeros());
+        c.emergency_stop();
+        assert!(!c.power_on());
+        c.release_emergency_stop();
+        assert!(c.play().is_err(), "powered off");
+        assert!(c.power_on());
+        assert!(c.brake_release());
+        c.play().unwrap();
+    }
+
+    #[test]
+    fn speed_scaling_slows_the_arm_and_the_tcp_pose_is_the_flange() {
+        let (mut c, _) = running(Joints::zeros());
+        c.set_speed_scaling(0.5);
+        for k in 1..=50 {
+            command(&mut c, k, [0.4, 0.0, 0.0, 0.0, 0.0, 0.0], 20.0);
+            c.step();
+        }
+        assert!((c.snapshot().qd[0] - 0.2).abs() < 1e-12);
+        // rtde.md §11's sanity value at q = 0.
+        let s = Controller::new(RobotModel::ur10(), Joints::zeros()).snapshot();
+        let expected = [-1.1843, -0.256141, 0.0116, std::f64::consts::FRAC_PI_2, 0.0, 0.0];
+        for (a, b) in s.tcp_pose.iter().zip(expected) {
+            assert!((a - b).abs() < 1e-6, "{:?}", s.tcp_pose);
+        }
+    }
+
+    #[test]
+    fn other_programs_are_refused_with_a_reason() {
+        let (mut c, _) = running(Joints::zeros());
+        assert!(c.load_program("sec side():\n  textmsg(1)\nend\n").is_err());
+        assert!(c.program_running(), "a secondary program runs beside the main one");
+        let e = c.load_program("def mine():\n  movej([0,0,0,0,0,0])\nend\n").unwrap_err();
+        assert!(e.contains("not urmotion's program"));
+        assert!(!c.program_running(), "another main program replaces urmotion's");
+    }
+}

@@ -1,0 +1,200 @@
+//! `urmotion emulate ur`: a UR controller emulator on the real ports.
+//!
+//! - [`controller`] — the arm and urmotion's program, stepped each control cycle (pure).
+//! - [`outputs`] — every RTDE output variable from a step's snapshot.
+//! - [`rtde_server`] — RTDE (30004): handshake, recipes, the output stream, input packages.
+//! - [`script_server`] — the secondary interface (30002): receives programs.
+//! - [`dashboard_server`] — the dashboard server (29999), plus the fault switches.
+//!
+//! A pacer thread steps the controller at its cycle and publishes a snapshot per step on a
+//! `watch`; every RTDE connection streams from it.
+
+pub mod controller;
+pub mod dashboard_server;
+pub mod outputs;
+pub mod rtde_server;
+pub mod script_server;
+
+use std::collections::HashMap;
+use std::net::{IpAddr, SocketAddr};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Duration;
+
+use tokio::net::TcpListener;
+use tokio::sync::watch;
+use tokio_util::sync::CancellationToken;
+
+use self::controller::{Controller, Snapshot};
+use crate::kinematics::Joints;
+use crate::model::RobotModel;
+use crate::session::clock::Pacer;
+
+/// How the emulator is set up.
+#[derive(Debug, Clone)]
+pub struct EmulatorConfig {
+    /// Address to bind (a loopback address such as 127.0.0.2 for several emulators at once).
+    pub listen: IpAddr,
+    /// RTDE port (30004; 0 picks a free one).
+    pub rtde_port: u16,
+    /// Script port (30002).
+    pub script_port: u16,
+    /// Dashboard port (29999).
+    pub dashboard_port: u16,
+    /// The arm.
+    pub model: RobotModel,
+    /// Start joints (rad).
+    pub initial: Joints,
+}
+
+/// Fault switches for tests (set through the dashboard's `emulator …` commands).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Switches {
+    /// No output packages are sent (connections stay open).
+    pub freeze: bool,
+    /// Every output package is held back this long.
+    pub delay: Duration,
+}
+
+/// State shared by the servers.
+#[derive(Debug)]
+pub struct Emulator {
+    controller: Mutex<Controller>,
+    snapshots: watch::Sender<Arc<Snapshot>>,
+    switches: Mutex<Switches>,
+    /// Bumped to make every RTDE connection close.
+    drops: watch::Sender<u64>,
+    /// Input variables owned by a connection (`IN_USE` for the others).
+    owners: Mutex<HashMap<String, u64>>,
+    next_connection: AtomicU64,
+}
+
+impl Emulator {
+    fn new(controller: Controller) -> Self {
+        let snapshot = Arc::new(controller.snapshot());
+        Self {
+            controller: Mutex::new(controller),
+            snapshots: watch::channel(snapshot).0,
+            switches: Mutex::new(Switches::default()),
+            drops: watch::channel(0).0,
+            owners: Mutex::new(HashMap::new()),
+            next_connection: AtomicU64::new(1),
+        }
+    }
+
+    /// The controller, locked.
+    pub fn controller(&self) -> MutexGuard<'_, Controller> {
+        self.controller.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The fault switches now.
+    pub fn switches(&self) -> Switches {
+        *self.switches.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Changes the fault switches.
+    pub fn set_switches(&self, change: impl FnOnce(&mut Switches)) {
+        change(&mut self.switches.lock().unwrap_or_else(|p| p.into_inner()));
+    }
+
+    /// Closes every RTDE connection.
+    pub fn drop_connections(&self) {
+        self.drops.send_modify(|generation| *generation += 1);
+    }
+
+    fn connection_id(&self) -> u64 {
+        self.next_connection.fetch_add(1, Ordering::Relaxed)
+    }
+
+    fn owners(&self) -> MutexGuard<'_, HashMap<String, u64>> {
+        self.owners.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+/// Where the emulator listens.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Bound {
+    /// RTDE.
+    pub rtde: SocketAddr,
+    /// Script (secondary interface).
+    pub script: SocketAddr,
+    /// Dashboard server.
+    pub dashboard: SocketAddr,
+}
+
+/// Binds the three ports, then serves until `shutdown`; `ready` hears the bound addresses.
+pub async fn run(
+    config: EmulatorConfig,
+    shutdown: CancellationToken,
+    ready: impl FnOnce(Bound, &Controller),
+) -> std::io::Result<()> {
+    let bind = |port: u16| TcpListener::bind(SocketAddr::new(config.listen, port));
+    let (rtde, script, dashboard) =
+        (bind(config.rtde_port).await?, bind(config.script_port).await?, bind(config.dashboard_port).await?);
+    let bound =
+        Bound { rtde: rtde.local_addr()?, script: script.local_addr()?, dashboard: dashboard.local_addr()? };
+    let controller = Controller::new(config.model, config.initial);
+    ready(bound, &controller);
+    let emulator = Arc::new(Emulator::new(controller));
+
+    let running = Arc::new(AtomicBool::new(true));
+    let physics = {
+        let emulator = emulator.clone();
+        let running = running.clone();
+        std::thread::Builder::new().name("emulated-controller".into()).spawn(move || {
+            let mut pacer = Pacer::new(emulator.controller().dt(), 1.0, true);
+            while running.load(Ordering::Relaxed) {
+                pacer.wait();
+                let snapshot = {
+                    let mut c = emulator.controller();
+                    c.step();
+                    c.snapshot()
+                };
+                emulator.snapshots.send_replace(Arc::new(snapshot));
+            }
+        })?
+    };
+
+    let tasks = [
+        tokio::spawn(rtde_server::serve(rtde, emulator.clone(), shutdown.clone())),
+        tokio::spawn(script_server::serve(script, emulator.clone(), shutdown.clone())),
+        tokio::spawn(dashboard_server::serve(dashboard, emulator.clone(), shutdown.clone())),
+    ];
+    shutdown.cancelled().await;
+    for task in tasks {
+        let _ = task.await;
+    }
+    running.store(false, Ordering::Relaxed);
+    let _ = physics.join();
+    Ok(())
+}
+
+/// Accepts connections until `shutdown`, serving each on its own task.
+async fn accept_loop<F, Fut>(listener: TcpListener, shutdown: CancellationToken, serve: F)
+where
+    F: Fn(tokio::net::TcpStream, SocketAddr) -> Fut,
+    Fut: std::future::Future<Output = ()> + Send + 'static,
+{
+    loop {
+        tokio::select! {
+            () = shutdown.cancelled() => return,
+            accepted = listener.accept() => match accepted {
+                Ok((stream, peer)) => {
+                    let _ = stream.set_nodelay(true);
+                    let connection = serve(stream, peer);
+                    let shutdown = shutdown.clone();
+                    tokio::spawn(async move {
+                        tokio::select! {
+                            () = connection => {}
+                            () = shutdown.cancelled() => {}
+                        }
+                    });
+                }
+                Err(e) => {
+                    tracing::warn!(error = %e, "accept failed");
+                    tokio::time::sleep(Duration::from_millis(50)).await;
+                }
+            },
+        }
+    }
+}

@@ -1,0 +1,238 @@
+//! The emulator's RTDE server (port 30004), as rtde.md §9 asks of one: nothing unsolicited
+//! before `S`, every request answered once, `NOT_FOUND` / `IN_USE` per name, input recipes
+//! numbered 1, 2, 3…, outputs streamed every `floor(max / f)` steps until `P`, start / pause /
+//! start supported, a client that leaves without `P` handled.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::net::TcpListener;
+use tokio::net::tcp::OwnedReadHalf;
+use tokio::sync::mpsc;
+use tokio_util::sync::CancellationToken;
+
+use super::Emulator;
+use super::controller::Snapshot;
+use crate::backend::rtde::codec::{
+    ClientPackage, DataType, FieldType, ServerPackage, TextMessage, decode_values, split_package,
+};
+use crate::backend::rtde::variables::{input_type, output_type};
+
+/// Serves RTDE connections until `shutdown`.
+pub async fn serve(listener: TcpListener, emulator: Arc<Emulator>, shutdown: CancellationToken) {
+    super::accept_loop(listener, shutdown, move |stream, peer| {
+        let emulator = emulator.clone();
+        async move {
+            let id = emulator.connection_id();
+            tracing::info!(%peer, id, "RTDE client connected");
+            let reason = Connection::new(id, emulator.clone()).run(stream).await;
+            emulator.owners().retain(|_, owner| *owner != id);
+            tracing::info!(%peer, id, reason, "RTDE client gone");
+        }
+    })
+    .await;
+}
+
+/// Packages queued for the writer task; a full queue drops output packages.
+const OUTBOX: usize = 64;
+
+#[derive(Debug)]
+struct OutputRecipe {
+    names: Vec<String>,
+    /// Send every `divisor`-th step.
+    divisor: u64,
+}
+
+#[derive(Debug)]
+struct InputRecipe {
+    names: Vec<String>,
+    types: Vec<DataType>,
+}
+
+struct Connection {
+    id: u64,
+    emulator: Arc<Emulator>,
+    version: u16,
+    output: Option<OutputRecipe>,
+    /// Valid input recipes; recipe id `n` is `inputs[n - 1]`.
+    inputs: Vec<InputRecipe>,
+    streaming: bool,
+}
+
+impl Connection {
+    fn new(id: u64, emulator: Arc<Emulator>) -> Self {
+        Self { id, emulator, version: 1, output: None, inputs: Vec::new(), streaming: false }
+    }
+
+    async fn run(self, stream: tokio::net::TcpStream) -> &'static str {
+        let (reader, mut writer) = stream.into_split();
+        // A writer task sends each package at its due time: the `delay` switch adds latency
+        // without slowing the stream down.
+        let (outbox, mut queued) = mpsc::channel::<(Instant, Vec<u8>)>(OUTBOX);
+        let writer_task = tokio::spawn(async move {
+            while let Some((due, bytes)) = queued.recv().await {
+                tokio::time::sleep_until(due.into()).await;
+                if writer.write_all(&bytes).await.is_err() {
+                    return;
+                }
+            }
+        });
+        let reason = self.serve(reader, outbox).await;
+        writer_task.abort();
+        reason
+    }
+
+    fn due(&self) -> Instant {
+        Instant::now() + self.emulator.switches().delay
+    }
+
+    async fn serve(
+        mut self,
+        mut reader: OwnedReadHalf,
+        outbox: mpsc::Sender<(Instant, Vec<u8>)>,
+    ) -> &'static str {
+        let mut snapshots = self.emulator.snapshots.subscribe();
+        let mut drops = self.emulator.drops.subscribe();
+        let mut buffer = Vec::with_capacity(4096);
+        let mut chunk = [0u8; 4096];
+        loop {
+            tokio::select! {
+                read = reader.read(&mut chunk) => {
+                    let n = match read {
+                        Ok(0) => return "closed by the client",
+                        Ok(n) => n,
+                        Err(_) => return "read error",
+                    };
+                    buffer.extend_from_slice(&chunk[..n]);
+                    loop {
+                        let raw = match split_package(&buffer) {
+                            Ok(Some(raw)) => raw,
+                            Ok(None) => break,
+                            Err(_) => return "bad package size",
+                        };
+                        let (kind, payload, len) = (raw.kind, raw.payload.to_vec(), raw.len);
+                        buffer.drain(..len);
+                        let reply = match ClientPackage::decode(kind, &payload, self.version) {
+                            Ok(package) => self.handle(package),
+                            Err(e) => Some(text(format!("undecodable package: {e}"))),
+                        };
+                        if let Some(reply) = reply {
+                            let Ok(bytes) = reply.encode(self.version) else { continue };
+                            if outbox.send((self.due(), bytes)).await.is_err() {
+                                return "write error";
+                            }
+                        }
+                    }
+                }
+                changed = snapshots.changed(), if self.streaming => {
+                    if changed.is_err() {
+                        return "emulator stopped";
+                    }
+                    let snapshot = snapshots.borrow_and_update().clone();
+                    if let Some(bytes) = self.output_package(&snapshot) {
+                        match outbox.try_send((self.due(), bytes)) {
+                            // A client that does not keep up misses packages, as on a controller.
+                            Ok(()) | Err(mpsc::error::TrySendError::Full(_)) => {}
+                            Err(mpsc::error::TrySendError::Closed(_)) => return "write error",
+                        }
+                    }
+                }
+                _ = drops.changed() => return "dropped by the fault switch",
+            }
+        }
+    }
+
+    /// The output package of this step, if one is due and not frozen.
+    fn output_package(&self, snapshot: &Snapshot) -> Option<Vec<u8>> {
+        let recipe = self.output.as_ref()?;
+        if snapshot.step % recipe.divisor != 0 || self.emulator.switches().freeze {
+            return None;
+        }
+        let mut body = Vec::with_capacity(1024);
+        for name in &recipe.names {
+            // Every name was checked at setup.
+            if let Some(v) = snapshot.value(name) {
+                v.encode(&mut body);
+            }
+        }
+        ServerPackage::Data { recipe: 1, body }.encode(self.version).ok()
+    }
+
+    fn handle(&mut self, package: ClientPackage) -> Option<ServerPackage> {
+        match package {
+            ClientPackage::RequestProtocolVersion(v) => {
+                let ok = matches!(v, 1 | 2);
+                if ok {
+                    self.version = v;
+                }
+                Some(ServerPackage::ProtocolVersionAccepted(ok))
+            }
+            ClientPackage::GetControllerVersion => {
+                Some(ServerPackage::ControllerVersion(self.emulator.controller().version()))
+            }
+            ClientPackage::SetupOutputs { frequency, names } => {
+                let types: Vec<FieldType> = names
+                    .iter()
+                    .map(|n| output_type(n).map_or(FieldType::NotFound, FieldType::Known))
+                    .collect();
+                let rate = 1.0 / self.emulator.controller().dt();
+                let f = frequency.filter(|f| *f > 0.0 && f.is_finite()).unwrap_or(rate).min(rate);
+                self.output = known(&types)
+                    .map(|_| OutputRecipe { names, divisor: ((rate / f).floor() as u64).max(1) });
+                Some(ServerPackage::OutputsSetUp { recipe: Some(1), types })
+            }
+            ClientPackage::SetupInputs { names } => {
+                let mut owners = self.emulator.owners();
+                let types: Vec<FieldType> = names
+                    .iter()
+                    .map(|n| match input_type(n) {
+                        None => FieldType::NotFound,
+                        Some(_) if owners.get(n).is_some_and(|owner| *owner != self.id) => FieldType::InUse,
+                        Some(t) => FieldType::Known(t),
+                    })
+                    .collect();
+                let Some(known_types) = known(&types) else {
+                    return Some(ServerPackage::InputsSetUp { recipe: 0, types });
+                };
+                for name in &names {
+                    owners.insert(name.clone(), self.id);
+                }
+                self.inputs.push(InputRecipe { names, types: known_types });
+                Some(ServerPackage::InputsSetUp { recipe: self.inputs.len() as u8, types })
+            }
+            ClientPackage::Start => {
+                self.streaming = self.output.is_some();
+                Some(ServerPackage::Started(self.streaming))
+            }
+            ClientPackage::Pause => {
+                self.streaming = false;
+                Some(ServerPackage::Paused(true))
+            }
+            ClientPackage::Data { recipe, body } => {
+                let Some(input) = (recipe as usize).checked_sub(1).and_then(|i| self.inputs.get(i)) else {
+                    return Some(text(format!("no input recipe {recipe}")));
+                };
+                match decode_values(&input.types, &body) {
+                    Ok(values) => {
+                        self.emulator.controller().write_inputs(&input.names, &values);
+                        None
+                    }
+                    Err(e) => Some(text(format!("input package for recipe {recipe}: {e}"))),
+                }
+            }
+            ClientPackage::Text(message) => {
+                tracing::info!(message = %message.message, "client message");
+                None
+            }
+        }
+    }
+}
+
+fn known(types: &[FieldType]) -> Option<Vec<DataType>> {
+    types.iter().map(|t| if let FieldType::Known(t) = t { Some(*t) } else { None }).collect()
+}
+
+fn text(message: String) -> ServerPackage {
+    ServerPackage::Text(TextMessage { message, source: "RTDE".into(), level: 1 })
+}
