@@ -2,76 +2,15 @@
 //! WebSocket, several at once, a config file, SIGTERM mid-move, and the README's curl script.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
+mod common;
+
+use std::process::Command;
 use std::time::Duration;
+
+use common::processes::{Server, post_json};
 
 use futures_util::StreamExt;
 use serde_json::{Value, json};
-
-struct Server {
-    child: Child,
-    base: String,
-    grpc: String,
-}
-
-impl Server {
-    /// Starts `urmotion serve` on port 0 and waits for its "listening" line.
-    fn start(extra: &[&str]) -> Self {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_urmotion"))
-            .args(["serve", "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0"])
-            .args(extra)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        let mut stdout = BufReader::new(child.stdout.take().unwrap());
-        let mut line = String::new();
-        stdout.read_line(&mut line).unwrap();
-        let base = line
-            .trim()
-            .strip_prefix("urmotion listening on ")
-            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-            .to_owned();
-        line.clear();
-        stdout.read_line(&mut line).unwrap();
-        let grpc = line
-            .trim()
-            .strip_prefix("urmotion grpc listening on ")
-            .unwrap_or_else(|| panic!("unexpected second line {line:?}"))
-            .to_owned();
-        Self { child, base, grpc }
-    }
-
-    fn url(&self, path: &str) -> String {
-        format!("{}{path}", self.base)
-    }
-
-    fn terminate(&mut self) -> std::process::ExitStatus {
-        let pid = self.child.id().to_string();
-        // bash's builtin kill: no procps needed.
-        assert!(Command::new("bash").args(["-c", &format!("kill -TERM {pid}")]).status().unwrap().success());
-        for _ in 0..200 {
-            if let Some(status) = self.child.try_wait().unwrap() {
-                return status;
-            }
-            std::thread::sleep(Duration::from_millis(25));
-        }
-        panic!("the server did not exit within 5 s of SIGTERM");
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-/// POSTs `body` as JSON and returns the JSON answer, whatever its status.
-async fn post_json(client: &reqwest::Client, url: &str, body: &Value) -> Value {
-    client.post(url).json(body).send().await.unwrap().json().await.unwrap()
-}
 
 /// Reads SSE events (`event`, parsed `data`) until `stop` says so or the stream ends.
 async fn read_sse(

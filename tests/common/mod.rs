@@ -2,6 +2,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 #![allow(dead_code, unreachable_pub)]
 
+pub mod processes;
+
 use std::path::PathBuf;
 
 use nalgebra::Matrix4;

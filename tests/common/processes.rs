@@ -1,0 +1,197 @@
+//! The real binaries as child processes: `urmotion serve` and `urmotion emulate ur` on free
+//! ports, talked to as clients do.
+
+use std::io::{BufRead, BufReader, Write};
+use std::net::{SocketAddr, TcpStream};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use serde_json::Value;
+
+pub struct Server {
+    pub child: Child,
+    pub base: String,
+    pub grpc: String,
+}
+
+impl Server {
+    /// Starts `urmotion serve` on port 0 and waits for its "listening" line.
+    pub fn start(extra: &[&str]) -> Self {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_urmotion"))
+            .args(["serve", "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0"])
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let mut stdout = BufReader::new(child.stdout.take().unwrap());
+        let mut line = String::new();
+        stdout.read_line(&mut line).unwrap();
+        let base = line
+            .trim()
+            .strip_prefix("urmotion listening on ")
+            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+            .to_owned();
+        line.clear();
+        stdout.read_line(&mut line).unwrap();
+        let grpc = line
+            .trim()
+            .strip_prefix("urmotion grpc listening on ")
+            .unwrap_or_else(|| panic!("unexpected second line {line:?}"))
+            .to_owned();
+        Self { child, base, grpc }
+    }
+
+    pub fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.base)
+    }
+
+    pub fn terminate(&mut self) -> std::process::ExitStatus {
+        let pid = self.child.id().to_string();
+        // bash's builtin kill: no procps needed.
+        assert!(Command::new("bash").args(["-c", &format!("kill -TERM {pid}")]).status().unwrap().success());
+        for _ in 0..200 {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                return status;
+            }
+            std::thread::sleep(Duration::from_millis(25));
+        }
+        panic!("the server did not exit within 5 s of SIGTERM");
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// POSTs `body` as JSON and returns the JSON answer, whatever its status.
+pub async fn post_json(client: &reqwest::Client, url: &str, body: &Value) -> Value {
+    client.post(url).json(body).send().await.unwrap().json().await.unwrap()
+}
+
+impl Server {
+    /// Starts `urmotion serve`, or returns its exit status and stderr when it refuses to start.
+    pub fn try_start(extra: &[&str]) -> Result<Self, (std::process::ExitStatus, String)> {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_urmotion"))
+            .args(["serve", "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0"])
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut stdout = BufReader::new(child.stdout.take().unwrap());
+        let mut line = String::new();
+        stdout.read_line(&mut line).unwrap();
+        let Some(base) = line.trim().strip_prefix("urmotion listening on ").map(str::to_owned) else {
+            let status = child.wait().unwrap();
+            let mut stderr = String::new();
+            std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut stderr).unwrap();
+            return Err((status, stderr));
+        };
+        line.clear();
+        stdout.read_line(&mut line).unwrap();
+        let grpc = line.trim().strip_prefix("urmotion grpc listening on ").unwrap().to_owned();
+        // Keep draining stderr so the server never blocks on a full pipe.
+        let mut stderr = child.stderr.take().unwrap();
+        std::thread::spawn(move || std::io::copy(&mut stderr, &mut std::io::sink()));
+        Ok(Self { child, base, grpc })
+    }
+
+    /// SIGKILL: the process dies without any cleanup.
+    pub fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// `urmotion emulate ur` as a child process.
+pub struct UrEmulator {
+    child: Child,
+    /// RTDE address.
+    pub rtde: SocketAddr,
+    /// Script port address.
+    pub script: SocketAddr,
+    /// Dashboard address.
+    pub dashboard: SocketAddr,
+}
+
+fn field(line: &str, key: &str) -> SocketAddr {
+    line.split_whitespace()
+        .find_map(|w| w.strip_prefix(&format!("{key}=")))
+        .unwrap_or_else(|| panic!("no {key}= in {line:?}"))
+        .parse()
+        .unwrap()
+}
+
+impl UrEmulator {
+    /// Starts an emulator on 127.0.0.1 with free ports.
+    pub fn start(extra: &[&str]) -> Self {
+        Self::start_on(0, 0, 0, extra)
+    }
+
+    /// Starts an emulator on given ports (0: a free one).
+    pub fn start_on(rtde: u16, script: u16, dashboard: u16, extra: &[&str]) -> Self {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_urmotion"))
+            .args(["emulate", "ur", "--listen", "127.0.0.1"])
+            .args(["--rtde-port", &rtde.to_string(), "--script-port", &script.to_string()])
+            .args(["--dashboard-port", &dashboard.to_string()])
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+        assert!(line.starts_with("urmotion emulate ur listening"), "unexpected first line {line:?}");
+        Self {
+            rtde: field(&line, "rtde"),
+            script: field(&line, "script"),
+            dashboard: field(&line, "dashboard"),
+            child,
+        }
+    }
+
+    /// The `--backend` value that drives this emulator.
+    pub fn backend(&self) -> String {
+        format!(
+            "rtde://127.0.0.1?rtde_port={}&script_port={}&dashboard_port={}",
+            self.rtde.port(),
+            self.script.port(),
+            self.dashboard.port()
+        )
+    }
+
+    /// One dashboard command and its answer.
+    pub fn dashboard(&self, command: &str) -> String {
+        let stream = TcpStream::connect(self.dashboard).unwrap();
+        stream.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+        let mut reader = BufReader::new(stream.try_clone().unwrap());
+        let mut line = String::new();
+        reader.read_line(&mut line).unwrap();
+        assert_eq!(line.trim(), "Connected: Universal Robots Dashboard Server");
+        (&stream).write_all(format!("{command}\n").as_bytes()).unwrap();
+        line.clear();
+        reader.read_line(&mut line).unwrap();
+        line.trim().to_owned()
+    }
+
+    /// The emulated arm's state (`emulator state`).
+    pub fn state(&self) -> Value {
+        serde_json::from_str(&self.dashboard("emulator state")).unwrap()
+    }
+
+    /// SIGKILL.
+    pub fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Drop for UrEmulator {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}

@@ -1,0 +1,336 @@
+//! `urmotion serve --backend rtde://…` against `urmotion emulate ur`, both real binaries on
+//! free ports: moves, stops, preemption and every fault path, including the watchdog stopping
+//! the emulated arm when the service is killed mid-move.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+mod common;
+
+use std::time::{Duration, Instant};
+
+use common::processes::{Server, UrEmulator, post_json};
+use serde_json::{Value, json};
+
+fn serve(emulator: &UrEmulator, extra: &[&str]) -> Server {
+    let backend = emulator.backend();
+    let mut args = vec!["--backend", backend.as_str()];
+    args.extend_from_slice(extra);
+    Server::start(&args)
+}
+
+async fn get(client: &reqwest::Client, url: &str) -> Value {
+    client.get(url).send().await.unwrap().json().await.unwrap()
+}
+
+async fn post(client: &reqwest::Client, url: &str) -> (u16, Value) {
+    let response = client.post(url).send().await.unwrap();
+    (response.status().as_u16(), response.json().await.unwrap())
+}
+
+/// Polls `url` until `done` holds (or panics after `within`).
+async fn wait_for(
+    client: &reqwest::Client,
+    url: &str,
+    within: Duration,
+    done: impl Fn(&Value) -> bool,
+) -> Value {
+    let deadline = Instant::now() + within;
+    loop {
+        let value = get(client, url).await;
+        if done(&value) {
+            return value;
+        }
+        assert!(Instant::now() < deadline, "timed out waiting at {url}; last: {value}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+fn target(position: [f64; 3], duration: f64) -> Value {
+    json!({"target": {"position": position}, "duration": duration})
+}
+
+fn norm(v: &Value) -> f64 {
+    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap().powi(2)).sum::<f64>().sqrt()
+}
+
+async fn move_and_wait(client: &reqwest::Client, server: &Server, position: [f64; 3]) -> Value {
+    post_json(client, &server.url("/v1/robots/ur10/moves?wait=true"), &target(position, 1.5)).await
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_curl_move_over_rtde_reaches_its_target_at_the_controller_rate() {
+    let emulator = UrEmulator::start(&[]);
+    let server = serve(&emulator, &[]);
+    let client = reqwest::Client::new();
+    let robots = get(&client, &server.url("/v1/robots")).await;
+    assert_eq!(robots[0]["backend"], "rtde");
+    assert_eq!(robots[0]["rate_hz"], 125.0, "a CB3 controller cycles at 125 Hz");
+    let done = move_and_wait(&client, &server, [-0.5, -0.3, 0.6]).await;
+    assert_eq!(done["phase"], "succeeded", "{done}");
+    assert!(done["final_position_error"].as_f64().unwrap() < 2e-4);
+    // The service's joints are the controller's joints, read over RTDE.
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    let state = get(&client, &server.url("/v1/robots/ur10/state")).await;
+    let arm = emulator.state();
+    for i in 0..6 {
+        let ours = state["joints"]["position"][i].as_f64().unwrap();
+        let theirs = arm["q"][i].as_f64().unwrap();
+        assert!((ours - theirs).abs() < 1e-9, "joint {i}: {ours} vs {theirs}");
+    }
+    let position = state["pose"]["position"].as_array().unwrap();
+    let expected = [-0.5, -0.3, 0.6];
+    for (p, e) in position.iter().zip(expected) {
+        assert!((p.as_f64().unwrap() - e).abs() < 3e-4, "{position:?}");
+    }
+    assert!(arm["program_running"].as_bool().unwrap());
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn an_e_series_controller_runs_the_session_at_500_hz_and_a_wrong_model_is_refused() {
+    let emulator = UrEmulator::start(&["--model", "ur10e"]);
+    let refused = Server::try_start(&["--backend", &emulator.backend()]).err().expect("ur10 on an e-Series");
+    assert_eq!(refused.0.code(), Some(2));
+    assert!(refused.1.contains("e-Series") && refused.1.contains("--model"), "{}", refused.1);
+    let odd_rate =
+        Server::try_start(&["--backend", &emulator.backend(), "--model", "ur10e", "--rate", "300"]);
+    assert!(odd_rate.err().unwrap().1.contains("divided by a whole number"));
+
+    let server = serve(&emulator, &["--model", "ur10e"]);
+    let client = reqwest::Client::new();
+    let robots = get(&client, &server.url("/v1/robots")).await;
+    assert_eq!(robots[0]["rate_hz"], 500.0);
+    let done =
+        post_json(&client, &server.url("/v1/robots/ur10e/moves?wait=true"), &target([-0.6, -0.25, 0.5], 1.5))
+            .await;
+    assert_eq!(done["phase"], "succeeded", "{done}");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn stop_and_preemption_over_rtde() {
+    let emulator = UrEmulator::start(&[]);
+    let server = serve(&emulator, &[]);
+    let client = reqwest::Client::new();
+    let first =
+        post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.5, -0.3, 0.4], 3.0)).await;
+    tokio::time::sleep(Duration::from_millis(800)).await;
+    assert!(norm(&emulator.state()["qd"]) > 1e-3, "the emulated arm moves");
+    let (status, _) = post(&client, &server.url("/v1/robots/ur10/stop")).await;
+    assert_eq!(status, 202);
+    let id = first["id"].as_u64().unwrap();
+    let stopped =
+        wait_for(&client, &server.url(&format!("/v1/robots/ur10/moves/{id}")), Duration::from_secs(3), |m| {
+            m["ended"] == true
+        })
+        .await;
+    assert_eq!(stopped["phase"], "stopped");
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    assert!(norm(&emulator.state()["qd"]) < 1e-9, "at rest: {}", emulator.state());
+
+    let a = post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.6, -0.2, 0.5], 3.0)).await;
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let mut body = target([-0.7, -0.2, 0.6], 2.0);
+    body["preempt"] = json!(true);
+    let b = post_json(&client, &server.url("/v1/robots/ur10/moves?wait=true"), &body).await;
+    assert_eq!(b["phase"], "succeeded", "{b}");
+    let a = get(&client, &server.url(&format!("/v1/robots/ur10/moves/{}", a["id"]))).await;
+    assert_eq!(a["phase"], "preempted");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_protective_stop_mid_move_faults_and_clearing_waits_for_the_unlock() {
+    let emulator = UrEmulator::start(&[]);
+    let server = serve(&emulator, &[]);
+    let client = reqwest::Client::new();
+    let running =
+        post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.5, -0.3, 0.4], 3.0)).await;
+    tokio::time::sleep(Duration::from_millis(600)).await;
+    assert_eq!(emulator.dashboard("emulator protective_stop"), "ok: protective stop");
+    let failed = wait_for(
+        &client,
+        &server.url(&format!("/v1/robots/ur10/moves/{}", running["id"])),
+        Duration::from_secs(2),
+        |m| m["ended"] == true,
+    )
+    .await;
+    assert_eq!(failed["phase"], "failed");
+    let reason = failed["reason"].as_str().unwrap();
+    assert!(reason.starts_with("backend_fault") && reason.contains("PROTECTIVE_STOP"), "{reason}");
+    let state = get(&client, &server.url("/v1/robots/ur10/state")).await;
+    assert_eq!(state["mode"], "fault");
+    assert!(state["fault"].as_str().unwrap().contains("unlock"), "{state}");
+
+    // Refused while in fault, and nothing moves.
+    let refused = client
+        .post(server.url("/v1/robots/ur10/moves"))
+        .json(&target([-0.6, -0.3, 0.5], 2.0))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(refused.status(), 503);
+    assert_eq!(refused.json::<Value>().await.unwrap()["code"], "backend_fault");
+    let (status, problem) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    assert_eq!(status, 409, "{problem}");
+    assert_eq!(problem["code"], "fault_not_cleared");
+    assert!(problem["detail"].as_str().unwrap().contains("unlock protective stop"), "{problem}");
+
+    assert_eq!(emulator.dashboard("unlock protective stop"), "Protective stop releasing");
+    let (status, state) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    assert_eq!(status, 200, "{state}");
+    assert_eq!(state["mode"], "idle");
+    assert!(emulator.state()["program_running"].as_bool().unwrap(), "the program was sent again");
+    let done = move_and_wait(&client, &server, [-0.6, -0.3, 0.5]).await;
+    assert_eq!(done["phase"], "succeeded", "{done}");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn an_emergency_stop_needs_power_and_brakes_before_the_fault_clears() {
+    let emulator = UrEmulator::start(&[]);
+    let server = serve(&emulator, &[]);
+    let client = reqwest::Client::new();
+    emulator.dashboard("emulator emergency_stop");
+    let state = wait_for(&client, &server.url("/v1/robots/ur10/state"), Duration::from_secs(2), |s| {
+        s["mode"] == "fault"
+    })
+    .await;
+    assert!(state["fault"].as_str().unwrap().contains("emergency stop"), "{state}");
+    emulator.dashboard("emulator release_emergency_stop");
+    let (status, problem) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    assert_eq!(status, 409);
+    assert!(problem["detail"].as_str().unwrap().contains("POWER_OFF"), "{problem}");
+    assert_eq!(emulator.dashboard("power on"), "Powering on");
+    assert_eq!(emulator.dashboard("brake release"), "Brake releasing");
+    let (status, state) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    assert_eq!(status, 200, "{state}");
+    let done = move_and_wait(&client, &server, [-0.6, -0.3, 0.5]).await;
+    assert_eq!(done["phase"], "succeeded", "{done}");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_stopped_program_and_a_speed_scaling_change_fault_the_session() {
+    let emulator = UrEmulator::start(&[]);
+    let server = serve(&emulator, &[]);
+    let client = reqwest::Client::new();
+    assert_eq!(emulator.dashboard("stop"), "Stopped");
+    let state = wait_for(&client, &server.url("/v1/robots/ur10/state"), Duration::from_secs(2), |s| {
+        s["mode"] == "fault"
+    })
+    .await;
+    assert!(state["fault"].as_str().unwrap().contains("program is not running"), "{state}");
+    let (status, _) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    assert_eq!(status, 200, "clearing sends the program again");
+
+    let running =
+        post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.5, -0.3, 0.4], 3.0)).await;
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    emulator.dashboard("emulator speed_scaling 0.5");
+    let failed = wait_for(
+        &client,
+        &server.url(&format!("/v1/robots/ur10/moves/{}", running["id"])),
+        Duration::from_secs(2),
+        |m| m["ended"] == true,
+    )
+    .await;
+    assert!(failed["reason"].as_str().unwrap().contains("speed scaling is 0.50"), "{failed}");
+    let (status, _) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    assert_eq!(status, 409, "still scaled");
+    emulator.dashboard("emulator speed_scaling 1");
+    emulator.dashboard("emulator speed_slider 0.3");
+    let (status, problem) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    assert_eq!(status, 409);
+    assert!(problem["detail"].as_str().unwrap().contains("speed slider is at 30 %"), "{problem}");
+    emulator.dashboard("emulator speed_slider 1");
+    let (status, _) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    assert_eq!(status, 200);
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn killing_the_emulator_mid_move_faults_and_the_service_reconnects_after_a_restart() {
+    let mut emulator = UrEmulator::start(&[]);
+    let (rtde, script, dashboard) = (emulator.rtde.port(), emulator.script.port(), emulator.dashboard.port());
+    let server = serve(&emulator, &[]);
+    let client = reqwest::Client::new();
+    // A client waiting on the move (`?wait=true`) hears why it ended.
+    let waiter = {
+        let (client, url) = (client.clone(), server.url("/v1/robots/ur10/moves?wait=true"));
+        tokio::spawn(async move { post_json(&client, &url, &target([-0.5, -0.3, 0.4], 3.0)).await })
+    };
+    tokio::time::sleep(Duration::from_millis(600)).await;
+    emulator.kill();
+    let failed = tokio::time::timeout(Duration::from_secs(3), waiter).await.unwrap().unwrap();
+    assert_eq!(failed["phase"], "failed", "{failed}");
+    assert!(failed["reason"].as_str().unwrap().contains("lost the connection"), "{failed}");
+    let state = get(&client, &server.url("/v1/robots/ur10/state")).await;
+    assert_eq!(state["mode"], "fault");
+    // The service keeps serving.
+    assert_eq!(get(&client, &server.url("/v1/health")).await["status"], "ok");
+    let (status, problem) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    assert_eq!(status, 409, "no controller to clear against: {problem}");
+
+    let emulator = UrEmulator::start_on(rtde, script, dashboard, &[]);
+    // The loop reconnects by itself (with backoff) but stays in fault until a client clears.
+    tokio::time::sleep(Duration::from_millis(2500)).await;
+    assert_eq!(get(&client, &server.url("/v1/robots/ur10/state")).await["mode"], "fault");
+    assert!(!emulator.state()["program_running"].as_bool().unwrap(), "nothing restarted without a client");
+    let (status, state) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    assert_eq!(status, 200, "{state}");
+    let done = move_and_wait(&client, &server, [-0.6, -0.3, 0.5]).await;
+    assert_eq!(done["phase"], "succeeded", "{done}");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_frozen_or_late_stream_is_a_timeout_fault() {
+    let emulator = UrEmulator::start(&[]);
+    let server = serve(&emulator, &[]);
+    let client = reqwest::Client::new();
+    emulator.dashboard("emulator freeze on");
+    let state = wait_for(&client, &server.url("/v1/robots/ur10/state"), Duration::from_secs(2), |s| {
+        s["mode"] == "fault"
+    })
+    .await;
+    assert!(state["fault"].as_str().unwrap().contains("did not answer within 100 ms"), "{state}");
+    emulator.dashboard("emulator freeze off");
+    let (status, _) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    assert_eq!(status, 200);
+
+    // 20 ms of latency on every package: the stream keeps its rate and the move still arrives.
+    emulator.dashboard("emulator delay 20");
+    let done = move_and_wait(&client, &server, [-0.6, -0.3, 0.5]).await;
+    assert_eq!(done["phase"], "succeeded", "{done}");
+    // 250 ms: past the 100 ms timeout.
+    emulator.dashboard("emulator delay 250");
+    let state = wait_for(&client, &server.url("/v1/robots/ur10/state"), Duration::from_secs(2), |s| {
+        s["mode"] == "fault"
+    })
+    .await;
+    assert!(state["fault"].as_str().unwrap().contains("100 ms"), "{state}");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn killing_the_service_mid_move_leaves_the_arm_stopped_by_the_watchdog() {
+    let emulator = UrEmulator::start(&[]);
+    let mut server = serve(&emulator, &[]);
+    let client = reqwest::Client::new();
+    post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.4, -0.4, 0.3], 3.0)).await;
+    tokio::time::sleep(Duration::from_millis(1200)).await;
+    let before = emulator.state();
+    let speed =
+        before["qd"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap().abs()).fold(0.0, f64::max);
+    assert!(speed > 0.05, "moving: {before}");
+    server.kill();
+    let killed_at = emulator.state()["timestamp"].as_f64().unwrap();
+    let rest = loop {
+        let s = emulator.state();
+        if norm(&s["qd"]) == 0.0 {
+            break s;
+        }
+        assert!(s["timestamp"].as_f64().unwrap() - killed_at < 2.0, "still moving 2 s after the kill: {s}");
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    // Watchdog 100 ms (13 steps of 8 ms), then stopj at 10 rad/s² from `speed`; one step of
+    // slack for where the kill fell in the cycle.
+    let bound = 13.0 * 0.008 + speed / 10.0 + 0.008;
+    let took = rest["timestamp"].as_f64().unwrap() - killed_at;
+    eprintln!("at rest {took:.3} s after the kill from {speed:.3} rad/s (bound {bound:.3} s)");
+    assert!(took <= bound + 0.02, "at rest {took:.3} s after the kill; bound {bound:.3} s");
+    assert!(!rest["program_running"].as_bool().unwrap(), "the RTDE watchdog stopped the program");
+    assert!(rest["last_stop_reason"].as_str().unwrap().contains("RTDE watchdog"), "{rest}");
+}
