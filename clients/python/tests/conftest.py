@@ -33,6 +33,41 @@ class Server:
         self.process.wait(timeout=10)
 
 
+class UrEmulator:
+    """`urmotion emulate ur` on its own loopback address with the real ports (30004, 30002,
+    29999): ur_rtde cannot be told another RTDE port."""
+
+    def __init__(self, *extra: str):
+        import random
+
+        for _ in range(20):
+            self.host = f"127.0.0.{random.randint(2, 254)}"
+            self.process = subprocess.Popen(
+                [binary(), "emulate", "ur", "--listen", self.host, *extra],
+                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+            )
+            line = self.process.stdout.readline().strip()
+            if line.startswith("urmotion emulate ur listening"):
+                self.banner = line
+                return
+            self.process.wait(timeout=10)  # that address was taken: try another
+        pytest.fail("no free loopback address for the emulator")
+
+    def dashboard(self, command: str) -> str:
+        import socket
+
+        with socket.create_connection((self.host, 29999), timeout=5) as s:
+            f = s.makefile("rw")
+            assert f.readline().strip() == "Connected: Universal Robots Dashboard Server"
+            f.write(command + "\n")
+            f.flush()
+            return f.readline().strip()
+
+    def close(self) -> None:
+        self.process.terminate()
+        self.process.wait(timeout=10)
+
+
 @pytest.fixture
 def server():
     s = Server()

@@ -1,0 +1,113 @@
+"""ur_rtde (SDU Robotics' client, PyPI `ur-rtde`) against `urmotion emulate ur`: a client
+nobody here wrote reads the emulator with its default recipe, alone and while the service
+drives the emulated arm over its own RTDE connection."""
+import math
+import time
+
+import numpy as np
+import pytest
+import rtde_receive
+
+from conftest import Server, UrEmulator
+
+HOME = [0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0]
+
+
+def rotation(rv):
+    """Rotation matrix of a rotation vector (orientations are compared, not vectors: at π
+    both signs are the same rotation)."""
+    rv = np.asarray(rv, dtype=float)
+    angle = np.linalg.norm(rv)
+    if angle < 1e-12:
+        return np.eye(3)
+    k = rv / angle
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+
+
+@pytest.fixture
+def cb3():
+    e = UrEmulator()
+    yield e
+    e.close()
+
+
+def timestamps(r, seconds):
+    """Distinct timestamps seen over `seconds`."""
+    seen = []
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        t = r.getTimestamp()
+        if not seen or t != seen[-1]:
+            seen.append(t)
+        time.sleep(0.001)
+    return seen
+
+
+def test_receive_interface_reads_joints_tcp_pose_and_timestamps(cb3):
+    r = rtde_receive.RTDEReceiveInterface(cb3.host)
+    try:
+        assert r.isConnected()
+        assert np.allclose(r.getActualQ(), HOME, atol=1e-12)
+        assert np.allclose(r.getActualQd(), [0.0] * 6)
+        pose = r.getActualTCPPose()
+        # rtde.md §11: the UR10's flange at this pose, in the controller's base frame.
+        assert np.allclose(pose[:3], [-0.688, -0.163941, 0.6471], atol=1e-6)
+        assert np.allclose(rotation(pose[3:]), rotation([2.221441, 2.221441, 0.0]), atol=1e-5)
+        assert r.getRobotMode() == 7
+        assert r.getSafetyMode() == 1
+        assert r.getRuntimeState() == 1  # no program yet
+        assert r.getSpeedScaling() == 1.0
+        seen = timestamps(r, 0.5)
+        steps = np.diff(seen) / 0.008
+        # CB3: one package per 8 ms step, timestamps in whole steps, none skipped for long.
+        assert len(seen) > 40
+        assert np.allclose(np.array(seen) / 0.008, np.round(np.array(seen) / 0.008), atol=1e-6)
+        assert steps.min() >= 1 - 1e-6 and steps.max() <= 6
+    finally:
+        r.disconnect()
+
+
+def test_an_e_series_emulator_streams_at_500_hz_with_the_5_11_recipe():
+    e = UrEmulator("--model", "ur10e")
+    try:
+        assert "version=5.11" in e.banner
+        r = rtde_receive.RTDEReceiveInterface(e.host)
+        try:
+            assert r.isConnected()
+            assert np.allclose(r.getActualQ(), HOME, atol=1e-12)
+            # ur_rtde adds ft_raw_wrench, payload, payload_cog, payload_inertia for 5.11.
+            assert len(r.getFtRawWrench()) == 6
+            seen = timestamps(r, 0.5)
+            assert np.allclose(np.array(seen) / 0.002, np.round(np.array(seen) / 0.002), atol=1e-6)
+            assert len(seen) > 100, "500 Hz, read every ~1 ms"
+        finally:
+            r.disconnect()
+    finally:
+        e.close()
+
+
+def test_ur_rtde_watches_the_arm_the_service_drives(cb3):
+    from urmotion import Client
+
+    server = Server("--backend", f"rtde://{cb3.host}")
+    r = rtde_receive.RTDEReceiveInterface(cb3.host)
+    try:
+        assert r.getRuntimeState() == 2, "the service's program is playing"
+        with Client(server.grpc) as client:
+            start = np.array(r.getActualQ())
+            ended = client.move_and_wait([-0.5, -0.3, 0.6], duration=1.5)
+            assert ended.phase == "succeeded"
+        time.sleep(0.05)
+        assert np.linalg.norm(np.array(r.getActualQ()) - start) > 0.1
+        # The flange is the service's effector point O7 for the UR10 model.
+        assert np.allclose(r.getActualTCPPose()[:3], [-0.5, -0.3, 0.6], atol=3e-4)
+        assert np.allclose(r.getActualQd(), [0.0] * 6, atol=1e-9)
+    finally:
+        r.disconnect()
+        server.close()
+    # The service ended its program on the way out (the program acts on it next control step).
+    deadline = time.monotonic() + 1.0
+    while cb3.dashboard("programState").startswith("PLAYING") and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert cb3.dashboard("programState").startswith("STOPPED")
