@@ -199,6 +199,8 @@ function showState(s) {
   $("s-mode").textContent = s.mode;
   $("s-move").textContent = s.current_move ? `${s.current_move.id} ${s.current_move.phase}` : "none";
   $("s-fault").textContent = s.fault || "none";
+  $("s-fault").className = s.fault ? "fault" : "";
+  $("clear-fault").hidden = s.mode !== "fault";
   ui.periods.push(s.loop_period);
   if (ui.periods.length > 250) ui.periods.shift();
   const mean = ui.periods.reduce((a, b) => a + b, 0) / ui.periods.length;
@@ -314,6 +316,14 @@ $("stop").addEventListener("click", async () => {
   try {
     const answer = await api("POST", `/v1/robots/${encodeURIComponent(ui.robot.id)}/stop`);
     say(answer.stopped_move ? `stopping move ${answer.stopped_move}` : "stopped (nothing was moving)");
+  } catch (error) {
+    say(error.message, "error");
+  }
+});
+$("clear-fault").addEventListener("click", async () => {
+  try {
+    const state = await api("POST", `/v1/robots/${encodeURIComponent(ui.robot.id)}/clear_fault`);
+    say(`fault cleared; the robot is ${state.mode}`);
   } catch (error) {
     say(error.message, "error");
   }

@@ -181,3 +181,60 @@ test("a selector switches between several robots", async () => {
     two.child.kill("SIGTERM");
   }
 });
+
+async function startEmulator() {
+  const child = spawn(binary, ["emulate", "ur", "--listen", "127.0.0.1", "--rtde-port", "0", "--script-port", "0", "--dashboard-port", "0"], { stdio: ["ignore", "pipe", "ignore"] });
+  const lines = createInterface({ input: child.stdout });
+  const first = await new Promise((resolve, reject) => {
+    lines.once("line", resolve);
+    child.once("exit", (code) => reject(new Error(`emulator exited ${code}`)));
+  });
+  const port = (key) => Number(first.match(new RegExp(`${key}=[^ ]*:(\\d+)`))[1]);
+  return { child, rtde: port("rtde"), script: port("script"), dashboard: port("dashboard") };
+}
+
+// One line to the emulator's dashboard server, its answer back.
+async function dashboardCommand(port, command) {
+  const { createConnection } = await import("node:net");
+  return new Promise((resolve, reject) => {
+    const socket = createConnection({ host: "127.0.0.1", port });
+    let buffer = "";
+    socket.on("data", (d) => {
+      buffer += d;
+      const lines = buffer.split("\n");
+      if (lines.length >= 3) {
+        socket.end();
+        resolve(lines[1].trim());
+      }
+    });
+    socket.on("error", reject);
+    socket.write(`${command}\n`);
+  });
+}
+
+test("a real-backend fault shows with its reason and clears from the page", async () => {
+  const emulator = await startEmulator();
+  const rtde = await startServer("--backend", `rtde://127.0.0.1?rtde_port=${emulator.rtde}&script_port=${emulator.script}&dashboard_port=${emulator.dashboard}`);
+  const second = await browser.newPage();
+  try {
+    await second.goto(`${rtde.base}/`);
+    await second.waitForFunction(() => window.dashboard?.samples > 5);
+    assert.equal(await second.textContent("#s-backend"), "rtde");
+    assert.equal(await second.isVisible("#clear-fault"), false);
+    await dashboardCommand(emulator.dashboard, "emulator protective_stop");
+    await second.waitForFunction(() => document.querySelector("#s-mode").textContent === "fault");
+    assert.match(await second.textContent("#s-fault"), /PROTECTIVE_STOP/);
+    await second.click("#clear-fault");
+    await second.waitForFunction(() => /fault is not cleared/.test(document.querySelector("#message").textContent));
+    await second.screenshot({ path: join(shots, "fault.png") });
+    assert.equal(await dashboardCommand(emulator.dashboard, "unlock protective stop"), "Protective stop releasing");
+    await second.click("#clear-fault");
+    await second.waitForFunction(() => document.querySelector("#s-mode").textContent === "idle");
+    assert.match(await second.textContent("#message"), /fault cleared/);
+    assert.equal(await second.isVisible("#clear-fault"), false);
+  } finally {
+    await second.close();
+    rtde.child.kill("SIGTERM");
+    emulator.child.kill("SIGTERM");
+  }
+});
