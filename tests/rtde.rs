@@ -44,6 +44,17 @@ async fn wait_for(
     }
 }
 
+/// Waits (up to 2 s) for the robot to be in fault; returns that state.
+async fn fault_state(client: &reqwest::Client, server: &Server) -> Value {
+    wait_for(client, &server.url("/v1/robots/ur10/state"), Duration::from_secs(2), |s| s["mode"] == "fault")
+        .await
+}
+
+/// `POST clear_fault`: the status and the answer.
+async fn clear_fault(client: &reqwest::Client, server: &Server) -> (u16, Value) {
+    post(client, &server.url("/v1/robots/ur10/clear_fault")).await
+}
+
 fn target(position: [f64; 3], duration: f64) -> Value {
     json!({"target": {"position": position}, "duration": duration})
 }
@@ -167,13 +178,13 @@ async fn a_protective_stop_mid_move_faults_and_clearing_waits_for_the_unlock() {
         .unwrap();
     assert_eq!(refused.status(), 503);
     assert_eq!(refused.json::<Value>().await.unwrap()["code"], "backend_fault");
-    let (status, problem) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    let (status, problem) = clear_fault(&client, &server).await;
     assert_eq!(status, 409, "{problem}");
     assert_eq!(problem["code"], "fault_not_cleared");
     assert!(problem["detail"].as_str().unwrap().contains("unlock protective stop"), "{problem}");
 
     assert_eq!(emulator.dashboard("unlock protective stop"), "Protective stop releasing");
-    let (status, state) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    let (status, state) = clear_fault(&client, &server).await;
     assert_eq!(status, 200, "{state}");
     assert_eq!(state["mode"], "idle");
     assert!(emulator.state()["program_running"].as_bool().unwrap(), "the program was sent again");
@@ -187,18 +198,15 @@ async fn an_emergency_stop_needs_power_and_brakes_before_the_fault_clears() {
     let server = serve(&emulator, &[]);
     let client = reqwest::Client::new();
     emulator.dashboard("emulator emergency_stop");
-    let state = wait_for(&client, &server.url("/v1/robots/ur10/state"), Duration::from_secs(2), |s| {
-        s["mode"] == "fault"
-    })
-    .await;
+    let state = fault_state(&client, &server).await;
     assert!(state["fault"].as_str().unwrap().contains("emergency stop"), "{state}");
     emulator.dashboard("emulator release_emergency_stop");
-    let (status, problem) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    let (status, problem) = clear_fault(&client, &server).await;
     assert_eq!(status, 409);
     assert!(problem["detail"].as_str().unwrap().contains("POWER_OFF"), "{problem}");
     assert_eq!(emulator.dashboard("power on"), "Powering on");
     assert_eq!(emulator.dashboard("brake release"), "Brake releasing");
-    let (status, state) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    let (status, state) = clear_fault(&client, &server).await;
     assert_eq!(status, 200, "{state}");
     let done = move_and_wait(&client, &server, [-0.6, -0.3, 0.5]).await;
     assert_eq!(done["phase"], "succeeded", "{done}");
@@ -210,12 +218,9 @@ async fn a_stopped_program_and_a_speed_scaling_change_fault_the_session() {
     let server = serve(&emulator, &[]);
     let client = reqwest::Client::new();
     assert_eq!(emulator.dashboard("stop"), "Stopped");
-    let state = wait_for(&client, &server.url("/v1/robots/ur10/state"), Duration::from_secs(2), |s| {
-        s["mode"] == "fault"
-    })
-    .await;
+    let state = fault_state(&client, &server).await;
     assert!(state["fault"].as_str().unwrap().contains("program is not running"), "{state}");
-    let (status, _) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    let (status, _) = clear_fault(&client, &server).await;
     assert_eq!(status, 200, "clearing sends the program again");
 
     let running =
@@ -230,15 +235,15 @@ async fn a_stopped_program_and_a_speed_scaling_change_fault_the_session() {
     )
     .await;
     assert!(failed["reason"].as_str().unwrap().contains("speed scaling is 0.50"), "{failed}");
-    let (status, _) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    let (status, _) = clear_fault(&client, &server).await;
     assert_eq!(status, 409, "still scaled");
     emulator.dashboard("emulator speed_scaling 1");
     emulator.dashboard("emulator speed_slider 0.3");
-    let (status, problem) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    let (status, problem) = clear_fault(&client, &server).await;
     assert_eq!(status, 409);
     assert!(problem["detail"].as_str().unwrap().contains("speed slider is at 30 %"), "{problem}");
     emulator.dashboard("emulator speed_slider 1");
-    let (status, _) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    let (status, _) = clear_fault(&client, &server).await;
     assert_eq!(status, 200);
 }
 
@@ -262,7 +267,7 @@ async fn killing_the_emulator_mid_move_faults_and_the_service_reconnects_after_a
     assert_eq!(state["mode"], "fault");
     // The service keeps serving.
     assert_eq!(get(&client, &server.url("/v1/health")).await["status"], "ok");
-    let (status, problem) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    let (status, problem) = clear_fault(&client, &server).await;
     assert_eq!(status, 409, "no controller to clear against: {problem}");
 
     let emulator = UrEmulator::start_on(rtde, script, dashboard, &[]);
@@ -270,7 +275,7 @@ async fn killing_the_emulator_mid_move_faults_and_the_service_reconnects_after_a
     tokio::time::sleep(Duration::from_millis(2500)).await;
     assert_eq!(get(&client, &server.url("/v1/robots/ur10/state")).await["mode"], "fault");
     assert!(!emulator.state()["program_running"].as_bool().unwrap(), "nothing restarted without a client");
-    let (status, state) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    let (status, state) = clear_fault(&client, &server).await;
     assert_eq!(status, 200, "{state}");
     let done = move_and_wait(&client, &server, [-0.6, -0.3, 0.5]).await;
     assert_eq!(done["phase"], "succeeded", "{done}");
@@ -282,13 +287,10 @@ async fn a_frozen_or_late_stream_is_a_timeout_fault() {
     let server = serve(&emulator, &[]);
     let client = reqwest::Client::new();
     emulator.dashboard("emulator freeze on");
-    let state = wait_for(&client, &server.url("/v1/robots/ur10/state"), Duration::from_secs(2), |s| {
-        s["mode"] == "fault"
-    })
-    .await;
+    let state = fault_state(&client, &server).await;
     assert!(state["fault"].as_str().unwrap().contains("did not answer within 100 ms"), "{state}");
     emulator.dashboard("emulator freeze off");
-    let (status, _) = post(&client, &server.url("/v1/robots/ur10/clear_fault")).await;
+    let (status, _) = clear_fault(&client, &server).await;
     assert_eq!(status, 200);
 
     // 20 ms of latency on every package: the stream keeps its rate and the move still arrives.
@@ -297,10 +299,7 @@ async fn a_frozen_or_late_stream_is_a_timeout_fault() {
     assert_eq!(done["phase"], "succeeded", "{done}");
     // 250 ms: past the 100 ms timeout.
     emulator.dashboard("emulator delay 250");
-    let state = wait_for(&client, &server.url("/v1/robots/ur10/state"), Duration::from_secs(2), |s| {
-        s["mode"] == "fault"
-    })
-    .await;
+    let state = fault_state(&client, &server).await;
     assert!(state["fault"].as_str().unwrap().contains("100 ms"), "{state}");
 }
 

@@ -90,7 +90,17 @@ pub(crate) fn spawn_producer(
         let mut open = tx.send(StreamItem::State(Box::new(StateView::new(&robot, &first)))).await.is_ok();
         while open {
             let item = tokio::select! {
-                _ = shutdown.cancelled() => break,
+                _ = shutdown.cancelled() => {
+                    // The arms are at rest by now: pass on the lifecycle events still queued
+                    // (the moves ending `stopped`) and the final state, then end the stream.
+                    while let Ok(e) = events.try_recv() {
+                        if tx.send(StreamItem::Move(Box::new(MoveView::new(&robot, &e.status)))).await.is_err() {
+                            break;
+                        }
+                    }
+                    let _ = tx.send(StreamItem::State(Box::new(StateView::new(&robot, &session.state())))).await;
+                    break;
+                }
                 _ = tx.closed() => break,
                 sample = samples.recv() => match sample {
                     // Session time, so a faster-than-real-time session streams alike.

@@ -17,29 +17,8 @@ pub struct Server {
 impl Server {
     /// Starts `urmotion serve` on port 0 and waits for its "listening" line.
     pub fn start(extra: &[&str]) -> Self {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_urmotion"))
-            .args(["serve", "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0"])
-            .args(extra)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        let mut stdout = BufReader::new(child.stdout.take().unwrap());
-        let mut line = String::new();
-        stdout.read_line(&mut line).unwrap();
-        let base = line
-            .trim()
-            .strip_prefix("urmotion listening on ")
-            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-            .to_owned();
-        line.clear();
-        stdout.read_line(&mut line).unwrap();
-        let grpc = line
-            .trim()
-            .strip_prefix("urmotion grpc listening on ")
-            .unwrap_or_else(|| panic!("unexpected second line {line:?}"))
-            .to_owned();
-        Self { child, base, grpc }
+        Self::try_start(extra)
+            .unwrap_or_else(|(status, stderr)| panic!("the server exited {status}: {stderr}"))
     }
 
     pub fn url(&self, path: &str) -> String {
