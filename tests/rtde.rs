@@ -333,3 +333,41 @@ async fn killing_the_service_mid_move_leaves_the_arm_stopped_by_the_watchdog() {
     assert!(!rest["program_running"].as_bool().unwrap(), "the RTDE watchdog stopped the program");
     assert!(rest["last_stop_reason"].as_str().unwrap().contains("RTDE watchdog"), "{rest}");
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn dropped_connections_fault_and_the_service_reconnects_by_itself() {
+    let emulator = UrEmulator::start(&[]);
+    let server = serve(&emulator, &[]);
+    let client = reqwest::Client::new();
+    assert_eq!(emulator.dashboard("emulator drop_connections"), "ok: RTDE connections dropped");
+    let state = fault_state(&client, &server).await;
+    assert!(state["fault"].as_str().unwrap().contains("lost the connection"), "{state}");
+    // The program kept running on the controller; once the loop has reconnected (first
+    // attempt after 100 ms) a clear is all it takes.
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let (status, state) = clear_fault(&client, &server).await;
+    assert_eq!(status, 200, "{state}");
+    let done = move_and_wait(&client, &server, [-0.6, -0.3, 0.5]).await;
+    assert_eq!(done["phase"], "succeeded", "{done}");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn grpc_clear_fault_says_why_not_with_failed_precondition() {
+    use urmotion::api::grpc::pb;
+    use urmotion::api::grpc::pb::motion_client::MotionClient;
+
+    let emulator = UrEmulator::start(&[]);
+    let server = serve(&emulator, &[]);
+    let mut motion = MotionClient::connect(format!("http://{}", server.grpc)).await.unwrap();
+    let request = || pb::ClearFaultRequest { robot_id: "ur10".into() };
+    // Not in fault: nothing to clear, the state comes back.
+    assert_eq!(motion.clear_fault(request()).await.unwrap().into_inner().mode, "idle");
+    emulator.dashboard("emulator protective_stop");
+    fault_state(&reqwest::Client::new(), &server).await;
+    let status = motion.clear_fault(request()).await.err().unwrap();
+    assert_eq!(status.code(), tonic::Code::FailedPrecondition);
+    assert_eq!(status.metadata().get("urmotion-code").unwrap(), "fault_not_cleared");
+    assert!(status.message().contains("PROTECTIVE_STOP"), "{}", status.message());
+    emulator.dashboard("unlock protective stop");
+    assert_eq!(motion.clear_fault(request()).await.unwrap().into_inner().mode, "idle");
+}

@@ -111,3 +111,30 @@ def test_ur_rtde_watches_the_arm_the_service_drives(cb3):
     while cb3.dashboard("programState").startswith("PLAYING") and time.monotonic() < deadline:
         time.sleep(0.01)
     assert cb3.dashboard("programState").startswith("STOPPED")
+
+
+def test_the_python_client_clears_a_fault_once_the_arm_is_ready(cb3):
+    from urmotion import Client, UrmotionError
+
+    server = Server("--backend", f"rtde://{cb3.host}")
+    try:
+        with Client(server.grpc) as client:
+            assert client.clear_fault().mode == "idle"  # nothing to clear
+            assert cb3.dashboard("emulator protective_stop") == "ok: protective stop"
+            deadline = time.monotonic() + 2
+            while client.state().mode != "fault":
+                assert time.monotonic() < deadline
+                time.sleep(0.02)
+            assert "PROTECTIVE_STOP" in client.state().fault
+            with pytest.raises(UrmotionError) as refused:
+                client.move_and_wait([-0.5, -0.3, 0.6], duration=1.5)
+            assert refused.value.code == "backend_fault"
+            with pytest.raises(UrmotionError) as not_cleared:
+                client.clear_fault()
+            assert not_cleared.value.code == "fault_not_cleared"
+            assert "unlock protective stop" in str(not_cleared.value)
+            cb3.dashboard("unlock protective stop")
+            assert client.clear_fault().mode == "idle"
+            assert client.move_and_wait([-0.5, -0.3, 0.6], duration=1.5).phase == "succeeded"
+    finally:
+        server.close()
