@@ -16,6 +16,8 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
+use crate::backend::coppeliasim::CoppeliaSimBackend;
+use crate::backend::coppeliasim::address::CoppeliaSimAddress;
 use crate::backend::rtde::RtdeBackend;
 use crate::backend::rtde::address::RtdeAddress;
 use crate::backend::sim::SimulatedArm;
@@ -37,9 +39,20 @@ pub enum BackendSpec {
     Sim,
     /// A UR controller over RTDE.
     Rtde(RtdeAddress),
+    /// CoppeliaSim's UR10 over the ZeroMQ remote API.
+    CoppeliaSim(CoppeliaSimAddress),
 }
 
 impl BackendSpec {
+    /// The model a robot on this backend gets when none is named: CoppeliaSim's UR10 scene
+    /// needs the seed's CoppeliaSim table.
+    pub fn default_model(&self) -> &'static str {
+        match self {
+            Self::CoppeliaSim(_) => crate::backend::coppeliasim::MODEL,
+            Self::Sim | Self::Rtde(_) => "ur10",
+        }
+    }
+
     /// Parses `sim`, `coppeliasim://HOST:PORT` or `rtde://HOST`.
     pub fn parse(text: &str) -> Result<Self, ConfigError> {
         match text {
@@ -47,18 +60,14 @@ impl BackendSpec {
             t if t.starts_with("rtde://") => {
                 RtdeAddress::parse(t).map(Self::Rtde).map_err(|e| ConfigError(format!("backend {e}")))
             }
-            t if t.starts_with("coppeliasim://") => Err(ConfigError(format!(
-                "backend `{t}`: the CoppeliaSim backend is not implemented yet; use `sim` or `rtde://HOST`"
-            ))),
+            t if t.starts_with("coppeliasim://") => CoppeliaSimAddress::parse(t)
+                .map(Self::CoppeliaSim)
+                .map_err(|e| ConfigError(format!("backend {e}"))),
             t => Err(ConfigError(format!(
                 "backend `{t}`: expected `sim`, `coppeliasim://HOST:PORT` or `rtde://HOST`"
             ))),
         }
     }
-}
-
-fn default_model() -> String {
-    "ur10".into()
 }
 
 fn default_backend() -> String {
@@ -71,9 +80,8 @@ fn default_backend() -> String {
 pub struct RobotConfig {
     /// Robot id in URLs.
     pub id: String,
-    /// Model name.
-    #[serde(default = "default_model")]
-    pub model: String,
+    /// Model name; default `ur10` (`ur10-coppeliasim` on a CoppeliaSim backend).
+    pub model: Option<String>,
     /// `sim`, `coppeliasim://HOST:PORT`, `rtde://HOST`.
     #[serde(default = "default_backend")]
     pub backend: String,
@@ -126,8 +134,11 @@ pub fn start_sessions(
         if sessions.contains_key(&robot.id) {
             return Err(ConfigError(format!("robot id `{}` is used twice", robot.id)));
         }
+        let spec = BackendSpec::parse(&robot.backend)
+            .map_err(|e| ConfigError(format!("robot `{}`: {e}", robot.id)))?;
+        let model_name = robot.model.as_deref().unwrap_or(spec.default_model());
         let model =
-            RobotModel::named(&robot.model).map_err(|e| ConfigError(format!("robot `{}`: {e}", robot.id)))?;
+            RobotModel::named(model_name).map_err(|e| ConfigError(format!("robot `{}`: {e}", robot.id)))?;
         if let Some(rate) = robot.rate {
             if !(rate.is_finite() && (1.0..=2000.0).contains(&rate)) {
                 return Err(ConfigError(format!(
@@ -159,6 +170,20 @@ pub fn start_sessions(
                 let rate = backend.cycle().map_or(model.cycle().rate_hz(), |c| 1.0 / c.as_secs_f64());
                 (Box::new(backend), rate)
             }
+            BackendSpec::CoppeliaSim(address) => {
+                let backend = CoppeliaSimBackend::connect(address, &model)
+                    .map_err(|e| ConfigError(format!("robot `{}`: {e}", robot.id)))?;
+                // Lockstep: the session's dt is the simulation's time step.
+                let rate = 1.0 / backend.dt();
+                if robot.rate.is_some_and(|r| (r - rate).abs() > 1e-9) {
+                    return Err(ConfigError(format!(
+                        "robot `{}`: the simulation steps every {} s, so the loop runs at {rate} Hz; leave --rate out (or change the scene's time step)",
+                        robot.id,
+                        backend.dt()
+                    )));
+                }
+                (Box::new(backend), rate)
+            }
         };
         let config = SessionConfig { id: robot.id.clone(), model, rate_hz: rate, time_scale };
         let session = Session::spawn(config, backend, metrics.clone())
@@ -180,7 +205,11 @@ mod tests {
         .unwrap();
         assert_eq!(config.robots.len(), 2);
         assert_eq!(config.robots[1].rate, Some(250.0));
-        assert_eq!(config.robots[0].model, "ur10");
+        assert_eq!(config.robots[0].model, None);
+        assert_eq!(
+            BackendSpec::parse("coppeliasim://127.0.0.1:23000").unwrap().default_model(),
+            "ur10-coppeliasim"
+        );
         assert!(FileConfig::parse("[[robot]]\nid = \"a\"\ncolour = 1\n").unwrap_err().0.contains("colour"));
         assert!(FileConfig::parse("http = \"x\"\n").unwrap_err().0.contains("[[robot]]"));
         assert!(

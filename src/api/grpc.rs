@@ -148,6 +148,7 @@ fn state(s: &StateView) -> pb::State {
         loop_period: s.loop_period,
         fault: s.fault.clone(),
         clamped: s.clamped,
+        backend_time: s.backend_time,
     }
 }
 

@@ -280,6 +280,9 @@ pub struct StateView {
     pub fault: Option<String>,
     /// This tick's command was scaled down or a joint held to respect the joint limits.
     pub clamped: bool,
+    /// The arm's own clock when it was read (s): CoppeliaSim's simulation time, the UR
+    /// controller's timestamp; null for the built-in simulated arm.
+    pub backend_time: Option<f64>,
 }
 
 impl StateView {
@@ -303,6 +306,7 @@ impl StateView {
             loop_period: s.loop_period,
             fault: s.fault.as_deref().map(str::to_owned),
             clamped: s.clamped,
+            backend_time: s.backend_time,
         }
     }
 }

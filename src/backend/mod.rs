@@ -6,6 +6,7 @@
 //! An `Err` from [`Backend::read`] or [`Backend::command`] means the arm cannot be trusted
 //! now (disconnected, faulted); the session turns it into a fault.
 
+pub mod coppeliasim;
 pub mod rtde;
 pub mod sim;
 
@@ -58,6 +59,9 @@ pub struct JointState {
     pub position: Joints,
     /// Joint velocities (rad/s), when the backend measures them.
     pub velocity: Option<Joints>,
+    /// The arm's own clock (s): simulation time, controller timestamp; `None` for the
+    /// built-in integrator, whose clock is the session's.
+    pub time: Option<f64>,
 }
 
 /// Why a backend refused a read or a command.

@@ -37,7 +37,7 @@ impl Backend for SimulatedArm {
     }
 
     fn read(&mut self) -> Result<JointState, BackendError> {
-        Ok(JointState { position: self.position, velocity: Some(self.velocity) })
+        Ok(JointState { position: self.position, velocity: Some(self.velocity), time: None })
     }
 
     fn command(&mut self, command: &JointCommand) -> Result<(), BackendError> {

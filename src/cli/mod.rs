@@ -28,14 +28,15 @@ pub(crate) enum Command {
         /// gRPC listen address (HOST:PORT), default 127.0.0.1:50051.
         #[arg(long)]
         grpc: Option<String>,
-        /// The arm: `sim` (the built-in simulated arm) or `rtde://HOST` (a UR controller; settings
-        /// as `?rtde_port=…&script_port=…&dashboard_port=…&watchdog_ms=…`).
+        /// The arm: `sim` (the built-in simulated arm), `rtde://HOST` (a UR controller; settings
+        /// as `?rtde_port=…&script_port=…&dashboard_port=…&watchdog_ms=…`) or
+        /// `coppeliasim://HOST:PORT` (CoppeliaSim's UR10 over the ZeroMQ remote API).
         #[arg(long, default_value = "sim")]
         backend: String,
-        /// Robot model (see `urmotion models`).
-        #[arg(long, default_value = "ur10")]
-        model: String,
-        /// Robot id in URLs (default: the model name).
+        /// Robot model (see `urmotion models`); default `ur10` (`ur10-coppeliasim` on CoppeliaSim).
+        #[arg(long)]
+        model: Option<String>,
+        /// Robot id in URLs (default: the model name, `ur10` for `ur10-coppeliasim`).
         #[arg(long)]
         id: Option<String>,
         /// Control rate (Hz); default the model's controller cycle (125 Hz CB3, 500 Hz e-Series).
@@ -100,6 +101,29 @@ pub(crate) enum Peer {
         #[arg(long, default_value_t = 29999)]
         dashboard_port: u16,
         /// Start joints (rad, six comma-separated numbers); default the model's home pose.
+        #[arg(long, value_delimiter = ',', num_args = 6, allow_negative_numbers = true)]
+        joints: Option<Vec<f64>>,
+    },
+    /// CoppeliaSim's ZeroMQ remote API (protocol 2) with a UR10 scene, on HOST:PORT.
+    Coppeliasim {
+        /// Address to bind (port 0 picks a free one).
+        #[arg(long, default_value = "127.0.0.1:23000")]
+        listen: String,
+        /// Simulation time step (s); CoppeliaSim's default is 0.05.
+        #[arg(long, default_value_t = 0.05)]
+        dt: f64,
+        /// Time constant of the joints' first-order lag toward their targets (s); 0 reaches
+        /// the target in one step.
+        #[arg(long, default_value_t = 0.01)]
+        lag: f64,
+        /// Wall-clock pacing of the simulation: 1 real time, 0 as fast as the clients step.
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+        /// The scene: a current UR10 model, one saved by V-REP (UR10_joint1…6), or none.
+        #[arg(long, value_enum, default_value_t = urmotion::emulate::coppeliasim::scene::SceneKind::Ur10)]
+        scene: urmotion::emulate::coppeliasim::scene::SceneKind,
+        /// Start joints in the simulator's coordinates (rad, six comma-separated numbers);
+        /// default the UR home pose.
         #[arg(long, value_delimiter = ',', num_args = 6, allow_negative_numbers = true)]
         joints: Option<Vec<f64>>,
     },

@@ -7,7 +7,7 @@ use tokio::net::TcpListener;
 use tokio_util::sync::CancellationToken;
 
 use urmotion::api::{AppState, serve};
-use urmotion::config::{ConfigError, FileConfig, RobotConfig, start_sessions};
+use urmotion::config::{BackendSpec, ConfigError, FileConfig, RobotConfig, start_sessions};
 use urmotion::metrics::Metrics;
 
 /// What `serve` was asked for.
@@ -16,7 +16,7 @@ pub(crate) struct ServeOptions {
     pub(crate) http: Option<String>,
     pub(crate) grpc: Option<String>,
     pub(crate) backend: String,
-    pub(crate) model: String,
+    pub(crate) model: Option<String>,
     pub(crate) id: Option<String>,
     pub(crate) rate: Option<f64>,
     pub(crate) config: Option<std::path::PathBuf>,
@@ -35,13 +35,15 @@ pub(crate) fn run(options: ServeOptions) -> Result<(), String> {
     if !(options.time_scale.is_finite() && options.time_scale > 0.0) {
         return Err(format!("--time-scale {}: must be above 0", options.time_scale));
     }
+    // Backends connect with blocking I/O of their own (some own a small runtime), so the
+    // sessions start before the server's runtime does.
+    let metrics = Arc::new(Metrics::new());
+    let sessions = start_sessions(&robots, &metrics, options.time_scale).map_err(|e| e.0)?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
         .map_err(|e| format!("cannot start the runtime: {e}"))?;
     runtime.block_on(async move {
-        let metrics = Arc::new(Metrics::new());
-        let sessions = start_sessions(&robots, &metrics, options.time_scale).map_err(|e| e.0)?;
         let listener = TcpListener::bind(addr).await.map_err(|e| format!("cannot listen on {addr}: {e}"))?;
         let grpc_listener = TcpListener::bind(grpc_addr)
             .await
@@ -93,7 +95,7 @@ fn resolve(options: &ServeOptions) -> Result<(String, String, Vec<RobotConfig>),
             options.http.clone().unwrap_or(default_http),
             options.grpc.clone().unwrap_or(default_grpc),
             vec![RobotConfig {
-                id: options.id.clone().unwrap_or_else(|| options.model.clone()),
+                id: options.id.clone().unwrap_or_else(|| default_id(options)),
                 model: options.model.clone(),
                 backend: options.backend.clone(),
                 rate: options.rate,
@@ -101,6 +103,16 @@ fn resolve(options: &ServeOptions) -> Result<(String, String, Vec<RobotConfig>),
             }],
         )),
     }
+}
+
+/// The robot id when none is given: the model's name, `ur10` also for `ur10-coppeliasim`, so
+/// URLs read the same on every backend.
+fn default_id(options: &ServeOptions) -> String {
+    let model = match &options.model {
+        Some(model) => model.clone(),
+        None => BackendSpec::parse(&options.backend).map_or("ur10", |b| b.default_model()).to_owned(),
+    };
+    model.trim_end_matches("-coppeliasim").to_owned()
 }
 
 pub(crate) async fn shutdown_signal() {

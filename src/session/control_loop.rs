@@ -128,6 +128,7 @@ struct Measured {
     /// `|e_p|`, `|e_o|`.
     errors: (f64, f64),
     clamped: bool,
+    backend_time: Option<f64>,
 }
 
 /// One phase change, waiting for the end of its tick.
@@ -339,6 +340,7 @@ impl ControlLoop {
                         desired: None,
                         errors: (0.0, 0.0),
                         clamped: false,
+                        backend_time: state.time,
                     };
                     self.publish(&measured, measured_period);
                     false
@@ -447,6 +449,7 @@ impl ControlLoop {
             desired,
             errors,
             clamped,
+            backend_time: state.time,
         };
         self.publish(&measured, measured_period);
         finished
@@ -589,6 +592,7 @@ impl ControlLoop {
             position_error: m.errors.0,
             orientation_error: m.errors.1,
             clamped: m.clamped,
+            backend_time: m.backend_time,
             mode,
             current_move,
             loop_period: measured_period,

@@ -109,6 +109,7 @@ impl Session {
             loop_period: dt / config.time_scale,
             fault: None,
             clamped: false,
+            backend_time: None,
         };
         let (state_tx, state_rx) = watch::channel(initial);
         let shared = Arc::new(Shared {

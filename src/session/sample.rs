@@ -56,4 +56,7 @@ pub struct StateSample {
     pub fault: Option<Arc<str>>,
     /// This tick's command was scaled down (or a joint held) to respect the joint limits.
     pub clamped: bool,
+    /// The arm's own clock when it was read (s): the simulation time of CoppeliaSim, the
+    /// controller's timestamp over RTDE; `None` for the built-in integrator.
+    pub backend_time: Option<f64>,
 }

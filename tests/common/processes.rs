@@ -174,3 +174,52 @@ impl Drop for UrEmulator {
         self.kill();
     }
 }
+
+/// `urmotion emulate coppeliasim` as a child process.
+pub struct CoppeliaSimEmulator {
+    child: Child,
+    /// `tcp://127.0.0.1:PORT`.
+    pub endpoint: String,
+    /// The port.
+    pub port: u16,
+}
+
+impl CoppeliaSimEmulator {
+    /// Starts an emulator on 127.0.0.1 (port 0: a free one) with extra arguments.
+    pub fn start_on(port: u16, extra: &[&str]) -> Self {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_urmotion"))
+            .args(["emulate", "coppeliasim", "--listen", &format!("127.0.0.1:{port}")])
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+        let endpoint = line
+            .strip_prefix("urmotion emulate coppeliasim listening ")
+            .and_then(|rest| rest.split_whitespace().next())
+            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+            .to_owned();
+        let port = endpoint.rsplit(':').next().unwrap().parse().unwrap();
+        Self { child, endpoint, port }
+    }
+
+    /// The `--backend` value that drives this emulator, with extra settings (`timeout_ms=…`).
+    pub fn backend(&self, settings: &str) -> String {
+        let query = if settings.is_empty() { String::new() } else { format!("?{settings}") };
+        format!("coppeliasim://127.0.0.1:{}{query}", self.port)
+    }
+
+    /// SIGKILL.
+    pub fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Drop for CoppeliaSimEmulator {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}

@@ -421,6 +421,7 @@ impl Backend for RtdeBackend {
         Ok(JointState {
             position: Joints::from(state.actual_q),
             velocity: Some(Joints::from(state.actual_qd)),
+            time: Some(state.timestamp),
         })
     }
 

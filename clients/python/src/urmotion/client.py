@@ -78,6 +78,7 @@ class State:
     loop_period: float
     fault: Optional[str]
     clamped: bool
+    backend_time: Optional[float] = None  # the arm's clock: simulation time, controller timestamp
 
     @classmethod
     def from_pb(cls, s: pb.State) -> "State":
@@ -98,6 +99,7 @@ class State:
             move_phase=s.current_move.phase if has_move else None,
             loop_period=s.loop_period,
             fault=s.fault if s.HasField("fault") else None,
+            backend_time=s.backend_time if s.HasField("backend_time") else None,
             clamped=s.clamped,
         )
 

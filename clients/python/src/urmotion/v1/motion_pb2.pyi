@@ -127,7 +127,7 @@ class CurrentMove(_message.Message):
     def __init__(self, id: _Optional[int] = ..., phase: _Optional[str] = ...) -> None: ...
 
 class State(_message.Message):
-    __slots__ = ("robot", "time", "tick", "mode", "joints", "joint_velocities", "commanded_velocities", "commanded_joints", "pose", "desired", "position_error", "orientation_error", "current_move", "loop_period", "fault", "clamped")
+    __slots__ = ("robot", "time", "tick", "mode", "joints", "joint_velocities", "commanded_velocities", "commanded_joints", "pose", "desired", "position_error", "orientation_error", "current_move", "loop_period", "fault", "clamped", "backend_time")
     ROBOT_FIELD_NUMBER: _ClassVar[int]
     TIME_FIELD_NUMBER: _ClassVar[int]
     TICK_FIELD_NUMBER: _ClassVar[int]
@@ -144,6 +144,7 @@ class State(_message.Message):
     LOOP_PERIOD_FIELD_NUMBER: _ClassVar[int]
     FAULT_FIELD_NUMBER: _ClassVar[int]
     CLAMPED_FIELD_NUMBER: _ClassVar[int]
+    BACKEND_TIME_FIELD_NUMBER: _ClassVar[int]
     robot: str
     time: float
     tick: int
@@ -160,7 +161,8 @@ class State(_message.Message):
     loop_period: float
     fault: str
     clamped: bool
-    def __init__(self, robot: _Optional[str] = ..., time: _Optional[float] = ..., tick: _Optional[int] = ..., mode: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., joint_velocities: _Optional[_Iterable[float]] = ..., commanded_velocities: _Optional[_Iterable[float]] = ..., commanded_joints: _Optional[_Iterable[float]] = ..., pose: _Optional[_Union[Pose, _Mapping]] = ..., desired: _Optional[_Union[Pose, _Mapping]] = ..., position_error: _Optional[float] = ..., orientation_error: _Optional[float] = ..., current_move: _Optional[_Union[CurrentMove, _Mapping]] = ..., loop_period: _Optional[float] = ..., fault: _Optional[str] = ..., clamped: _Optional[bool] = ...) -> None: ...
+    backend_time: float
+    def __init__(self, robot: _Optional[str] = ..., time: _Optional[float] = ..., tick: _Optional[int] = ..., mode: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., joint_velocities: _Optional[_Iterable[float]] = ..., commanded_velocities: _Optional[_Iterable[float]] = ..., commanded_joints: _Optional[_Iterable[float]] = ..., pose: _Optional[_Union[Pose, _Mapping]] = ..., desired: _Optional[_Union[Pose, _Mapping]] = ..., position_error: _Optional[float] = ..., orientation_error: _Optional[float] = ..., current_move: _Optional[_Union[CurrentMove, _Mapping]] = ..., loop_period: _Optional[float] = ..., fault: _Optional[str] = ..., clamped: _Optional[bool] = ..., backend_time: _Optional[float] = ...) -> None: ...
 
 class StreamStateRequest(_message.Message):
     __slots__ = ("robot_id", "rate")
