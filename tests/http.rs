@@ -20,7 +20,7 @@ fn state(time_scale: f64) -> AppState {
     let metrics = Arc::new(Metrics::new());
     let robots = [RobotConfig {
         id: "ur10".into(),
-        model: "ur10".into(),
+        model: Some("ur10".into()),
         backend: "sim".into(),
         rate: None,
         initial_joints: None,
