@@ -240,3 +240,30 @@ async fn losing_the_arm_mid_move_faults_the_session_and_fails_the_move() {
     assert!(s.stop().is_ok());
     s.shutdown();
 }
+
+#[tokio::test]
+async fn a_backend_lost_during_the_shutdown_stop_still_ends_the_loop() {
+    let arm = SimulatedArm::new(Joints::from(HOME), 0.008, CommandMode::Velocity);
+    // Real time: the shutdown comes at tick 40 and the reads run out at tick 60, inside its
+    // 25-tick (0.2 s) stop ramp.
+    let backend = common::FailingArm { arm, healthy_reads: 60 };
+    let config =
+        SessionConfig { id: "ur10".into(), model: RobotModel::ur10(), rate_hz: 125.0, time_scale: 1.0 };
+    let s = Session::spawn(config, Box::new(backend), Arc::new(Metrics::new())).unwrap();
+    let m = s.start_move(pose_move(0.2, 3.0), false).unwrap();
+    let mut state = s.watch_state();
+    state.wait_for(|st| st.tick >= 40).await.unwrap();
+    assert_eq!(s.state().mode, Mode::Moving);
+    let session = s.clone();
+    let (done, joined) = std::sync::mpsc::channel();
+    // A plain thread: if the loop never ends, the test fails instead of hanging.
+    std::thread::spawn(move || {
+        session.shutdown();
+        let _ = done.send(());
+    });
+    let joined = joined.recv_timeout(std::time::Duration::from_secs(5));
+    assert!(joined.is_ok(), "shutdown() did not return: the loop went on after the arm faulted mid-stop");
+    let end = s.move_status(m.id).unwrap();
+    assert_eq!(end.phase, MovePhase::Failed, "{end:?}");
+    assert!(end.reason.unwrap().contains("connection reset"));
+}

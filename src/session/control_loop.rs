@@ -112,6 +112,9 @@ pub(crate) struct ControlLoop {
     pub(crate) tick: u64,
     pub(crate) last_command: Joints,
     activity: Activity,
+    /// A shutdown was asked for: the loop ends once the arm is at rest, or at once if the
+    /// backend faults on the way (there is nothing left to command).
+    shutting_down: bool,
     /// Phase changes of this tick, applied to the book and broadcast after the tick's sample
     /// is published, so that whoever hears "ended" already sees the state it ended in.
     pending: Vec<Transition>,
@@ -165,6 +168,7 @@ impl ControlLoop {
             tick: 0,
             last_command: Joints::zeros(),
             activity: Activity::Idle,
+            shutting_down: false,
             pending: Vec::with_capacity(8),
         }
     }
@@ -190,6 +194,8 @@ impl ControlLoop {
             }
             self.tick += 1;
         }
+        // Whatever ended in the last commands (a move refused on the way out) is still told.
+        self.flush_transitions();
         tracing::info!(robot = %self.robot.robot, ticks = self.tick, "control loop ended");
     }
 
@@ -210,6 +216,7 @@ impl ControlLoop {
                     let _ = reply.send(self.clear_fault());
                 }
                 Ok(LoopCommand::Shutdown) => {
+                    self.shutting_down = true;
                     if matches!(self.activity, Activity::Fault { .. }) {
                         return false;
                     }
@@ -218,6 +225,7 @@ impl ControlLoop {
                 Err(TryRecvError::Empty) => return true,
                 // Every API handle is gone: nobody can stop the arm any more, so stop it now.
                 Err(TryRecvError::Disconnected) => {
+                    self.shutting_down = true;
                     if matches!(self.activity, Activity::Fault { .. }) {
                         return false;
                     }
@@ -343,7 +351,7 @@ impl ControlLoop {
                         backend_time: state.time,
                     };
                     self.publish(&measured, measured_period);
-                    false
+                    self.shutting_down
                 }
                 Err(e) => {
                     *link = Link::after(&e);
@@ -569,7 +577,7 @@ impl ControlLoop {
             ..previous
         };
         self.send(sample);
-        matches!(self.activity, Activity::Stopping { shutdown: true, .. })
+        self.shutting_down
     }
 
     fn publish(&mut self, m: &Measured, measured_period: f64) {

@@ -68,6 +68,24 @@ class UrEmulator:
         self.process.wait(timeout=10)
 
 
+class CoppeliaSimEmulator:
+    """`urmotion emulate coppeliasim` on a free port of 127.0.0.1."""
+
+    def __init__(self, *extra: str):
+        self.process = subprocess.Popen(
+            [binary(), "emulate", "coppeliasim", "--listen", "127.0.0.1:0", *extra],
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+        )
+        line = self.process.stdout.readline().strip()
+        assert line.startswith("urmotion emulate coppeliasim listening "), line
+        self.endpoint = line.split()[4]
+        self.port = int(self.endpoint.rsplit(":", 1)[1])
+
+    def close(self) -> None:
+        self.process.terminate()
+        self.process.wait(timeout=10)
+
+
 @pytest.fixture
 def server():
     s = Server()

@@ -238,3 +238,40 @@ test("a real-backend fault shows with its reason and clears from the page", asyn
     emulator.child.kill("SIGTERM");
   }
 });
+
+test("the CoppeliaSim backend: the seed's simulator table drawn right, a form move arrives", async () => {
+  const emulator = spawn(binary, ["emulate", "coppeliasim", "--listen", "127.0.0.1:0", "--speed", "4"], { stdio: ["ignore", "pipe", "ignore"] });
+  const first = await new Promise((resolve, reject) => {
+    createInterface({ input: emulator.stdout }).once("line", resolve);
+    emulator.once("exit", (code) => reject(new Error(`emulator exited ${code}`)));
+  });
+  const port = Number(first.match(/tcp:\/\/[^ ]*:(\d+)/)[1]);
+  const sim = await startServer("--backend", `coppeliasim://127.0.0.1:${port}`);
+  const second = await browser.newPage();
+  try {
+    await second.goto(`${sim.base}/`);
+    await second.waitForFunction(() => window.dashboard?.samples > 5);
+    assert.equal(await second.textContent("#s-backend"), "coppeliasim");
+    assert.equal(await second.textContent("#s-model"), "ur10-coppeliasim");
+    assert.match(await second.textContent("#s-loop"), /^20 Hz/);
+    // The θ2−π/2, θ5−π/2 offsets: the browser's FK of this table agrees with the server's.
+    assert.ok(await second.evaluate(() => window.dashboard.tipError) < 1e-9);
+    await second.fill("#m-x", "-0.5");
+    await second.fill("#m-y", "-0.3");
+    await second.fill("#m-z", "0.6");
+    await second.fill("#m-duration", "2");
+    await second.click("#m-go");
+    const arrived = await waitFor(async () => {
+      const s = await (await fetch(`${sim.base}/v1/robots/ur10/state`)).json();
+      const p = s.pose.position;
+      return s.mode === "idle" && Math.hypot(p[0] + 0.5, p[1] + 0.3, p[2] - 0.6) < 1e-3 && s;
+    });
+    assert.ok(arrived);
+    await second.waitForFunction(() => window.dashboard.tipError < 1e-9);
+    await second.screenshot({ path: join(shots, "coppeliasim.png") });
+  } finally {
+    await second.close();
+    sim.child.kill("SIGTERM");
+    emulator.kill("SIGTERM");
+  }
+});
