@@ -241,7 +241,8 @@ fn bad_startup_options_exit_two_and_say_why() {
     let (code, err) = run(&["--backend", "rtde://192.0.2.1", "--http", "127.0.0.1:0"]);
     assert_eq!(code, Some(2));
     assert!(err.contains("cannot connect to RTDE at 192.0.2.1:30004"), "{err}");
-    let (code, err) = run(&["--backend", "coppeliasim://127.0.0.1:1?timeout_ms=200", "--http", "127.0.0.1:0"]);
+    let (code, err) =
+        run(&["--backend", "coppeliasim://127.0.0.1:1?timeout_ms=200", "--http", "127.0.0.1:0"]);
     assert_eq!(code, Some(2));
     assert!(err.contains("no ZeroMQ peer"), "{err}");
     let (code, err) = run(&["--http", "not-an-address"]);
