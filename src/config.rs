@@ -25,6 +25,7 @@ use crate::backend::{Backend, CommandMode};
 use crate::kinematics::Joints;
 use crate::metrics::Metrics;
 use crate::model::RobotModel;
+use crate::session::safety::SafetyConfig;
 use crate::session::{Session, SessionConfig};
 
 /// A configuration problem, with what to change.
@@ -89,6 +90,21 @@ pub struct RobotConfig {
     pub rate: Option<f64>,
     /// Start joints of a simulated arm (rad); default the model's home pose.
     pub initial_joints: Option<[f64; 6]>,
+    /// A move aborts when `|e_p|` exceeds this (m); default 0.03.
+    pub max_position_error: Option<f64>,
+    /// A move aborts when `|e_o|` exceeds this (rad); default 0.15.
+    pub max_orientation_error: Option<f64>,
+}
+
+impl RobotConfig {
+    /// The safety bounds of this robot.
+    pub fn safety(&self) -> SafetyConfig {
+        let default = SafetyConfig::default();
+        SafetyConfig {
+            max_position_error: self.max_position_error.unwrap_or(default.max_position_error),
+            max_orientation_error: self.max_orientation_error.unwrap_or(default.max_orientation_error),
+        }
+    }
 }
 
 /// The whole file.
@@ -139,6 +155,14 @@ pub fn start_sessions(
         let model_name = robot.model.as_deref().unwrap_or(spec.default_model());
         let model =
             RobotModel::named(model_name).map_err(|e| ConfigError(format!("robot `{}`: {e}", robot.id)))?;
+        for (name, bound) in [
+            ("max_position_error", robot.max_position_error),
+            ("max_orientation_error", robot.max_orientation_error),
+        ] {
+            if bound.is_some_and(|b| !(b.is_finite() && b > 0.0)) {
+                return Err(ConfigError(format!("robot `{}`: {name} must be a positive number", robot.id)));
+            }
+        }
         if let Some(rate) = robot.rate {
             if !(rate.is_finite() && (1.0..=2000.0).contains(&rate)) {
                 return Err(ConfigError(format!(
@@ -185,7 +209,8 @@ pub fn start_sessions(
                 (Box::new(backend), rate)
             }
         };
-        let config = SessionConfig { id: robot.id.clone(), model, rate_hz: rate, time_scale };
+        let config =
+            SessionConfig { id: robot.id.clone(), model, rate_hz: rate, time_scale, safety: robot.safety() };
         let session = Session::spawn(config, backend, metrics.clone())
             .map_err(|e| ConfigError(format!("robot `{}`: {e}", robot.id)))?;
         sessions.insert(robot.id.clone(), session);

@@ -24,6 +24,8 @@ fn state(time_scale: f64) -> AppState {
         backend: "sim".into(),
         rate: None,
         initial_joints: None,
+        max_position_error: None,
+        max_orientation_error: None,
     }];
     let sessions: BTreeMap<_, _> = start_sessions(&robots, &metrics, time_scale).unwrap();
     AppState::new(sessions, metrics, CancellationToken::new())
@@ -332,7 +334,13 @@ async fn a_faulted_robot_refuses_moves_with_503() {
     let arm = SimulatedArm::new(Joints::from(model.home()), 0.008, CommandMode::Velocity);
     let backend = common::FailingArm { arm, healthy_reads: 20 };
     let metrics = Arc::new(Metrics::new());
-    let config = SessionConfig { id: "ur10".into(), model, rate_hz: 125.0, time_scale: 10.0 };
+    let config = SessionConfig {
+        id: "ur10".into(),
+        model,
+        rate_hz: 125.0,
+        time_scale: 10.0,
+        safety: Default::default(),
+    };
     let session = Session::spawn(config, Box::new(backend), metrics.clone()).unwrap();
     let mut watch = session.watch_state();
     watch.wait_for(|s| s.mode == urmotion::session::Mode::Fault).await.unwrap();

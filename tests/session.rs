@@ -30,7 +30,8 @@ fn session(time_scale: f64) -> Session {
     let model = RobotModel::ur10();
     let rate = model.cycle().rate_hz();
     let arm = SimulatedArm::new(Joints::from(HOME), 1.0 / rate, CommandMode::Velocity);
-    let config = SessionConfig { id: "ur10".into(), model, rate_hz: rate, time_scale };
+    let config =
+        SessionConfig { id: "ur10".into(), model, rate_hz: rate, time_scale, safety: Default::default() };
     Session::spawn(config, Box::new(arm), Arc::new(Metrics::new())).unwrap()
 }
 
@@ -222,7 +223,13 @@ async fn losing_the_arm_mid_move_faults_the_session_and_fails_the_move() {
     let arm = SimulatedArm::new(Joints::from(HOME), 0.008, CommandMode::Velocity);
     // One read at spawn, then about 1 s of ticks.
     let backend = common::FailingArm { arm, healthy_reads: 130 };
-    let config = SessionConfig { id: "ur10".into(), model, rate_hz: 125.0, time_scale: 10.0 };
+    let config = SessionConfig {
+        id: "ur10".into(),
+        model,
+        rate_hz: 125.0,
+        time_scale: 10.0,
+        safety: Default::default(),
+    };
     let s = Session::spawn(config, Box::new(backend), Arc::new(Metrics::new())).unwrap();
     let m = s.start_move(pose_move(0.2, 3.0), false).unwrap();
     let end = s.wait_for_end(m.id).await.unwrap();
@@ -247,8 +254,13 @@ async fn a_backend_lost_during_the_shutdown_stop_still_ends_the_loop() {
     // Real time: the shutdown comes at tick 40 and the reads run out at tick 60, inside its
     // 25-tick (0.2 s) stop ramp.
     let backend = common::FailingArm { arm, healthy_reads: 60 };
-    let config =
-        SessionConfig { id: "ur10".into(), model: RobotModel::ur10(), rate_hz: 125.0, time_scale: 1.0 };
+    let config = SessionConfig {
+        id: "ur10".into(),
+        model: RobotModel::ur10(),
+        rate_hz: 125.0,
+        time_scale: 1.0,
+        safety: Default::default(),
+    };
     let s = Session::spawn(config, Box::new(backend), Arc::new(Metrics::new())).unwrap();
     let m = s.start_move(pose_move(0.2, 3.0), false).unwrap();
     let mut state = s.watch_state();
@@ -266,4 +278,65 @@ async fn a_backend_lost_during_the_shutdown_stop_still_ends_the_loop() {
     let end = s.move_status(m.id).unwrap();
     assert_eq!(end.phase, MovePhase::Failed, "{end:?}");
     assert!(end.reason.unwrap().contains("connection reset"));
+}
+
+fn sluggish_session(factor: f64, safety: urmotion::session::safety::SafetyConfig) -> Session {
+    let arm = SimulatedArm::new(Joints::from(HOME), 0.008, CommandMode::Velocity);
+    let backend = common::SluggishArm { arm, factor };
+    let config = SessionConfig {
+        id: "ur10".into(),
+        model: RobotModel::ur10(),
+        rate_hz: 125.0,
+        time_scale: 10.0,
+        safety,
+    };
+    Session::spawn(config, Box::new(backend), Arc::new(Metrics::new())).unwrap()
+}
+
+#[tokio::test]
+async fn a_move_the_arm_cannot_follow_aborts_on_the_tracking_bound_and_the_arm_stops() {
+    let s = sluggish_session(0.2, Default::default());
+    let m = s.start_move(pose_move(0.2, 2.0), false).unwrap();
+    let end = s.wait_for_end(m.id).await.unwrap();
+    assert_eq!(end.phase, MovePhase::Failed);
+    let reason = end.reason.clone().unwrap();
+    assert!(reason.starts_with("tracking_error: |e_p|") && reason.contains("0.03 m"), "{reason}");
+    // Aborted as soon as the bound was crossed, long before t_f.
+    assert!(end.ended_at.unwrap() - end.started_at.unwrap() < 1.5, "{end:?}");
+    let mut state = s.watch_state();
+    let rest = state.wait_for(|st| st.mode == Mode::Idle).await.unwrap().clone();
+    assert_eq!(rest.commanded_velocities, Joints::zeros());
+    s.shutdown();
+}
+
+#[tokio::test]
+async fn commands_are_scaled_to_the_speed_limits_and_the_stream_says_so() {
+    // A loose tracking bound, so the growing error drives the command into the limits.
+    let loose =
+        urmotion::session::safety::SafetyConfig { max_position_error: 10.0, max_orientation_error: 10.0 };
+    let s = sluggish_session(0.05, loose);
+    let mut samples = s.subscribe_samples();
+    // Stiff gains: on an arm that follows (the dry run's) they track; on this one the error
+    // times kp soon asks for more than a joint can do.
+    let mut request = pose_move(0.3, 1.5);
+    request.gains = Gains { kp: 20.0, ko: 20.0, ..Gains::default() };
+    let m = s.start_move(request, false).unwrap();
+    let limits = *RobotModel::ur10().limits();
+    let mut clamped = 0;
+    for _ in 0..400 {
+        let sample = match samples.recv().await {
+            Ok(sample) => sample,
+            Err(RecvError::Lagged(_)) => continue,
+            Err(RecvError::Closed) => break,
+        };
+        for i in 0..6 {
+            assert!(sample.commanded_velocities[i].abs() <= limits.speed_max[i] * (1.0 + 1e-9), "{sample:?}");
+        }
+        clamped += usize::from(sample.clamped);
+    }
+    assert!(clamped > 0, "the law asked for more than the limits and was scaled");
+    assert_ne!(s.state().mode, Mode::Fault, "scaled, not refused");
+    s.stop().unwrap();
+    let _ = s.wait_for_end(m.id).await;
+    s.shutdown();
 }

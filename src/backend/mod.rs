@@ -7,6 +7,7 @@
 //! now (disconnected, faulted); the session turns it into a fault.
 
 pub mod coppeliasim;
+pub mod guard;
 pub mod rtde;
 pub mod sim;
 
@@ -89,6 +90,12 @@ pub enum BackendError {
     #[error("the arm is not ready: {reason}")]
     NotReady {
         /// The arm's own words, as far as the protocol gives them.
+        reason: String,
+    },
+    /// The command would break a joint limit; it was not sent and the arm was told to hold.
+    #[error("refused a command that breaks a joint limit: {reason}; the arm was told to hold")]
+    LimitViolation {
+        /// Which joint, which limit.
         reason: String,
     },
     /// The arm did not answer in time.

@@ -100,6 +100,8 @@ fn resolve(options: &ServeOptions) -> Result<(String, String, Vec<RobotConfig>),
                 backend: options.backend.clone(),
                 rate: options.rate,
                 initial_joints: None,
+                max_position_error: None,
+                max_orientation_error: None,
             }],
         )),
     }

@@ -13,6 +13,7 @@ use tokio::sync::{broadcast, watch};
 use super::clock::Pacer;
 use super::moves::{MoveBook, MoveEvent, MoveId, MovePhase, MoveRequest};
 use super::plan::{Plan, PlanStep};
+use super::safety::{SafetyConfig, scale_to_speed_limits};
 use super::sample::{Mode, StateSample};
 use super::servo::{ServoTarget, servo_command};
 use crate::backend::{Backend, BackendError};
@@ -111,6 +112,7 @@ pub(crate) struct ControlLoop {
     pub(crate) robot: RobotLabel,
     pub(crate) tick: u64,
     pub(crate) last_command: Joints,
+    safety: SafetyConfig,
     activity: Activity,
     /// A shutdown was asked for: the loop ends once the arm is at rest, or at once if the
     /// backend faults on the way (there is nothing left to command).
@@ -155,6 +157,7 @@ impl ControlLoop {
         shared: Arc<Shared>,
         metrics: Arc<Metrics>,
         robot: String,
+        safety: SafetyConfig,
     ) -> Self {
         Self {
             model,
@@ -167,6 +170,7 @@ impl ControlLoop {
             robot: RobotLabel { robot },
             tick: 0,
             last_command: Joints::zeros(),
+            safety,
             activity: Activity::Idle,
             shutting_down: false,
             pending: Vec::with_capacity(8),
@@ -407,6 +411,21 @@ impl ControlLoop {
             Activity::Moving { id, plan, start_tick, .. } => {
                 let t = (self.tick - start_tick) as f64 * self.dt;
                 match plan.step(&self.model, &q, t) {
+                    Ok(step) if self.beyond_tracking_bounds(&step).is_some() => {
+                        desired = Some(step.desired);
+                        actual = Some(step.actual);
+                        errors = (step.position_error, step.orientation_error);
+                        let reason = self.beyond_tracking_bounds(&step).unwrap_or_default();
+                        tracing::warn!(robot = %self.robot.robot, id, %reason, "move aborted");
+                        self.end_move(id, MovePhase::Failed, Some(reason), Some(&q));
+                        self.activity = Activity::Stopping {
+                            id: None,
+                            from: self.last_command,
+                            start_tick: self.tick,
+                            shutdown: false,
+                        };
+                        self.last_command
+                    }
                     Ok(step) => {
                         desired = Some(step.desired);
                         actual = Some(step.actual);
@@ -432,6 +451,11 @@ impl ControlLoop {
                 }
             }
         };
+        // Near a singularity the law may ask for more than a joint can do: the motion is slowed
+        // uniformly to the speed limits (the effector stays on its path, later) and the
+        // sample says so.
+        let (qdot, factor) = scale_to_speed_limits(self.model.limits(), &qdot);
+        clamped |= factor < 1.0;
         let command = self.backend.command_mode().command(&q, &qdot, self.dt);
         if let Err(e) = self.backend.command(&command) {
             self.fault(&e);
@@ -461,6 +485,24 @@ impl ControlLoop {
         };
         self.publish(&measured, measured_period);
         finished
+    }
+
+    /// Why this step's tracking error aborts the move, if it does.
+    fn beyond_tracking_bounds(&self, step: &PlanStep) -> Option<String> {
+        let bounds = &self.safety;
+        if step.position_error > bounds.max_position_error {
+            return Some(format!(
+                "tracking_error: |e_p| = {:.4} m exceeds the bound {} m; the arm was stopped",
+                step.position_error, bounds.max_position_error
+            ));
+        }
+        if step.orientation_error > bounds.max_orientation_error {
+            return Some(format!(
+                "tracking_error: |e_o| = {:.4} rad exceeds the bound {} rad; the arm was stopped",
+                step.orientation_error, bounds.max_orientation_error
+            ));
+        }
+        None
     }
 
     /// Phase bookkeeping of a running move after its step at time `t`.

@@ -11,6 +11,7 @@ pub mod error;
 pub mod moves;
 pub mod plan;
 pub mod prediction;
+pub mod safety;
 pub mod sample;
 pub mod servo;
 
@@ -29,6 +30,7 @@ use self::clock::Pacer;
 use self::control_loop::{ControlLoop, LoopCommand, Shared};
 use self::moves::{MAX_DURATION, MAX_SETTLE_TIMEOUT, MOVE_HISTORY, MoveBook};
 use crate::backend::Backend;
+use crate::backend::guard::GuardedBackend;
 use crate::kinematics::{Joints, forward};
 use crate::metrics::Metrics;
 use crate::model::RobotModel;
@@ -49,6 +51,8 @@ pub struct SessionConfig {
     pub rate_hz: f64,
     /// How many times faster than real time the loop runs (1 in service; more in tests).
     pub time_scale: f64,
+    /// Tracking-error bounds that abort a move.
+    pub safety: safety::SafetyConfig,
 }
 
 /// What a robot session says about itself.
@@ -127,6 +131,8 @@ impl Session {
         };
         let (tx, rx) = mpsc::channel();
         let pacer = Pacer::new(dt, config.time_scale, !backend.paces_loop());
+        // Every command passes the joint limits, whatever the backend.
+        let backend: Box<dyn Backend> = Box::new(GuardedBackend::new(backend, *config.model.limits(), dt));
         let control = ControlLoop::new(
             config.model,
             backend,
@@ -136,6 +142,7 @@ impl Session {
             shared.clone(),
             metrics,
             config.id.clone(),
+            config.safety,
         );
         let thread = std::thread::Builder::new()
             .name(format!("control-{}", config.id))

@@ -96,3 +96,34 @@ impl urmotion::backend::Backend for FailingArm {
         urmotion::backend::Backend::command(&mut self.arm, command)
     }
 }
+
+/// An arm that realises only `factor` of each commanded velocity (a slipping or overloaded
+/// joint drive): the loop sees its tracking error grow.
+pub struct SluggishArm {
+    pub arm: urmotion::backend::sim::SimulatedArm,
+    pub factor: f64,
+}
+
+impl urmotion::backend::Backend for SluggishArm {
+    fn kind(&self) -> &'static str {
+        "sluggish-sim"
+    }
+    fn command_mode(&self) -> urmotion::backend::CommandMode {
+        urmotion::backend::CommandMode::Velocity
+    }
+    fn read(&mut self) -> Result<urmotion::backend::JointState, urmotion::backend::BackendError> {
+        urmotion::backend::Backend::read(&mut self.arm)
+    }
+    fn command(
+        &mut self,
+        command: &urmotion::backend::JointCommand,
+    ) -> Result<(), urmotion::backend::BackendError> {
+        let slowed = match command {
+            urmotion::backend::JointCommand::Velocity(v) => {
+                urmotion::backend::JointCommand::Velocity(v * self.factor)
+            }
+            other => *other,
+        };
+        urmotion::backend::Backend::command(&mut self.arm, &slowed)
+    }
+}

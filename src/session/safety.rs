@@ -1,0 +1,50 @@
+//! Motion-safety limits that hold at every tick, whatever the plan says.
+//!
+//! Before a move is accepted the dry run checks it against the model; these checks are the
+//! second line: near a singularity the controller may ask for more than a joint can do, and a
+//! move that the arm cannot follow must not go on.
+
+use crate::kinematics::Joints;
+use crate::model::JointLimits;
+
+/// Per-robot safety bounds.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SafetyConfig {
+    /// A move aborts (and the arm stops) when `|e_p|` exceeds this (m).
+    pub max_position_error: f64,
+    /// A move aborts (and the arm stops) when `|e_o|` exceeds this (rad).
+    pub max_orientation_error: f64,
+}
+
+impl Default for SafetyConfig {
+    fn default() -> Self {
+        Self { max_position_error: 0.03, max_orientation_error: 0.15 }
+    }
+}
+
+/// Scales `qdot` uniformly so that no joint exceeds its speed limit, keeping the direction of
+/// the motion (the effector slows down along its path instead of leaving it). Returns the
+/// scaled command and the factor applied (1 when nothing was scaled).
+pub fn scale_to_speed_limits(limits: &JointLimits, qdot: &Joints) -> (Joints, f64) {
+    let ratio = (0..6).map(|i| qdot[i].abs() / limits.speed_max[i]).fold(0.0, f64::max);
+    if ratio > 1.0 { (qdot / ratio, 1.0 / ratio) } else { (*qdot, 1.0) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::RobotModel;
+
+    #[test]
+    fn scaling_keeps_the_direction_and_puts_the_worst_joint_at_its_limit() {
+        let limits = *RobotModel::ur10().limits();
+        let qdot = Joints::new(4.0, 1.0, -0.5, 0.0, 6.0, 0.2);
+        let (scaled, factor) = scale_to_speed_limits(&limits, &qdot);
+        assert!(factor < 1.0);
+        let worst = (0..6).map(|i| scaled[i].abs() / limits.speed_max[i]).fold(0.0, f64::max);
+        assert!((worst - 1.0).abs() < 1e-12);
+        assert!((scaled / factor - qdot).norm() < 1e-12, "same direction");
+        let slow = Joints::repeat(0.1);
+        assert_eq!(scale_to_speed_limits(&limits, &slow), (slow, 1.0));
+    }
+}
