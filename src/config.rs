@@ -115,6 +115,12 @@ pub struct FileConfig {
     pub http: Option<String>,
     /// gRPC listen address.
     pub grpc: Option<String>,
+    /// Bearer tokens accepted on calls that change state (none: open).
+    #[serde(default)]
+    pub tokens: Vec<String>,
+    /// Whether read-only calls need a token too.
+    #[serde(default)]
+    pub protect_reads: bool,
     /// The robots.
     #[serde(rename = "robot", default)]
     pub robots: Vec<RobotConfig>,

@@ -51,10 +51,33 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Serve { http, grpc, backend, model, id, rate, config, time_scale } => {
+        Command::Serve {
+            http,
+            grpc,
+            backend,
+            model,
+            id,
+            rate,
+            config,
+            tokens,
+            protect_reads,
+            insecure,
+            time_scale,
+        } => {
             init_tracing();
-            let options =
-                cli::serve::ServeOptions { http, grpc, backend, model, id, rate, config, time_scale };
+            let options = cli::serve::ServeOptions {
+                http,
+                grpc,
+                backend,
+                model,
+                id,
+                rate,
+                config,
+                tokens,
+                protect_reads,
+                insecure,
+                time_scale,
+            };
             match cli::serve::run(options) {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(message) => {

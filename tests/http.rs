@@ -382,3 +382,74 @@ async fn the_dashboard_or_how_to_build_it_is_at_the_root() {
     let (status, ct, _, _) = call(&state, "GET", "/assets/nope.js", None).await;
     assert_eq!((status, ct.as_deref()), (StatusCode::NOT_FOUND, Some("application/problem+json")));
 }
+
+async fn call_with_token(
+    state: &AppState,
+    method: &str,
+    uri: &str,
+    body: Option<&str>,
+    token: Option<&str>,
+) -> (StatusCode, Value, Option<String>) {
+    let mut request = Request::builder().method(method).uri(uri);
+    if body.is_some() {
+        request = request.header(header::CONTENT_TYPE, "application/json");
+    }
+    if let Some(token) = token {
+        request = request.header(header::AUTHORIZATION, format!("Bearer {token}"));
+    }
+    let request = request.body(body.map_or(Body::empty(), |b| Body::from(b.to_owned()))).unwrap();
+    let response = app(state.clone()).oneshot(request).await.unwrap();
+    let status = response.status();
+    let challenge = response.headers().get(header::WWW_AUTHENTICATE).map(|v| v.to_str().unwrap().to_owned());
+    let bytes = axum::body::to_bytes(response.into_body(), 4 << 20).await.unwrap();
+    (status, serde_json::from_slice(&bytes).unwrap_or(Value::Null), challenge)
+}
+
+#[tokio::test]
+async fn with_a_token_state_changing_calls_need_it_and_nothing_runs_without() {
+    use urmotion::api::auth::AuthConfig;
+    let state = state(10.0).with_auth(AuthConfig::new(vec!["s3cret".into(), "other".into()], false));
+    let before = joints(&state).await;
+    let body = r#"{"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 1}"#;
+    for token in [None, Some("wrong"), Some("s3cre"), Some("s3cret2")] {
+        for (method, uri, body) in [
+            ("POST", "/v1/robots/ur10/moves", Some(body)),
+            ("POST", "/v1/robots/ur10/joint_moves", Some(r#"{"joints": [0,0,0,0,0,0], "duration": 2}"#)),
+            ("POST", "/v1/robots/ur10/stop", None),
+            ("POST", "/v1/robots/ur10/clear_fault", None),
+        ] {
+            let (status, problem, challenge) = call_with_token(&state, method, uri, body, token).await;
+            assert_eq!(status, StatusCode::UNAUTHORIZED, "{method} {uri} with {token:?}: {problem}");
+            assert_eq!(problem["code"], "unauthorized");
+            assert_eq!(challenge.as_deref(), Some("Bearer realm=\"urmotion\""));
+        }
+    }
+    tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+    assert_eq!(joints(&state).await, before, "nothing moved");
+    // Reads and the kinematics stay open; the right tokens work.
+    assert_eq!(call_with_token(&state, "GET", "/v1/robots/ur10/state", None, None).await.0, StatusCode::OK);
+    let fk = r#"{"model": "ur10", "joints": [0,0,0,0,0,0]}"#;
+    assert_eq!(
+        call_with_token(&state, "POST", "/v1/kinematics/forward", Some(fk), None).await.0,
+        StatusCode::OK
+    );
+    let (status, moved, _) =
+        call_with_token(&state, "POST", "/v1/robots/ur10/moves?wait=true", Some(body), Some("other")).await;
+    assert_eq!((status, moved["phase"].as_str()), (StatusCode::OK, Some("succeeded")), "{moved}");
+    assert_eq!(
+        call_with_token(&state, "POST", "/v1/robots/ur10/stop", None, Some("s3cret")).await.0,
+        StatusCode::ACCEPTED
+    );
+
+    let strict = state.clone().with_auth(AuthConfig::new(vec!["s3cret".into()], true));
+    assert_eq!(
+        call_with_token(&strict, "GET", "/v1/robots/ur10/state", None, None).await.0,
+        StatusCode::UNAUTHORIZED
+    );
+    assert_eq!(call_with_token(&strict, "GET", "/v1/robots", None, Some("s3cret")).await.0, StatusCode::OK);
+    assert_eq!(
+        call_with_token(&strict, "GET", "/v1/health", None, None).await.0,
+        StatusCode::OK,
+        "health stays open"
+    );
+}

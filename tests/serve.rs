@@ -520,3 +520,57 @@ mod grpc {
         assert!(motion.joint_move(m).await.is_ok());
     }
 }
+
+#[test]
+fn a_non_loopback_address_needs_a_token_or_insecure() {
+    use std::io::{BufRead, BufReader};
+    use std::process::Stdio;
+    // Ok(first stdout line) when it starts, Err((exit code, stderr)) when it refuses.
+    let start = |args: &[&str]| {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_urmotion"))
+            .arg("serve")
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+        if line.starts_with("urmotion listening on") {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Ok(line);
+        }
+        let status = child.wait().unwrap();
+        let mut stderr = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut stderr).unwrap();
+        Err((status.code(), stderr))
+    };
+    let (code, err) = start(&["--http", "0.0.0.0:0", "--grpc", "127.0.0.1:0"]).unwrap_err();
+    assert_eq!(code, Some(2));
+    assert!(err.contains("--token") && err.contains("--insecure"), "{err}");
+    let (_, err) = start(&["--http", "127.0.0.1:0", "--grpc", "0.0.0.0:0"]).unwrap_err();
+    assert!(err.contains("--grpc 0.0.0.0"), "{err}");
+    assert!(start(&["--http", "0.0.0.0:0", "--grpc", "0.0.0.0:0", "--token", "t0ken"]).is_ok());
+    assert!(start(&["--http", "0.0.0.0:0", "--grpc", "127.0.0.1:0", "--insecure"]).is_ok());
+}
+
+#[tokio::test]
+async fn grpc_calls_that_change_state_need_the_token() {
+    use urmotion::api::grpc::pb;
+    use urmotion::api::grpc::pb::motion_client::MotionClient;
+    let server = Server::start(&["--token", "t0ken", "--time-scale", "4"]);
+    let mut motion = MotionClient::connect(format!("http://{}", server.grpc)).await.unwrap();
+    let stop = || pb::StopRequest { robot_id: "ur10".into() };
+    let status = motion.stop(stop()).await.unwrap_err();
+    assert_eq!(status.code(), tonic::Code::Unauthenticated);
+    assert_eq!(status.metadata().get("urmotion-code").unwrap(), "unauthorized");
+    let mut wrong = tonic::Request::new(stop());
+    wrong.metadata_mut().insert("authorization", "Bearer nope".parse().unwrap());
+    assert_eq!(motion.stop(wrong).await.unwrap_err().code(), tonic::Code::Unauthenticated);
+    let mut right = tonic::Request::new(stop());
+    right.metadata_mut().insert("authorization", "Bearer t0ken".parse().unwrap());
+    assert!(motion.stop(right).await.is_ok());
+    // Reads stay open.
+    assert!(motion.get_state(pb::GetStateRequest { robot_id: "ur10".into() }).await.is_ok());
+}

@@ -129,6 +129,9 @@ pub enum AppError {
         /// The path asked for.
         path: String,
     },
+    /// No valid bearer token.
+    #[error(transparent)]
+    Unauthorized(#[from] super::auth::AuthError),
     /// Something that should not happen.
     #[error("internal error: {0}")]
     Internal(String),
@@ -166,6 +169,9 @@ impl AppError {
             Self::NoRoute { .. } => {
                 Problem::new(StatusCode::NOT_FOUND, "not_found", "No such route", self.to_string())
             }
+            Self::Unauthorized(_) => {
+                Problem::new(StatusCode::UNAUTHORIZED, "unauthorized", "Unauthorized", self.to_string())
+            }
             Self::Internal(_) => Problem::new(
                 StatusCode::INTERNAL_SERVER_ERROR,
                 "internal",
@@ -190,6 +196,12 @@ impl IntoResponse for AppError {
         if let Self::Internal(message) = &self {
             tracing::error!(%message, "internal error");
         }
-        problem_response(&self.problem())
+        let mut response = problem_response(&self.problem());
+        if matches!(self, Self::Unauthorized(_)) {
+            response
+                .headers_mut()
+                .insert(header::WWW_AUTHENTICATE, HeaderValue::from_static("Bearer realm=\"urmotion\""));
+        }
+        response
     }
 }

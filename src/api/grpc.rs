@@ -224,6 +224,12 @@ impl MotionService {
         self.state.robot(id).map_err(Status::from)
     }
 
+    /// The bearer token check of a call that changes state (`writes`) or only reads.
+    fn authorize<T>(&self, request: &Request<T>, writes: bool) -> Result<(), Status> {
+        let header = request.metadata().get("authorization").and_then(|v| v.to_str().ok());
+        self.state.auth().check(header, writes).map_err(|e| Status::from(AppError::from(e)))
+    }
+
     /// Runs a move and streams its feedback to its end.
     async fn run_move(
         &self,
@@ -322,8 +328,9 @@ fn servo_target(command: &pb::ServoCommand) -> Result<ServoTarget, Status> {
 impl Motion for MotionService {
     async fn list_robots(
         &self,
-        _: Request<pb::ListRobotsRequest>,
+        request: Request<pb::ListRobotsRequest>,
     ) -> Result<Response<pb::ListRobotsResponse>, Status> {
+        self.authorize(&request, false)?;
         let robots = self
             .state
             .robots()
@@ -345,6 +352,7 @@ impl Motion for MotionService {
     }
 
     async fn get_state(&self, request: Request<pb::GetStateRequest>) -> Result<Response<pb::State>, Status> {
+        self.authorize(&request, false)?;
         let id = request.into_inner().robot_id;
         let session = self.robot(&id)?;
         Ok(Response::new(state(&StateView::new(&id, &session.state()))))
@@ -356,6 +364,7 @@ impl Motion for MotionService {
         &self,
         request: Request<pb::StreamStateRequest>,
     ) -> Result<Response<Self::StreamStateStream>, Status> {
+        self.authorize(&request, false)?;
         let request = request.into_inner();
         let session = self.robot(&request.robot_id)?;
         let rate = checked_rate(&RateQuery { rate: request.rate }, &session).map_err(Status::from)?;
@@ -370,6 +379,7 @@ impl Motion for MotionService {
     type MoveStream = BoxStream<pb::MoveFeedback>;
 
     async fn r#move(&self, request: Request<pb::MoveRequest>) -> Result<Response<Self::MoveStream>, Status> {
+        self.authorize(&request, true)?;
         let r = request.into_inner();
         // An unknown robot is NOT_FOUND whatever the target says.
         self.robot(&r.robot_id)?;
@@ -391,6 +401,7 @@ impl Motion for MotionService {
         &self,
         request: Request<pb::JointMoveRequest>,
     ) -> Result<Response<Self::JointMoveStream>, Status> {
+        self.authorize(&request, true)?;
         let r = request.into_inner();
         self.robot(&r.robot_id)?;
         let request = MoveRequest {
@@ -404,6 +415,7 @@ impl Motion for MotionService {
     }
 
     async fn stop(&self, request: Request<pb::StopRequest>) -> Result<Response<pb::StopResponse>, Status> {
+        self.authorize(&request, true)?;
         let id = request.into_inner().robot_id;
         let session = self.robot(&id)?;
         let stopped_move = session.stop().map_err(session_status)?;
@@ -418,6 +430,7 @@ impl Motion for MotionService {
         &self,
         request: Request<pb::ClearFaultRequest>,
     ) -> Result<Response<pb::State>, Status> {
+        self.authorize(&request, true)?;
         let id = request.into_inner().robot_id;
         let session = self.robot(&id)?;
         session.clear_fault().await.map_err(session_status)?;
@@ -428,6 +441,7 @@ impl Motion for MotionService {
         &self,
         request: Request<pb::KinematicsRequest>,
     ) -> Result<Response<pb::ForwardKinematicsResponse>, Status> {
+        self.authorize(&request, false)?;
         let body = kinematics_body(request.into_inner())?;
         let axum::Json(view) =
             super::kinematics::forward(super::extract::ApiJson(body)).await.map_err(Status::from)?;
@@ -442,6 +456,7 @@ impl Motion for MotionService {
         &self,
         request: Request<pb::KinematicsRequest>,
     ) -> Result<Response<pb::JacobianResponse>, Status> {
+        self.authorize(&request, false)?;
         let body = kinematics_body(request.into_inner())?;
         let axum::Json(view) =
             super::kinematics::jacobian(super::extract::ApiJson(body)).await.map_err(Status::from)?;
@@ -459,6 +474,7 @@ impl Motion for MotionService {
         &self,
         request: Request<Streaming<pb::ServoCommand>>,
     ) -> Result<Response<Self::ServoStream>, Status> {
+        self.authorize(&request, true)?;
         let mut inbound = request.into_inner();
         let first = inbound
             .message()

@@ -4,6 +4,7 @@
 //! [`app`] builds the router (tests call it with `oneshot`, no socket); [`serve`] runs it on a
 //! listener until a shutdown signal, like mini-redis's `server::run`.
 
+pub mod auth;
 pub mod error;
 pub mod extract;
 pub mod grpc;
@@ -39,11 +40,12 @@ pub struct AppState {
     inner: Arc<Inner>,
 }
 
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 struct Inner {
     robots: BTreeMap<String, Session>,
     metrics: Arc<Metrics>,
     shutdown: CancellationToken,
+    auth: auth::AuthConfig,
 }
 
 impl AppState {
@@ -57,7 +59,19 @@ impl AppState {
         for id in robots.keys() {
             let _ = metrics.subscribers.get_or_create(&crate::metrics::RobotLabel { robot: id.clone() });
         }
-        Self { inner: Arc::new(Inner { robots, metrics, shutdown }) }
+        Self { inner: Arc::new(Inner { robots, metrics, shutdown, auth: auth::AuthConfig::default() }) }
+    }
+
+    /// The same state, asking for these bearer tokens.
+    pub fn with_auth(self, auth: auth::AuthConfig) -> Self {
+        let mut inner = Arc::unwrap_or_clone(self.inner);
+        inner.auth = auth;
+        Self { inner: Arc::new(inner) }
+    }
+
+    /// Which tokens are accepted.
+    pub fn auth(&self) -> &auth::AuthConfig {
+        &self.inner.auth
     }
 
     /// The session of robot `id`, or a `not_found` that lists the robots.
@@ -105,9 +119,26 @@ pub fn app(state: AppState) -> Router {
         .route("/openapi.json", get(meta::openapi))
         .method_not_allowed_fallback(meta::method_not_allowed)
         .fallback(meta::fallback)
+        .layer(middleware::from_fn_with_state(state.clone(), require_token))
         .layer(middleware::from_fn_with_state(state.clone(), track_requests))
         .layer(DefaultBodyLimit::max(extract::BODY_LIMIT))
         .with_state(state)
+}
+
+/// Refuses, before anything runs, a call without the bearer token it needs: every `POST`
+/// except the kinematics (pure computations) changes state; reads need one only with
+/// `protect_reads`. Health and the dashboard's files stay open.
+async fn require_token(State(state): State<AppState>, request: Request, next: Next) -> Response {
+    let path = request.uri().path();
+    let open = path == "/v1/health" || path == "/" || path.starts_with("/assets/");
+    let changes_state = request.method() == axum::http::Method::POST && !path.starts_with("/v1/kinematics/");
+    if !open {
+        let header = request.headers().get(axum::http::header::AUTHORIZATION).and_then(|h| h.to_str().ok());
+        if let Err(e) = state.auth().check(header, changes_state) {
+            return axum::response::IntoResponse::into_response(AppError::from(e));
+        }
+    }
+    next.run(request).await
 }
 
 /// Counts requests and their latency by route template.

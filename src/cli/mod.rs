@@ -45,6 +45,16 @@ pub(crate) enum Command {
         /// TOML file with several robots (`[[robot]]` tables with id, model, backend, rate).
         #[arg(long)]
         config: Option<PathBuf>,
+        /// Require `Authorization: Bearer TOKEN` on every call that changes state (repeat for
+        /// several tokens; also from URMOTION_TOKEN).
+        #[arg(long = "token", env = "URMOTION_TOKEN", value_delimiter = ',')]
+        tokens: Vec<String>,
+        /// Require a token on read-only calls too (health and the dashboard's files stay open).
+        #[arg(long)]
+        protect_reads: bool,
+        /// Serve on a non-loopback address without a token (only on a network you trust).
+        #[arg(long)]
+        insecure: bool,
         /// Run the control loops this many times faster than real time (testing only).
         #[arg(long, default_value_t = 1.0, hide = true)]
         time_scale: f64,

@@ -6,6 +6,7 @@ use std::sync::Arc;
 use tokio::net::TcpListener;
 use tokio_util::sync::CancellationToken;
 
+use urmotion::api::auth::AuthConfig;
 use urmotion::api::{AppState, serve};
 use urmotion::config::{BackendSpec, ConfigError, FileConfig, RobotConfig, start_sessions};
 use urmotion::metrics::Metrics;
@@ -20,18 +21,28 @@ pub(crate) struct ServeOptions {
     pub(crate) id: Option<String>,
     pub(crate) rate: Option<f64>,
     pub(crate) config: Option<std::path::PathBuf>,
+    pub(crate) tokens: Vec<String>,
+    pub(crate) protect_reads: bool,
+    pub(crate) insecure: bool,
     pub(crate) time_scale: f64,
 }
 
 /// Runs the service until a signal; `Err` is a message for the user.
 pub(crate) fn run(options: ServeOptions) -> Result<(), String> {
-    let (http, grpc, robots) = resolve(&options).map_err(|e| e.0)?;
+    let (http, grpc, robots, auth) = resolve(&options).map_err(|e| e.0)?;
     let addr: SocketAddr = http
         .parse()
         .map_err(|e| format!("--http {http}: {e}; give HOST:PORT, for example 127.0.0.1:8080"))?;
     let grpc_addr: SocketAddr = grpc
         .parse()
         .map_err(|e| format!("--grpc {grpc}: {e}; give HOST:PORT, for example 127.0.0.1:50051"))?;
+    for (flag, a) in [("--http", addr), ("--grpc", grpc_addr)] {
+        if !a.ip().is_loopback() && !auth.is_enabled() && !options.insecure {
+            return Err(format!(
+                "{flag} {a} is reachable from other machines, and without a token anyone who can reach it can move the arm: give --token TOKEN (clients then send `Authorization: Bearer TOKEN`), bind a loopback address, or pass --insecure if this network is trusted"
+            ));
+        }
+    }
     if !(options.time_scale.is_finite() && options.time_scale > 0.0) {
         return Err(format!("--time-scale {}: must be above 0", options.time_scale));
     }
@@ -58,7 +69,7 @@ pub(crate) fn run(options: ServeOptions) -> Result<(), String> {
             println!("urmotion listening on http://{local}");
             println!("urmotion grpc listening on {grpc_local}");
         }
-        let state = AppState::new(sessions.clone(), metrics, CancellationToken::new());
+        let state = AppState::new(sessions.clone(), metrics, CancellationToken::new()).with_auth(auth);
         // On a signal: first bring every arm to rest (the streams still carry the moves ending
         // `stopped`), then end the streams and both servers.
         let arms_at_rest = CancellationToken::new();
@@ -78,7 +89,7 @@ pub(crate) fn run(options: ServeOptions) -> Result<(), String> {
     })
 }
 
-fn resolve(options: &ServeOptions) -> Result<(String, String, Vec<RobotConfig>), ConfigError> {
+fn resolve(options: &ServeOptions) -> Result<(String, String, Vec<RobotConfig>, AuthConfig), ConfigError> {
     let default_http = "127.0.0.1:8080".to_owned();
     let default_grpc = "127.0.0.1:50051".to_owned();
     match &options.config {
@@ -89,7 +100,9 @@ fn resolve(options: &ServeOptions) -> Result<(String, String, Vec<RobotConfig>),
                 FileConfig::parse(&text).map_err(|e| ConfigError(format!("{}: {e}", path.display())))?;
             let http = options.http.clone().or(file.http).unwrap_or(default_http);
             let grpc = options.grpc.clone().or(file.grpc).unwrap_or(default_grpc);
-            Ok((http, grpc, file.robots))
+            let tokens = options.tokens.iter().cloned().chain(file.tokens).collect();
+            let auth = AuthConfig::new(tokens, options.protect_reads || file.protect_reads);
+            Ok((http, grpc, file.robots, auth))
         }
         None => Ok((
             options.http.clone().unwrap_or(default_http),
@@ -103,6 +116,7 @@ fn resolve(options: &ServeOptions) -> Result<(String, String, Vec<RobotConfig>),
                 max_position_error: None,
                 max_orientation_error: None,
             }],
+            AuthConfig::new(options.tokens.clone(), options.protect_reads),
         )),
     }
 }

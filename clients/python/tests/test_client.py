@@ -121,3 +121,21 @@ def test_kinematics(client):
     j = client.jacobian(HOME, model="ur10")
     assert j.shape == (6, 6)
     assert abs(j[0, 1] + 0.5198) < 1e-9
+
+
+def test_a_token_server_refuses_calls_without_it_and_the_client_sends_it():
+    from conftest import Server
+    from urmotion import Client, UrmotionError
+
+    server = Server("--token", "py-s3cret")
+    try:
+        with Client(server.grpc) as anonymous:
+            assert anonymous.state().mode == "idle"  # reads stay open
+            with pytest.raises(UrmotionError) as refused:
+                anonymous.stop()
+            assert refused.value.code == "unauthorized"
+        with Client(server.grpc, token="py-s3cret") as client:
+            client.stop()
+            assert client.move_and_wait([-0.6, -0.2, 0.6], duration=1.0).phase == "succeeded"
+    finally:
+        server.close()

@@ -21,10 +21,17 @@ function say(text, kind = "ok") {
   m.className = kind;
 }
 
+// The bearer token of a server started with --token, kept for this tab only.
+function token() {
+  return sessionStorage.getItem("urmotion-token") || "";
+}
+
 async function api(method, path, body) {
+  const headers = body ? { "Content-Type": "application/json" } : {};
+  if (token()) headers.Authorization = `Bearer ${token()}`;
   const response = await fetch(path, {
     method,
-    headers: body ? { "Content-Type": "application/json" } : {},
+    headers,
     body: body ? JSON.stringify(body) : undefined,
   });
   const text = await response.text();
@@ -32,6 +39,7 @@ async function api(method, path, body) {
   try { data = text ? JSON.parse(text) : null; } catch { data = { detail: text }; }
   if (!response.ok) {
     const problem = data || {};
+    if (response.status === 401) $("token").focus();
     const error = new Error(problem.detail || `${response.status} ${response.statusText}`);
     error.problem = problem;
     throw error;
@@ -320,6 +328,8 @@ $("stop").addEventListener("click", async () => {
     say(error.message, "error");
   }
 });
+$("token").value = token();
+$("token").addEventListener("change", () => sessionStorage.setItem("urmotion-token", $("token").value.trim()));
 $("clear-fault").addEventListener("click", async () => {
   try {
     const state = await api("POST", `/v1/robots/${encodeURIComponent(ui.robot.id)}/clear_fault`);

@@ -275,3 +275,21 @@ test("the CoppeliaSim backend: the seed's simulator table drawn right, a form mo
     emulator.kill("SIGTERM");
   }
 });
+
+test("on a server with a token the page sends the one typed in", async () => {
+  const guarded = await startServer("--token", "web-s3cret");
+  const second = await browser.newPage();
+  try {
+    await second.goto(`${guarded.base}/`);
+    await second.waitForFunction(() => window.dashboard?.samples > 5);
+    await second.click("#stop");
+    await second.waitForFunction(() => /Bearer TOKEN/.test(document.querySelector("#message").textContent));
+    await second.fill("#token", "web-s3cret");
+    await second.dispatchEvent("#token", "change");
+    await second.click("#stop");
+    await second.waitForFunction(() => /stopped \(nothing was moving\)/.test(document.querySelector("#message").textContent));
+  } finally {
+    await second.close();
+    guarded.child.kill("SIGTERM");
+  }
+});

@@ -285,6 +285,37 @@ def _prediction(p: pb.Prediction) -> Prediction:
     )
 
 
+class _BearerToken(grpc.UnaryUnaryClientInterceptor, grpc.UnaryStreamClientInterceptor,
+                   grpc.StreamStreamClientInterceptor):
+    """Adds `authorization: Bearer TOKEN` to every call's metadata."""
+
+    def __init__(self, token: str):
+        self._header = ("authorization", f"Bearer {token}")
+
+    def _details(self, details):
+        metadata = list(details.metadata or []) + [self._header]
+        return details._replace(metadata=metadata) if hasattr(details, "_replace") else _Details(details, metadata)
+
+    def intercept_unary_unary(self, continuation, details, request):
+        return continuation(self._details(details), request)
+
+    def intercept_unary_stream(self, continuation, details, request):
+        return continuation(self._details(details), request)
+
+    def intercept_stream_stream(self, continuation, details, requests):
+        return continuation(self._details(details), requests)
+
+
+class _Details(grpc.ClientCallDetails):
+    def __init__(self, base, metadata):
+        self.method = base.method
+        self.timeout = base.timeout
+        self.metadata = metadata
+        self.credentials = base.credentials
+        self.wait_for_ready = getattr(base, "wait_for_ready", None)
+        self.compression = getattr(base, "compression", None)
+
+
 class Client:
     """A connection to an urmotion server's gRPC port, for one robot.
 
@@ -293,11 +324,15 @@ class Client:
     ...         print(feedback)
     """
 
-    def __init__(self, addr: str = "127.0.0.1:50051", robot: str = "ur10", timeout: Optional[float] = 10.0):
+    def __init__(self, addr: str = "127.0.0.1:50051", robot: str = "ur10", timeout: Optional[float] = 10.0,
+                 token: Optional[str] = None):
+        """`token`: the bearer token of a server started with `--token` (sent on every call)."""
         self.addr = addr
         self.robot = robot
         self.timeout = timeout
         self._channel = grpc.insecure_channel(addr)
+        if token:
+            self._channel = grpc.intercept_channel(self._channel, _BearerToken(token))
         self._stub = pb_grpc.MotionStub(self._channel)
 
     def __enter__(self) -> "Client":
