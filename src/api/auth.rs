@@ -70,6 +70,6 @@ mod tests {
         assert_eq!(auth.check(None, false), Ok(()), "reads are open by default");
         let strict = AuthConfig::new(vec!["alpha".into()], true);
         assert_eq!(strict.check(None, false), Err(AuthError::Missing));
-        assert_eq!(AuthConfig::new(vec![String::new()], false).is_enabled(), false, "an empty token is none");
+        assert!(!AuthConfig::new(vec![String::new()], false).is_enabled(), "an empty token is none");
     }
 }
