@@ -94,6 +94,8 @@ pub struct RobotConfig {
     pub max_position_error: Option<f64>,
     /// A move aborts when `|e_o|` exceeds this (rad); default 0.15.
     pub max_orientation_error: Option<f64>,
+    /// Move submissions accepted per second; default 20.
+    pub max_moves_per_second: Option<u32>,
 }
 
 impl RobotConfig {
@@ -103,6 +105,7 @@ impl RobotConfig {
         SafetyConfig {
             max_position_error: self.max_position_error.unwrap_or(default.max_position_error),
             max_orientation_error: self.max_orientation_error.unwrap_or(default.max_orientation_error),
+            max_moves_per_second: self.max_moves_per_second.unwrap_or(default.max_moves_per_second).max(1),
         }
     }
 }

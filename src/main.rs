@@ -61,6 +61,7 @@ fn main() -> ExitCode {
             config,
             tokens,
             protect_reads,
+            cors_origins,
             insecure,
             time_scale,
         } => {
@@ -75,6 +76,7 @@ fn main() -> ExitCode {
                 config,
                 tokens,
                 protect_reads,
+                cors_origins,
                 insecure,
                 time_scale,
             };

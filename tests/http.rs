@@ -26,6 +26,7 @@ fn state(time_scale: f64) -> AppState {
         initial_joints: None,
         max_position_error: None,
         max_orientation_error: None,
+        max_moves_per_second: None,
     }];
     let sessions: BTreeMap<_, _> = start_sessions(&robots, &metrics, time_scale).unwrap();
     AppState::new(sessions, metrics, CancellationToken::new())
@@ -451,5 +452,55 @@ async fn with_a_token_state_changing_calls_need_it_and_nothing_runs_without() {
         call_with_token(&strict, "GET", "/v1/health", None, None).await.0,
         StatusCode::OK,
         "health stays open"
+    );
+}
+
+#[tokio::test]
+async fn a_flood_of_move_submissions_is_refused_past_the_rate_limit() {
+    let state = state(10.0);
+    let before = joints(&state).await;
+    let body = r#"{"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 1, "dry_run": true}"#;
+    let mut refused = 0;
+    let calls = (0..30).map(|_| call(&state, "POST", "/v1/robots/ur10/moves", Some(body)));
+    for (status, ct, problem, _) in futures_util::future::join_all(calls).await {
+        if status == StatusCode::TOO_MANY_REQUESTS {
+            assert_problem(status, &ct, &problem, 429, "rate_limited");
+            assert!(problem["detail"].as_str().unwrap().contains("20 moves"), "{problem}");
+            refused += 1;
+        }
+    }
+    // A burst of 20 is let through, the rest refused but for the few tokens that come back
+    // (20 a second) while the dry runs compute.
+    assert!((6..=10).contains(&refused), "{refused} of 30 refused");
+    assert_eq!(joints(&state).await, before);
+}
+
+#[tokio::test]
+async fn cors_is_off_unless_origins_are_configured() {
+    let preflight = |state: AppState| async move {
+        let request = Request::builder()
+            .method("OPTIONS")
+            .uri("/v1/robots/ur10/moves")
+            .header(header::ORIGIN, "https://panel.example")
+            .header(header::ACCESS_CONTROL_REQUEST_METHOD, "POST")
+            .header(header::ACCESS_CONTROL_REQUEST_HEADERS, "authorization,content-type")
+            .body(Body::empty())
+            .unwrap();
+        let response = app(state).oneshot(request).await.unwrap();
+        response.headers().get(header::ACCESS_CONTROL_ALLOW_ORIGIN).map(|v| v.to_str().unwrap().to_owned())
+    };
+    let closed = state(10.0);
+    assert_eq!(preflight(closed.clone()).await, None);
+    let open = closed.with_cors(vec!["https://panel.example".parse().unwrap()]);
+    assert_eq!(preflight(open.clone()).await.as_deref(), Some("https://panel.example"));
+    let other = Request::builder()
+        .uri("/v1/robots")
+        .header(header::ORIGIN, "https://evil.example")
+        .body(Body::empty())
+        .unwrap();
+    let response = app(open).oneshot(other).await.unwrap();
+    assert!(
+        response.headers().get(header::ACCESS_CONTROL_ALLOW_ORIGIN).is_none(),
+        "only the configured origin"
     );
 }

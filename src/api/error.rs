@@ -76,6 +76,7 @@ impl Problem {
             SessionError::MoveNotFound { .. } => (StatusCode::NOT_FOUND, "No such move"),
             SessionError::BackendFault { .. } => (StatusCode::SERVICE_UNAVAILABLE, "The robot is in fault"),
             SessionError::FaultNotCleared { .. } => (StatusCode::CONFLICT, "The fault is not cleared"),
+            SessionError::RateLimited { .. } => (StatusCode::TOO_MANY_REQUESTS, "Too many moves"),
             SessionError::ShutDown => (StatusCode::SERVICE_UNAVAILABLE, "The robot session has shut down"),
         };
         let mut p = Self::new(status, e.code(), title, e.to_string());

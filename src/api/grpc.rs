@@ -49,6 +49,7 @@ pub fn status_of(problem: &Problem) -> Status {
             tonic::Code::FailedPrecondition
         }
         "busy" => tonic::Code::Aborted,
+        "rate_limited" => tonic::Code::ResourceExhausted,
         "backend_fault" | "unavailable" => tonic::Code::Unavailable,
         "unauthorized" => tonic::Code::Unauthenticated,
         _ => tonic::Code::Internal,

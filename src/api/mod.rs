@@ -46,6 +46,8 @@ struct Inner {
     metrics: Arc<Metrics>,
     shutdown: CancellationToken,
     auth: auth::AuthConfig,
+    /// Origins allowed to call from a browser (none: no CORS headers at all).
+    cors_origins: Vec<axum::http::HeaderValue>,
 }
 
 impl AppState {
@@ -59,13 +61,28 @@ impl AppState {
         for id in robots.keys() {
             let _ = metrics.subscribers.get_or_create(&crate::metrics::RobotLabel { robot: id.clone() });
         }
-        Self { inner: Arc::new(Inner { robots, metrics, shutdown, auth: auth::AuthConfig::default() }) }
+        Self {
+            inner: Arc::new(Inner {
+                robots,
+                metrics,
+                shutdown,
+                auth: auth::AuthConfig::default(),
+                cors_origins: Vec::new(),
+            }),
+        }
     }
 
     /// The same state, asking for these bearer tokens.
     pub fn with_auth(self, auth: auth::AuthConfig) -> Self {
         let mut inner = Arc::unwrap_or_clone(self.inner);
         inner.auth = auth;
+        Self { inner: Arc::new(inner) }
+    }
+
+    /// The same state, letting browsers on these origins call the API (CORS).
+    pub fn with_cors(self, origins: Vec<axum::http::HeaderValue>) -> Self {
+        let mut inner = Arc::unwrap_or_clone(self.inner);
+        inner.cors_origins = origins;
         Self { inner: Arc::new(inner) }
     }
 
@@ -100,7 +117,13 @@ impl AppState {
 
 /// The router with every route of `design.md`.
 pub fn app(state: AppState) -> Router {
-    Router::new()
+    let cors = (!state.inner.cors_origins.is_empty()).then(|| {
+        tower_http::cors::CorsLayer::new()
+            .allow_origin(state.inner.cors_origins.clone())
+            .allow_methods([axum::http::Method::GET, axum::http::Method::POST])
+            .allow_headers([axum::http::header::CONTENT_TYPE, axum::http::header::AUTHORIZATION])
+    });
+    let router = Router::new()
         .route("/", get(web::index))
         .route("/assets/{*path}", get(web::assets))
         .route("/v1/health", get(meta::health))
@@ -122,7 +145,12 @@ pub fn app(state: AppState) -> Router {
         .layer(middleware::from_fn_with_state(state.clone(), require_token))
         .layer(middleware::from_fn_with_state(state.clone(), track_requests))
         .layer(DefaultBodyLimit::max(extract::BODY_LIMIT))
-        .with_state(state)
+        .with_state(state);
+    // Outermost, so a browser's preflight is answered before the token check.
+    match cors {
+        Some(cors) => router.layer(cors),
+        None => router,
+    }
 }
 
 /// Refuses, before anything runs, a call without the bearer token it needs: every `POST`

@@ -52,6 +52,10 @@ pub(crate) enum Command {
         /// Require a token on read-only calls too (health and the dashboard's files stay open).
         #[arg(long)]
         protect_reads: bool,
+        /// Let web pages from this origin call the API (CORS; repeat for several). None: no
+        /// CORS headers, browsers allow same-origin calls only.
+        #[arg(long = "cors-origin")]
+        cors_origins: Vec<String>,
         /// Serve on a non-loopback address without a token (only on a network you trust).
         #[arg(long)]
         insecure: bool,

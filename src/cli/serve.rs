@@ -23,6 +23,7 @@ pub(crate) struct ServeOptions {
     pub(crate) config: Option<std::path::PathBuf>,
     pub(crate) tokens: Vec<String>,
     pub(crate) protect_reads: bool,
+    pub(crate) cors_origins: Vec<String>,
     pub(crate) insecure: bool,
     pub(crate) time_scale: f64,
 }
@@ -36,6 +37,18 @@ pub(crate) fn run(options: ServeOptions) -> Result<(), String> {
     let grpc_addr: SocketAddr = grpc
         .parse()
         .map_err(|e| format!("--grpc {grpc}: {e}; give HOST:PORT, for example 127.0.0.1:50051"))?;
+    let cors = options
+        .cors_origins
+        .iter()
+        .map(|o| {
+            o.parse::<axum::http::HeaderValue>()
+                .ok()
+                .filter(|_| o.starts_with("http://") || o.starts_with("https://"))
+                .ok_or_else(|| {
+                    format!("--cors-origin {o}: give an origin such as https://panel.example:8443")
+                })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     for (flag, a) in [("--http", addr), ("--grpc", grpc_addr)] {
         if !a.ip().is_loopback() && !auth.is_enabled() && !options.insecure {
             return Err(format!(
@@ -69,7 +82,9 @@ pub(crate) fn run(options: ServeOptions) -> Result<(), String> {
             println!("urmotion listening on http://{local}");
             println!("urmotion grpc listening on {grpc_local}");
         }
-        let state = AppState::new(sessions.clone(), metrics, CancellationToken::new()).with_auth(auth);
+        let state = AppState::new(sessions.clone(), metrics, CancellationToken::new())
+            .with_auth(auth)
+            .with_cors(cors);
         // On a signal: first bring every arm to rest (the streams still carry the moves ending
         // `stopped`), then end the streams and both servers.
         let arms_at_rest = CancellationToken::new();
@@ -115,6 +130,7 @@ fn resolve(options: &ServeOptions) -> Result<(String, String, Vec<RobotConfig>, 
                 initial_joints: None,
                 max_position_error: None,
                 max_orientation_error: None,
+                max_moves_per_second: None,
             }],
             AuthConfig::new(options.tokens.clone(), options.protect_reads),
         )),

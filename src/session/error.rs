@@ -96,6 +96,12 @@ pub enum SessionError {
         /// What still prevents it, and what to do.
         reason: String,
     },
+    /// Too many move submissions.
+    #[error("more than {per_second} moves (or dry runs) a second were submitted; wait and send it again")]
+    RateLimited {
+        /// The limit.
+        per_second: u32,
+    },
     /// The controller could not follow the planned move.
     #[error("the controller cannot follow this move: {0}")]
     Control(#[from] ControlError),
@@ -116,6 +122,7 @@ impl SessionError {
             Self::MoveNotFound { .. } => "not_found",
             Self::BackendFault { .. } => "backend_fault",
             Self::FaultNotCleared { .. } => "fault_not_cleared",
+            Self::RateLimited { .. } => "rate_limited",
             Self::ShutDown => "unavailable",
         }
     }

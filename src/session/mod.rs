@@ -86,6 +86,10 @@ struct Inner {
     thread: Mutex<Option<JoinHandle<()>>>,
     /// The Servo stream commanding the arm, if any, and the next stream number.
     servo: Mutex<(Option<u64>, u64)>,
+    /// The safety bounds and limits it runs with.
+    safety: safety::SafetyConfig,
+    /// Move submissions per second (a flood of moves or dry runs is refused, not queued).
+    submissions: governor::DefaultDirectRateLimiter,
 }
 
 impl Session {
@@ -159,6 +163,11 @@ impl Session {
                 state: state_rx,
                 thread: Mutex::new(Some(thread)),
                 servo: Mutex::new((None, 0)),
+                safety: config.safety,
+                submissions: governor::RateLimiter::direct(governor::Quota::per_second(
+                    std::num::NonZeroU32::new(config.safety.max_moves_per_second)
+                        .unwrap_or(std::num::NonZeroU32::MIN),
+                )),
             }),
         })
     }
@@ -219,6 +228,7 @@ impl Session {
         &self,
         request: &MoveRequest,
     ) -> Result<(Prediction, Result<(), SessionError>), SessionError> {
+        self.admit()?;
         self.validate(request)?;
         let (model, q, dt) = (&self.inner.model, self.state().joints, self.inner.info.dt);
         let prediction = prediction::predict(model, request, &q, dt)?;
@@ -230,6 +240,7 @@ impl Session {
     /// [`SessionError::Busy`]; with `preempt: true` the running move ends `preempted` and this
     /// one starts from the arm's state at the next tick.
     pub fn start_move(&self, request: MoveRequest, preempt: bool) -> Result<MoveStatus, SessionError> {
+        self.admit()?;
         let state = self.state();
         if let Some(reason) = &state.fault {
             return Err(SessionError::BackendFault { reason: reason.to_string() });
@@ -307,6 +318,14 @@ impl Session {
             Ok(Err(e)) => Err(SessionError::FaultNotCleared { reason: e.to_string() }),
             Err(_) => Err(SessionError::ShutDown),
         }
+    }
+
+    /// The submission rate limit.
+    fn admit(&self) -> Result<(), SessionError> {
+        self.inner
+            .submissions
+            .check()
+            .map_err(|_| SessionError::RateLimited { per_second: self.inner.safety.max_moves_per_second })
     }
 
     fn servo_owner(&self) -> Option<u64> {

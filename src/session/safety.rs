@@ -14,11 +14,14 @@ pub struct SafetyConfig {
     pub max_position_error: f64,
     /// A move aborts (and the arm stops) when `|e_o|` exceeds this (rad).
     pub max_orientation_error: f64,
+    /// Move submissions (dry runs included) accepted per second, in bursts of as many; more
+    /// are refused with `rate_limited`.
+    pub max_moves_per_second: u32,
 }
 
 impl Default for SafetyConfig {
     fn default() -> Self {
-        Self { max_position_error: 0.03, max_orientation_error: 0.15 }
+        Self { max_position_error: 0.03, max_orientation_error: 0.15, max_moves_per_second: 20 }
     }
 }
 
