@@ -312,8 +312,11 @@ async fn a_move_the_arm_cannot_follow_aborts_on_the_tracking_bound_and_the_arm_s
 #[tokio::test]
 async fn commands_are_scaled_to_the_speed_limits_and_the_stream_says_so() {
     // A loose tracking bound, so the growing error drives the command into the limits.
-    let loose =
-        urmotion::session::safety::SafetyConfig { max_position_error: 10.0, max_orientation_error: 10.0 };
+    let loose = urmotion::session::safety::SafetyConfig {
+        max_position_error: 10.0,
+        max_orientation_error: 10.0,
+        ..Default::default()
+    };
     let s = sluggish_session(0.05, loose);
     let mut samples = s.subscribe_samples();
     // Stiff gains: on an arm that follows (the dry run's) they track; on this one the error
