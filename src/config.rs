@@ -96,6 +96,8 @@ pub struct RobotConfig {
     pub max_orientation_error: Option<f64>,
     /// Move submissions accepted per second; default 20.
     pub max_moves_per_second: Option<u32>,
+    /// Run the control loop under SCHED_FIFO at this priority (1–99), if the OS allows it.
+    pub rt_priority: Option<u8>,
 }
 
 impl RobotConfig {
@@ -218,8 +220,14 @@ pub fn start_sessions(
                 (Box::new(backend), rate)
             }
         };
-        let config =
-            SessionConfig { id: robot.id.clone(), model, rate_hz: rate, time_scale, safety: robot.safety() };
+        let config = SessionConfig {
+            id: robot.id.clone(),
+            model,
+            rate_hz: rate,
+            time_scale,
+            safety: robot.safety(),
+            rt_priority: robot.rt_priority,
+        };
         let session = Session::spawn(config, backend, metrics.clone())
             .map_err(|e| ConfigError(format!("robot `{}`: {e}", robot.id)))?;
         sessions.insert(robot.id.clone(), session);

@@ -63,6 +63,7 @@ fn main() -> ExitCode {
             protect_reads,
             cors_origins,
             insecure,
+            rt_priority,
             time_scale,
         } => {
             init_tracing();
@@ -78,6 +79,7 @@ fn main() -> ExitCode {
                 protect_reads,
                 cors_origins,
                 insecure,
+                rt_priority,
                 time_scale,
             };
             match cli::serve::run(options) {

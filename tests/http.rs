@@ -27,6 +27,7 @@ fn state(time_scale: f64) -> AppState {
         max_position_error: None,
         max_orientation_error: None,
         max_moves_per_second: None,
+        rt_priority: None,
     }];
     let sessions: BTreeMap<_, _> = start_sessions(&robots, &metrics, time_scale).unwrap();
     AppState::new(sessions, metrics, CancellationToken::new())
@@ -341,6 +342,7 @@ async fn a_faulted_robot_refuses_moves_with_503() {
         rate_hz: 125.0,
         time_scale: 10.0,
         safety: Default::default(),
+        rt_priority: None,
     };
     let session = Session::spawn(config, Box::new(backend), metrics.clone()).unwrap();
     let mut watch = session.watch_state();

@@ -30,8 +30,14 @@ fn session(time_scale: f64) -> Session {
     let model = RobotModel::ur10();
     let rate = model.cycle().rate_hz();
     let arm = SimulatedArm::new(Joints::from(HOME), 1.0 / rate, CommandMode::Velocity);
-    let config =
-        SessionConfig { id: "ur10".into(), model, rate_hz: rate, time_scale, safety: Default::default() };
+    let config = SessionConfig {
+        id: "ur10".into(),
+        model,
+        rate_hz: rate,
+        time_scale,
+        safety: Default::default(),
+        rt_priority: None,
+    };
     Session::spawn(config, Box::new(arm), Arc::new(Metrics::new())).unwrap()
 }
 
@@ -229,6 +235,7 @@ async fn losing_the_arm_mid_move_faults_the_session_and_fails_the_move() {
         rate_hz: 125.0,
         time_scale: 10.0,
         safety: Default::default(),
+        rt_priority: None,
     };
     let s = Session::spawn(config, Box::new(backend), Arc::new(Metrics::new())).unwrap();
     let m = s.start_move(pose_move(0.2, 3.0), false).unwrap();
@@ -260,6 +267,7 @@ async fn a_backend_lost_during_the_shutdown_stop_still_ends_the_loop() {
         rate_hz: 125.0,
         time_scale: 1.0,
         safety: Default::default(),
+        rt_priority: None,
     };
     let s = Session::spawn(config, Box::new(backend), Arc::new(Metrics::new())).unwrap();
     let m = s.start_move(pose_move(0.2, 3.0), false).unwrap();
@@ -289,6 +297,7 @@ fn sluggish_session(factor: f64, safety: urmotion::session::safety::SafetyConfig
         rate_hz: 125.0,
         time_scale: 10.0,
         safety,
+        rt_priority: None,
     };
     Session::spawn(config, Box::new(backend), Arc::new(Metrics::new())).unwrap()
 }

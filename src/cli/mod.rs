@@ -56,6 +56,10 @@ pub(crate) enum Command {
         /// CORS headers, browsers allow same-origin calls only.
         #[arg(long = "cors-origin")]
         cors_origins: Vec<String>,
+        /// Run the control loop under SCHED_FIFO at this priority (1–99; needs CAP_SYS_NICE);
+        /// without it the loop runs at normal priority.
+        #[arg(long, value_parser = clap::value_parser!(u8).range(1..=99))]
+        rt_priority: Option<u8>,
         /// Serve on a non-loopback address without a token (only on a network you trust).
         #[arg(long)]
         insecure: bool,

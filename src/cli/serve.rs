@@ -25,6 +25,7 @@ pub(crate) struct ServeOptions {
     pub(crate) protect_reads: bool,
     pub(crate) cors_origins: Vec<String>,
     pub(crate) insecure: bool,
+    pub(crate) rt_priority: Option<u8>,
     pub(crate) time_scale: f64,
 }
 
@@ -131,6 +132,7 @@ fn resolve(options: &ServeOptions) -> Result<(String, String, Vec<RobotConfig>, 
                 max_position_error: None,
                 max_orientation_error: None,
                 max_moves_per_second: None,
+                rt_priority: options.rt_priority,
             }],
             AuthConfig::new(options.tokens.clone(), options.protect_reads),
         )),

@@ -61,3 +61,27 @@ impl Pacer {
         Tick { period, missed_deadline }
     }
 }
+
+/// Puts the calling thread under SCHED_FIFO at `priority` (1–99): the OS then wakes the loop
+/// on time even when every core is busy with clients. Needs CAP_SYS_NICE (or root); without
+/// it the loop runs at normal priority and says so.
+pub fn raise_priority(priority: u8) {
+    use thread_priority::{
+        RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
+        set_thread_priority_and_policy, thread_native_id,
+    };
+    let value = match ThreadPriorityValue::try_from(priority.clamp(1, 99)) {
+        Ok(value) => value,
+        Err(e) => {
+            tracing::warn!(priority, error = %e, "invalid real-time priority");
+            return;
+        }
+    };
+    let policy = ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo);
+    match set_thread_priority_and_policy(thread_native_id(), ThreadPriority::Crossplatform(value), policy) {
+        Ok(()) => tracing::info!(priority, "control loop under SCHED_FIFO"),
+        Err(e) => {
+            tracing::warn!(priority, error = ?e, "control loop at normal priority (SCHED_FIFO refused; needs CAP_SYS_NICE)")
+        }
+    }
+}

@@ -53,6 +53,8 @@ pub struct SessionConfig {
     pub time_scale: f64,
     /// Tracking-error bounds that abort a move.
     pub safety: safety::SafetyConfig,
+    /// Run the control thread under SCHED_FIFO at this priority (1–99), if the OS allows it.
+    pub rt_priority: Option<u8>,
 }
 
 /// What a robot session says about itself.
@@ -148,9 +150,15 @@ impl Session {
             config.id.clone(),
             config.safety,
         );
+        let rt_priority = config.rt_priority;
         let thread = std::thread::Builder::new()
             .name(format!("control-{}", config.id))
-            .spawn(move || control.run())
+            .spawn(move || {
+                if let Some(priority) = rt_priority {
+                    clock::raise_priority(priority);
+                }
+                control.run()
+            })
             .map_err(|e| SessionError::BackendFault {
                 reason: format!("cannot start the control thread: {e}"),
             })?;
