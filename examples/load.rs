@@ -94,7 +94,7 @@ fn record(class: &Shared, start: Instant, tick: f64, dt: f64) {
 
 fn tick_of(json: &str) -> Option<f64> {
     let at = json.find("\"tick\":")? + 7;
-    json[at..].split(|c: char| c == ',' || c == '}').next()?.trim().parse().ok()
+    json[at..].split([',', '}']).next()?.trim().parse().ok()
 }
 
 async fn metrics(client: &reqwest::Client, http: &str) -> String {
