@@ -506,3 +506,54 @@ async fn cors_is_off_unless_origins_are_configured() {
         "only the configured origin"
     );
 }
+
+/// Garbage into every route: each answer is a 4xx problem (never a 5xx, never a panic), the
+/// arm does not move, and the server keeps answering.
+#[tokio::test]
+async fn garbage_into_every_endpoint_is_a_client_error_and_changes_nothing() {
+    let state = state(10.0);
+    let before = joints(&state).await;
+    let deep = format!("{}1{}", "[".repeat(10_000), "]".repeat(10_000));
+    let huge_number = r#"{"target": {"position": [1e999999, 0, 0]}, "duration": 1}"#.to_owned();
+    let bodies: Vec<String> = vec![
+        String::new(),
+        "{".into(),
+        "null".into(),
+        "[]".into(),
+        "\"text\"".into(),
+        "{\"target\": null}".into(),
+        "{\"joints\": [\"a\", 1, 2, 3, 4, 5], \"duration\": 1}".into(),
+        "{\"target\": {\"position\": [0, 0, 0], \"rotation\": [[1e308, 0, 0], [0, 1, 0], [0, 0, 1]]}, \"duration\": 1}".into(),
+        "{\"target\": {\"position\": [0, 0, 0], \"quaternion\": {\"w\": 0, \"x\": 0, \"y\": 0, \"z\": 0}}, \"duration\": 1}".into(),
+        "{\"target\": {\"position\": [-0.5, -0.3, 0.6]}, \"duration\": -1}".into(),
+        "{\"target\": {\"position\": [-0.5, -0.3, 0.6]}, \"duration\": 1, \"gains\": {\"kp\": -5}}".into(),
+        "{\"model\": \"ur99\", \"joints\": [0, 0, 0, 0, 0, 0]}".into(),
+        "{\"model\": \"ur10\", \"joints\": [0, 0, 0, 0, 0]}".into(),
+        huge_number,
+        deep,
+        String::from_utf8_lossy(&[0xff, 0xfe, 0x00, 0x7b]).into_owned(),
+    ];
+    let routes = [
+        ("POST", "/v1/robots/ur10/moves"),
+        ("POST", "/v1/robots/ur10/moves?wait=maybe"),
+        ("POST", "/v1/robots/ur10/joint_moves"),
+        ("POST", "/v1/robots/nope/moves"),
+        ("POST", "/v1/kinematics/forward"),
+        ("POST", "/v1/kinematics/jacobian"),
+        ("GET", "/v1/robots/ur10/moves/not-a-number"),
+        ("GET", "/v1/robots/ur10/moves/18446744073709551616"),
+        ("GET", "/v1/robots/ur10/events?rate=-1"),
+        ("GET", "/v1/robots/ur10/events?rate=NaN"),
+        ("GET", "/v1/robots/%FF/state"),
+        ("DELETE", "/v1/robots/ur10/stop"),
+    ];
+    for (method, uri) in routes {
+        for body in &bodies {
+            let (status, _, problem, _) = call(&state, method, uri, Some(body)).await;
+            assert!(status.is_client_error(), "{method} {uri} with {:.40}: {status} {problem}", body);
+            assert!(problem["code"].is_string(), "{method} {uri}: a problem document, got {problem}");
+        }
+    }
+    assert_eq!(joints(&state).await, before, "nothing moved");
+    assert_eq!(call(&state, "GET", "/v1/health", None).await.0, StatusCode::OK);
+}
