@@ -64,6 +64,7 @@ fn main() -> ExitCode {
             cors_origins,
             insecure,
             rt_priority,
+            max_streams_per_client,
             time_scale,
         } => {
             init_tracing();
@@ -80,6 +81,7 @@ fn main() -> ExitCode {
                 cors_origins,
                 insecure,
                 rt_priority,
+                max_streams_per_client,
                 time_scale,
             };
             match cli::serve::run(options) {

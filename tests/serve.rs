@@ -574,3 +574,33 @@ async fn grpc_calls_that_change_state_need_the_token() {
     // Reads stay open.
     assert!(motion.get_state(pb::GetStateRequest { robot_id: "ur10".into() }).await.is_ok());
 }
+
+#[tokio::test]
+async fn one_client_may_hold_a_bounded_number_of_streams() {
+    let server = Server::start(&["--time-scale", "4"]);
+    let client = reqwest::Client::new();
+    let url = server.url("/v1/robots/ur10/events?rate=1");
+    let mut open = Vec::new();
+    for _ in 0..urmotion::api::MAX_STREAMS_PER_CLIENT {
+        let response = client.get(&url).send().await.unwrap();
+        assert_eq!(response.status(), 200);
+        open.push(response);
+    }
+    let refused = client.get(&url).send().await.unwrap();
+    assert_eq!(refused.status(), 429);
+    let problem: Value = refused.json().await.unwrap();
+    assert_eq!(problem["code"], "too_many_streams");
+    // Other calls still work, and a closed stream frees its place.
+    assert_eq!(client.get(server.url("/v1/robots/ur10/state")).send().await.unwrap().status(), 200);
+    drop(open.pop());
+    let mut freed = None;
+    for _ in 0..50 {
+        let response = client.get(&url).send().await.unwrap();
+        if response.status() == 200 {
+            freed = Some(response);
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    assert!(freed.is_some(), "the closed stream's place was given back");
+}

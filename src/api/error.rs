@@ -130,6 +130,12 @@ pub enum AppError {
         /// The path asked for.
         path: String,
     },
+    /// A client holds too many streams.
+    #[error("this client already holds {limit} state streams; close one (or share one) first")]
+    TooManyStreams {
+        /// The limit.
+        limit: usize,
+    },
     /// No valid bearer token.
     #[error(transparent)]
     Unauthorized(#[from] super::auth::AuthError),
@@ -170,6 +176,12 @@ impl AppError {
             Self::NoRoute { .. } => {
                 Problem::new(StatusCode::NOT_FOUND, "not_found", "No such route", self.to_string())
             }
+            Self::TooManyStreams { .. } => Problem::new(
+                StatusCode::TOO_MANY_REQUESTS,
+                "too_many_streams",
+                "Too many streams",
+                self.to_string(),
+            ),
             Self::Unauthorized(_) => {
                 Problem::new(StatusCode::UNAUTHORIZED, "unauthorized", "Unauthorized", self.to_string())
             }

@@ -17,10 +17,10 @@ use tokio::sync::mpsc;
 use tokio_stream::wrappers::{ReceiverStream, TcpListenerStream};
 use tonic::{Request, Response, Status, Streaming};
 
-use super::AppState;
 use super::error::{AppError, Problem};
 use super::streams::{StreamItem, checked_rate, spawn_producer};
 use super::wire::{self, MoveView, PoseView, PredictionView, RateQuery, StateView};
+use super::{AppState, StreamPermit};
 use crate::kinematics::Joints;
 use crate::motion::Gains;
 use crate::motion::target::{PoseInput, QuaternionInput};
@@ -49,7 +49,7 @@ pub fn status_of(problem: &Problem) -> Status {
             tonic::Code::FailedPrecondition
         }
         "busy" => tonic::Code::Aborted,
-        "rate_limited" => tonic::Code::ResourceExhausted,
+        "rate_limited" | "too_many_streams" => tonic::Code::ResourceExhausted,
         "backend_fault" | "unavailable" => tonic::Code::Unavailable,
         "unauthorized" => tonic::Code::Unauthenticated,
         _ => tonic::Code::Internal,
@@ -256,7 +256,8 @@ impl MotionService {
             return Ok(Response::new(Box::pin(tokio_stream::once(Ok(item)))));
         }
         // Subscribe before the move starts, so no event of it is missed.
-        let mut items = spawn_producer(&self.state, robot.clone(), session.clone(), rate);
+        let mut items =
+            spawn_producer(&self.state, robot.clone(), session.clone(), rate, StreamPermit::uncounted());
         let s = session.clone();
         let status = tokio::task::spawn_blocking(move || s.start_move(request, preempt))
             .await
@@ -366,10 +367,11 @@ impl Motion for MotionService {
         request: Request<pb::StreamStateRequest>,
     ) -> Result<Response<Self::StreamStateStream>, Status> {
         self.authorize(&request, false)?;
+        let permit = self.state.stream_permit(request.remote_addr().map(|a| a.ip()))?;
         let request = request.into_inner();
         let session = self.robot(&request.robot_id)?;
         let rate = checked_rate(&RateQuery { rate: request.rate }, &session).map_err(Status::from)?;
-        let items = ReceiverStream::new(spawn_producer(&self.state, request.robot_id, session, rate));
+        let items = ReceiverStream::new(spawn_producer(&self.state, request.robot_id, session, rate, permit));
         let states = tokio_stream::StreamExt::filter_map(items, |item| match item {
             StreamItem::State(s) => Some(Ok(state(&s))),
             _ => None,
@@ -523,7 +525,7 @@ impl Motion for MotionService {
         });
         // Outbound: state at 50 Hz with the clamp flag, until the inbound side is done.
         let rate = checked_rate(&RateQuery { rate: Some(50.0) }, &session).map_err(Status::from)?;
-        let mut items = spawn_producer(&self.state, robot, session, rate);
+        let mut items = spawn_producer(&self.state, robot, session, rate, StreamPermit::uncounted());
         tokio::spawn(async move {
             loop {
                 tokio::select! {

@@ -48,6 +48,44 @@ struct Inner {
     auth: auth::AuthConfig,
     /// Origins allowed to call from a browser (none: no CORS headers at all).
     cors_origins: Vec<axum::http::HeaderValue>,
+    /// How many streams one client address may hold.
+    max_streams_per_client: usize,
+    /// Open state streams per client address.
+    streams: StreamCounts,
+}
+
+/// Open streams per client address.
+type StreamCounts = Arc<std::sync::Mutex<std::collections::HashMap<std::net::IpAddr, usize>>>;
+
+/// State streams (SSE, WebSocket, gRPC `StreamState`) one client address may hold at once,
+/// unless configured otherwise.
+pub const MAX_STREAMS_PER_CLIENT: usize = 64;
+
+/// One open stream of a client; the count goes down when it is dropped (the stream ended).
+#[derive(Debug)]
+pub struct StreamPermit {
+    held: Option<(std::net::IpAddr, StreamCounts)>,
+}
+
+impl StreamPermit {
+    /// A permit that counts against nobody (the feedback stream of a call, not a subscription).
+    pub fn uncounted() -> Self {
+        Self { held: None }
+    }
+}
+
+impl Drop for StreamPermit {
+    fn drop(&mut self) {
+        if let Some((ip, streams)) = self.held.take() {
+            let mut streams = streams.lock().unwrap_or_else(|p| p.into_inner());
+            if let Some(n) = streams.get_mut(&ip) {
+                *n = n.saturating_sub(1);
+                if *n == 0 {
+                    streams.remove(&ip);
+                }
+            }
+        }
+    }
 }
 
 impl AppState {
@@ -68,6 +106,8 @@ impl AppState {
                 shutdown,
                 auth: auth::AuthConfig::default(),
                 cors_origins: Vec::new(),
+                max_streams_per_client: MAX_STREAMS_PER_CLIENT,
+                streams: Arc::default(),
             }),
         }
     }
@@ -83,6 +123,26 @@ impl AppState {
     pub fn with_cors(self, origins: Vec<axum::http::HeaderValue>) -> Self {
         let mut inner = Arc::unwrap_or_clone(self.inner);
         inner.cors_origins = origins;
+        Self { inner: Arc::new(inner) }
+    }
+
+    /// A permit for one more stream of the client at `peer` (unknown peers, as in-process
+    /// calls, are not counted), or `too_many_streams`.
+    pub fn stream_permit(&self, peer: Option<std::net::IpAddr>) -> Result<StreamPermit, AppError> {
+        let Some(ip) = peer else { return Ok(StreamPermit { held: None }) };
+        let mut streams = self.inner.streams.lock().unwrap_or_else(|p| p.into_inner());
+        let n = streams.entry(ip).or_insert(0);
+        if *n >= self.inner.max_streams_per_client {
+            return Err(AppError::TooManyStreams { limit: self.inner.max_streams_per_client });
+        }
+        *n += 1;
+        Ok(StreamPermit { held: Some((ip, self.inner.streams.clone())) })
+    }
+
+    /// The same state, with another per-client stream limit.
+    pub fn with_stream_limit(self, per_client: usize) -> Self {
+        let mut inner = Arc::unwrap_or_clone(self.inner);
+        inner.max_streams_per_client = per_client.max(1);
         Self { inner: Arc::new(inner) }
     }
 
@@ -195,7 +255,7 @@ pub async fn serve(
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
     let token = state.shutdown().clone();
-    axum::serve(listener, app(state))
+    axum::serve(listener, app(state).into_make_service_with_connect_info::<std::net::SocketAddr>())
         .with_graceful_shutdown(async move {
             shutdown.await;
             // Streams end on the token, so the graceful shutdown does not wait on them forever.

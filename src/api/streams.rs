@@ -70,12 +70,29 @@ pub(crate) fn checked_rate(query: &RateQuery, session: &Session) -> Result<f64, 
     Ok(rate.min(session.info().rate_hz))
 }
 
+/// The client's address, when the server was started with it (not for in-process calls).
+#[derive(Debug, Clone, Copy)]
+pub struct Peer(pub Option<std::net::IpAddr>);
+
+impl<S: Send + Sync> axum::extract::FromRequestParts<S> for Peer {
+    type Rejection = std::convert::Infallible;
+
+    async fn from_request_parts(
+        parts: &mut axum::http::request::Parts,
+        _: &S,
+    ) -> Result<Self, Self::Rejection> {
+        let info = parts.extensions.get::<axum::extract::ConnectInfo<std::net::SocketAddr>>();
+        Ok(Self(info.map(|c| c.0.ip())))
+    }
+}
+
 /// Starts the producer of one client's stream.
 pub(crate) fn spawn_producer(
     state: &AppState,
     robot: String,
     session: Session,
     rate: f64,
+    permit: super::StreamPermit,
 ) -> mpsc::Receiver<StreamItem> {
     let (tx, rx) = mpsc::channel(CLIENT_BUFFER);
     let shutdown: CancellationToken = state.shutdown().clone();
@@ -83,6 +100,8 @@ pub(crate) fn spawn_producer(
     let mut samples = session.subscribe_samples();
     let mut events = session.subscribe_events();
     tokio::spawn(async move {
+        // Held for the stream's life: the client's count goes down when it ends.
+        let _permit = permit;
         gauge.inc();
         let min_interval = 1.0 / rate;
         let first = session.state();
@@ -135,12 +154,14 @@ pub(crate) fn spawn_producer(
     ))]
 pub async fn events(
     State(state): State<AppState>,
+    peer: Peer,
     ApiPath(id): ApiPath<String>,
     ApiQuery(query): ApiQuery<RateQuery>,
 ) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, AppError> {
     let session = state.robot(&id)?;
     let rate = checked_rate(&query, &session)?;
-    let items = ReceiverStream::new(spawn_producer(&state, id, session, rate));
+    let permit = state.stream_permit(peer.0)?;
+    let items = ReceiverStream::new(spawn_producer(&state, id, session, rate, permit));
     let stream = items.map(|item| {
         let event = Event::default().event(item.name());
         Ok(match &item {
@@ -162,14 +183,16 @@ pub async fn events(
     ))]
 pub async fn ws(
     State(state): State<AppState>,
+    peer: Peer,
     ApiPath(id): ApiPath<String>,
     ApiQuery(query): ApiQuery<RateQuery>,
     upgrade: WebSocketUpgrade,
 ) -> Result<Response, AppError> {
     let session = state.robot(&id)?;
     let rate = checked_rate(&query, &session)?;
+    let permit = state.stream_permit(peer.0)?;
     Ok(upgrade
-        .on_upgrade(move |socket| forward(socket, spawn_producer(&state, id, session, rate)))
+        .on_upgrade(move |socket| forward(socket, spawn_producer(&state, id, session, rate, permit)))
         .into_response())
 }
 

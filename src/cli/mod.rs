@@ -56,6 +56,9 @@ pub(crate) enum Command {
         /// CORS headers, browsers allow same-origin calls only.
         #[arg(long = "cors-origin")]
         cors_origins: Vec<String>,
+        /// State streams (SSE, WebSocket, gRPC) one client address may hold at once.
+        #[arg(long, default_value_t = urmotion::api::MAX_STREAMS_PER_CLIENT)]
+        max_streams_per_client: usize,
         /// Run the control loop under SCHED_FIFO at this priority (1–99; needs CAP_SYS_NICE);
         /// without it the loop runs at normal priority.
         #[arg(long, value_parser = clap::value_parser!(u8).range(1..=99))]

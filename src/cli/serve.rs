@@ -26,6 +26,7 @@ pub(crate) struct ServeOptions {
     pub(crate) cors_origins: Vec<String>,
     pub(crate) insecure: bool,
     pub(crate) rt_priority: Option<u8>,
+    pub(crate) max_streams_per_client: usize,
     pub(crate) time_scale: f64,
 }
 
@@ -85,7 +86,8 @@ pub(crate) fn run(options: ServeOptions) -> Result<(), String> {
         }
         let state = AppState::new(sessions.clone(), metrics, CancellationToken::new())
             .with_auth(auth)
-            .with_cors(cors);
+            .with_cors(cors)
+            .with_stream_limit(options.max_streams_per_client);
         // On a signal: first bring every arm to rest (the streams still carry the moves ending
         // `stopped`), then end the streams and both servers.
         let arms_at_rest = CancellationToken::new();
