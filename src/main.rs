@@ -65,6 +65,8 @@ fn main() -> ExitCode {
             insecure,
             rt_priority,
             max_streams_per_client,
+            tls_cert,
+            tls_key,
             time_scale,
         } => {
             init_tracing();
@@ -82,6 +84,7 @@ fn main() -> ExitCode {
                 insecure,
                 rt_priority,
                 max_streams_per_client,
+                tls: tls_cert.zip(tls_key),
                 time_scale,
             };
             match cli::serve::run(options) {

@@ -604,3 +604,41 @@ async fn one_client_may_hold_a_bounded_number_of_streams() {
     }
     assert!(freed.is_some(), "the closed stream's place was given back");
 }
+
+#[tokio::test]
+async fn tls_serves_https_and_grpc_with_the_given_certificate() {
+    use urmotion::api::grpc::pb;
+    use urmotion::api::grpc::pb::motion_client::MotionClient;
+    let dir = tempfile::tempdir().unwrap();
+    let certified =
+        rcgen::generate_simple_self_signed(vec!["localhost".to_owned(), "127.0.0.1".to_owned()]).unwrap();
+    let (cert, key) = (dir.path().join("cert.pem"), dir.path().join("key.pem"));
+    std::fs::write(&cert, certified.cert.pem()).unwrap();
+    std::fs::write(&key, certified.signing_key.serialize_pem()).unwrap();
+    let server = Server::start(&["--tls-cert", cert.to_str().unwrap(), "--tls-key", key.to_str().unwrap()]);
+    assert!(server.base.starts_with("https://"), "{}", server.base);
+    let root = reqwest::Certificate::from_pem(certified.cert.pem().as_bytes()).unwrap();
+    let https = reqwest::Client::builder().add_root_certificate(root).build().unwrap();
+    let health: Value = https.get(server.url("/v1/health")).send().await.unwrap().json().await.unwrap();
+    assert_eq!(health["status"], "ok");
+    // Plain HTTP on the TLS port gets nothing it can read.
+    let plain = reqwest::get(server.url("/v1/health").replacen("https", "http", 1)).await;
+    assert!(plain.is_err() || !plain.unwrap().status().is_success());
+    let tls = tonic::transport::ClientTlsConfig::new()
+        .ca_certificate(tonic::transport::Certificate::from_pem(certified.cert.pem()))
+        .domain_name("localhost");
+    let channel = tonic::transport::Channel::from_shared(format!("https://{}", server.grpc))
+        .unwrap()
+        .tls_config(tls)
+        .unwrap()
+        .connect()
+        .await
+        .unwrap();
+    let state =
+        MotionClient::new(channel).get_state(pb::GetStateRequest { robot_id: "ur10".into() }).await.unwrap();
+    assert_eq!(state.into_inner().mode, "idle");
+    // A missing key file stops the start with the file's name.
+    let refused =
+        Server::try_start(&["--tls-cert", cert.to_str().unwrap(), "--tls-key", "/nonexistent/key.pem"]);
+    assert!(refused.err().unwrap().1.contains("/nonexistent/key.pem"));
+}

@@ -553,6 +553,16 @@ pub async fn serve_grpc(
     state: AppState,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> Result<(), tonic::transport::Error> {
+    serve_grpc_tls(listener, state, shutdown, None).await
+}
+
+/// [`serve_grpc`], over TLS when an identity is given.
+pub async fn serve_grpc_tls(
+    listener: TcpListener,
+    state: AppState,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+    identity: Option<&super::tls::TlsIdentity>,
+) -> Result<(), tonic::transport::Error> {
     let (health_reporter, health) = tonic_health::server::health_reporter();
     health_reporter.set_serving::<MotionServer<MotionService>>().await;
     let reflection_v1 = tonic_reflection::server::Builder::configure()
@@ -569,6 +579,10 @@ pub async fn serve_grpc(
         .build_v1alpha();
     let token = state.shutdown().clone();
     let mut builder = tonic::transport::Server::builder();
+    if let Some(identity) = identity {
+        let identity = tonic::transport::Identity::from_pem(&identity.cert_pem, &identity.key_pem);
+        builder = builder.tls_config(tonic::transport::ServerTlsConfig::new().identity(identity))?;
+    }
     let mut router = builder.add_service(health).add_service(MotionServer::new(MotionService::new(state)));
     if let Ok(v1) = reflection_v1 {
         router = router.add_service(v1);

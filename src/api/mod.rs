@@ -14,6 +14,7 @@ pub mod moves;
 pub mod openapi;
 pub mod robots;
 pub mod streams;
+pub mod tls;
 pub mod web;
 pub mod wire;
 
@@ -261,5 +262,28 @@ pub async fn serve(
             // Streams end on the token, so the graceful shutdown does not wait on them forever.
             token.cancel();
         })
+        .await
+}
+
+/// [`serve`] over TLS.
+pub async fn serve_tls(
+    listener: TcpListener,
+    state: AppState,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+    identity: &tls::TlsIdentity,
+) -> std::io::Result<()> {
+    let config = identity.rustls().map_err(std::io::Error::other)?;
+    let config = axum_server::tls_rustls::RustlsConfig::from_config(Arc::new(config));
+    let token = state.shutdown().clone();
+    let handle = axum_server::Handle::new();
+    let stopper = handle.clone();
+    tokio::spawn(async move {
+        shutdown.await;
+        token.cancel();
+        stopper.graceful_shutdown(Some(std::time::Duration::from_secs(5)));
+    });
+    axum_server::from_tcp_rustls(listener.into_std()?, config)?
+        .handle(handle)
+        .serve(app(state).into_make_service_with_connect_info::<std::net::SocketAddr>())
         .await
 }

@@ -56,6 +56,12 @@ pub(crate) enum Command {
         /// CORS headers, browsers allow same-origin calls only.
         #[arg(long = "cors-origin")]
         cors_origins: Vec<String>,
+        /// Serve HTTPS and gRPC over TLS with this certificate chain (PEM); needs --tls-key.
+        #[arg(long, requires = "tls_key")]
+        tls_cert: Option<PathBuf>,
+        /// The private key of --tls-cert (PEM).
+        #[arg(long, requires = "tls_cert")]
+        tls_key: Option<PathBuf>,
         /// State streams (SSE, WebSocket, gRPC) one client address may hold at once.
         #[arg(long, default_value_t = urmotion::api::MAX_STREAMS_PER_CLIENT)]
         max_streams_per_client: usize,

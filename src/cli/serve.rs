@@ -7,7 +7,8 @@ use tokio::net::TcpListener;
 use tokio_util::sync::CancellationToken;
 
 use urmotion::api::auth::AuthConfig;
-use urmotion::api::{AppState, serve};
+use urmotion::api::tls::TlsIdentity;
+use urmotion::api::{AppState, serve, serve_tls};
 use urmotion::config::{BackendSpec, ConfigError, FileConfig, RobotConfig, start_sessions};
 use urmotion::metrics::Metrics;
 
@@ -27,6 +28,7 @@ pub(crate) struct ServeOptions {
     pub(crate) insecure: bool,
     pub(crate) rt_priority: Option<u8>,
     pub(crate) max_streams_per_client: usize,
+    pub(crate) tls: Option<(std::path::PathBuf, std::path::PathBuf)>,
     pub(crate) time_scale: f64,
 }
 
@@ -61,6 +63,10 @@ pub(crate) fn run(options: ServeOptions) -> Result<(), String> {
     if !(options.time_scale.is_finite() && options.time_scale > 0.0) {
         return Err(format!("--time-scale {}: must be above 0", options.time_scale));
     }
+    let tls = match &options.tls {
+        Some((cert, key)) => Some(TlsIdentity::from_files(cert, key)?),
+        None => None,
+    };
     // Backends connect with blocking I/O of their own (some own a small runtime), so the
     // sessions start before the server's runtime does.
     let metrics = Arc::new(Metrics::new());
@@ -81,7 +87,8 @@ pub(crate) fn run(options: ServeOptions) -> Result<(), String> {
         // The first lines on stdout say where, so scripts and tests can wait for them.
         #[allow(clippy::print_stdout)]
         {
-            println!("urmotion listening on http://{local}");
+            let scheme = if tls.is_some() { "https" } else { "http" };
+            println!("urmotion listening on {scheme}://{local}");
             println!("urmotion grpc listening on {grpc_local}");
         }
         let state = AppState::new(sessions.clone(), metrics, CancellationToken::new())
@@ -99,8 +106,19 @@ pub(crate) fn run(options: ServeOptions) -> Result<(), String> {
             let _ = tokio::task::spawn_blocking(move || stopping.iter().for_each(|s| s.shutdown())).await;
             done.cancel();
         });
-        let http = serve(listener, state.clone(), arms_at_rest.clone().cancelled_owned());
-        let grpc = urmotion::api::grpc::serve_grpc(grpc_listener, state, arms_at_rest.cancelled_owned());
+        let http_shutdown = arms_at_rest.clone().cancelled_owned();
+        let http = async {
+            match &tls {
+                Some(identity) => serve_tls(listener, state.clone(), http_shutdown, identity).await,
+                None => serve(listener, state.clone(), http_shutdown).await,
+            }
+        };
+        let grpc = urmotion::api::grpc::serve_grpc_tls(
+            grpc_listener,
+            state.clone(),
+            arms_at_rest.cancelled_owned(),
+            tls.as_ref(),
+        );
         let (http, grpc) = tokio::join!(http, grpc);
         http.map_err(|e| format!("HTTP server error: {e}"))?;
         grpc.map_err(|e| format!("gRPC server error: {e}"))
