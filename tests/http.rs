@@ -557,3 +557,14 @@ async fn garbage_into_every_endpoint_is_a_client_error_and_changes_nothing() {
     assert_eq!(joints(&state).await, before, "nothing moved");
     assert_eq!(call(&state, "GET", "/v1/health", None).await.0, StatusCode::OK);
 }
+
+#[tokio::test]
+async fn an_array_longer_than_its_field_is_a_named_422_not_malformed_json() {
+    let state = state(10.0);
+    let body = r#"{"target": {"position": [-0.5, -0.3, 0.6, 1.0]}, "duration": 1}"#;
+    let (status, ct, problem, _) = call(&state, "POST", "/v1/robots/ur10/moves", Some(body)).await;
+    assert_problem(status, &ct, &problem, 422, "invalid_request");
+    assert_eq!(problem["field"], "target.position", "{problem}");
+    let (status, _, problem, _) = call(&state, "POST", "/v1/robots/ur10/moves", Some("{\"target\": ")).await;
+    assert_eq!(status.as_u16(), 400, "truly malformed JSON stays 400: {problem}");
+}

@@ -52,6 +52,21 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, AppError> {
     serde_path_to_error::deserialize(deserializer).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
+        // serde_json reports an array longer than a fixed-size field as "trailing characters",
+        // a syntax error; if the body is valid JSON, read it again as a value to name the field.
+        if inner.classify() == serde_json::error::Category::Syntax {
+            if let Ok(value) = serde_json::from_slice::<serde_json::Value>(bytes) {
+                if let Err(e) = serde_path_to_error::deserialize::<_, T>(value) {
+                    let field = e.path().to_string();
+                    let field = if field == "." { "body".to_owned() } else { field };
+                    return AppError::BadRequest {
+                        detail: format!("{field}: {}", e.into_inner()),
+                        field: Some(field),
+                        status: StatusCode::UNPROCESSABLE_ENTITY,
+                    };
+                }
+            }
+        }
         match inner.classify() {
             serde_json::error::Category::Syntax
             | serde_json::error::Category::Eof
