@@ -139,3 +139,23 @@ def test_a_token_server_refuses_calls_without_it_and_the_client_sends_it():
             assert client.move_and_wait([-0.6, -0.2, 0.6], duration=1.0).phase == "succeeded"
     finally:
         server.close()
+
+
+def test_tls_with_the_servers_certificate(tmp_path):
+    import trustme
+    from conftest import Server
+    from urmotion import Client
+
+    ca = trustme.CA()
+    cert = ca.issue_cert("127.0.0.1", "localhost")
+    chain, key = tmp_path / "chain.pem", tmp_path / "key.pem"
+    chain.write_bytes(b"".join(blob.bytes() for blob in cert.cert_chain_pems))
+    key.write_bytes(cert.private_key_pem.bytes())
+    server = Server("--tls-cert", str(chain), "--tls-key", str(key))
+    try:
+        assert server.http.startswith("https://")
+        with Client(server.grpc, root_certificates=ca.cert_pem.bytes()) as client:
+            assert client.state().mode == "idle"
+            assert client.move_and_wait([-0.6, -0.2, 0.6], duration=1.0).phase == "succeeded"
+    finally:
+        server.close()

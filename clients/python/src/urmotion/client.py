@@ -325,12 +325,18 @@ class Client:
     """
 
     def __init__(self, addr: str = "127.0.0.1:50051", robot: str = "ur10", timeout: Optional[float] = 10.0,
-                 token: Optional[str] = None):
-        """`token`: the bearer token of a server started with `--token` (sent on every call)."""
+                 token: Optional[str] = None, root_certificates: Optional[bytes] = None):
+        """`token`: the bearer token of a server started with `--token` (sent on every call).
+        `root_certificates`: PEM of the CA (or the certificate) of a server started with
+        `--tls-cert`; the connection is then TLS."""
         self.addr = addr
         self.robot = robot
         self.timeout = timeout
-        self._channel = grpc.insecure_channel(addr)
+        if root_certificates is not None:
+            credentials = grpc.ssl_channel_credentials(root_certificates=root_certificates)
+            self._channel = grpc.secure_channel(addr, credentials)
+        else:
+            self._channel = grpc.insecure_channel(addr)
         if token:
             self._channel = grpc.intercept_channel(self._channel, _BearerToken(token))
         self._stub = pb_grpc.MotionStub(self._channel)
