@@ -51,42 +51,8 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Serve {
-            http,
-            grpc,
-            backend,
-            model,
-            id,
-            rate,
-            config,
-            tokens,
-            protect_reads,
-            cors_origins,
-            insecure,
-            rt_priority,
-            max_streams_per_client,
-            tls_cert,
-            tls_key,
-            time_scale,
-        } => {
+        Command::Serve(options) => {
             init_tracing();
-            let options = cli::serve::ServeOptions {
-                http,
-                grpc,
-                backend,
-                model,
-                id,
-                rate,
-                config,
-                tokens,
-                protect_reads,
-                cors_origins,
-                insecure,
-                rt_priority,
-                max_streams_per_client,
-                tls: tls_cert.zip(tls_key),
-                time_scale,
-            };
             match cli::serve::run(options) {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(message) => {

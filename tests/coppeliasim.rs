@@ -9,7 +9,8 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::processes::{CoppeliaSimEmulator, Server, post_json};
-use serde_json::{Value, json};
+use common::robot_http::{clear_fault, get, target, wait_for};
+use serde_json::Value;
 use urmotion::backend::coppeliasim::message::{as_f64, as_i64, field};
 use urmotion::backend::coppeliasim::remote_api::RemoteApi;
 
@@ -26,31 +27,6 @@ async fn control(endpoint: &str, func: &'static str, args: Vec<ciborium::Value>)
 
 async fn emulator_state(endpoint: &str) -> ciborium::Value {
     control(endpoint, "emulator.state", vec![]).await.remove(0)
-}
-
-async fn get(client: &reqwest::Client, url: &str) -> Value {
-    client.get(url).send().await.unwrap().json().await.unwrap()
-}
-
-async fn wait_for(client: &reqwest::Client, url: &str, done: impl Fn(&Value) -> bool) -> Value {
-    let deadline = Instant::now() + Duration::from_secs(5);
-    loop {
-        let value = get(client, url).await;
-        if done(&value) {
-            return value;
-        }
-        assert!(Instant::now() < deadline, "timed out at {url}; last: {value}");
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
-}
-
-async fn clear_fault(client: &reqwest::Client, server: &Server) -> (u16, Value) {
-    let response = client.post(server.url("/v1/robots/ur10/clear_fault")).send().await.unwrap();
-    (response.status().as_u16(), response.json().await.unwrap())
-}
-
-fn target(position: [f64; 3], duration: f64) -> Value {
-    json!({"target": {"position": position}, "duration": duration})
 }
 
 fn serve(emulator: &CoppeliaSimEmulator, settings: &str) -> Server {
@@ -135,9 +111,12 @@ async fn a_simulation_stopped_or_paused_from_coppeliasim_faults_and_clearing_res
         post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.5, -0.3, 0.4], 6.0)).await;
     tokio::time::sleep(Duration::from_millis(400)).await;
     control(&emulator.endpoint, "emulator.stopFromGui", vec![]).await;
-    let failed = wait_for(&client, &server.url(&format!("/v1/robots/ur10/moves/{}", running["id"])), |m| {
-        m["ended"] == true
-    })
+    let failed = wait_for(
+        &client,
+        &server.url(&format!("/v1/robots/ur10/moves/{}", running["id"])),
+        Duration::from_secs(5),
+        |m| m["ended"] == true,
+    )
     .await;
     assert_eq!(failed["phase"], "failed");
     assert!(failed["reason"].as_str().unwrap().contains("simulation is stopped"), "{failed}");
@@ -159,14 +138,18 @@ async fn a_simulation_stopped_or_paused_from_coppeliasim_faults_and_clearing_res
     );
 
     control(&emulator.endpoint, "emulator.pauseFromGui", vec![]).await;
-    let state = wait_for(&client, &server.url("/v1/robots/ur10/state"), |s| s["mode"] == "fault").await;
+    let state = wait_for(&client, &server.url("/v1/robots/ur10/state"), Duration::from_secs(5), |s| {
+        s["mode"] == "fault"
+    })
+    .await;
     assert!(state["fault"].as_str().unwrap().contains("paused"), "{state}");
     let (status, _) = clear_fault(&client, &server).await;
     assert_eq!(status, 200);
 
     // A stop through the remote API (another client) also resets every stepping level.
     control(&emulator.endpoint, "sim.stopSimulation", vec![]).await;
-    wait_for(&client, &server.url("/v1/robots/ur10/state"), |s| s["mode"] == "fault").await;
+    wait_for(&client, &server.url("/v1/robots/ur10/state"), Duration::from_secs(5), |s| s["mode"] == "fault")
+        .await;
     let (status, _) = clear_fault(&client, &server).await;
     assert_eq!(status, 200);
     let sim = emulator_state(&emulator.endpoint).await;
@@ -184,7 +167,10 @@ async fn a_stalled_simulator_is_a_timeout_and_a_killed_one_a_clean_fault() {
     let server = serve(&emulator, "timeout_ms=300");
     let client = reqwest::Client::new();
     control(&emulator.endpoint, "emulator.freeze", vec![ciborium::Value::Float(1000.0)]).await;
-    let state = wait_for(&client, &server.url("/v1/robots/ur10/state"), |s| s["mode"] == "fault").await;
+    let state = wait_for(&client, &server.url("/v1/robots/ur10/state"), Duration::from_secs(5), |s| {
+        s["mode"] == "fault"
+    })
+    .await;
     assert!(state["fault"].as_str().unwrap().contains("did not answer within 300 ms"), "{state}");
     // The timed-out REQ socket is dropped; the loop reconnects with a new one once the
     // simulator answers again, and a clear resumes.

@@ -5,9 +5,10 @@
 
 mod common;
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use common::processes::{Server, UrEmulator, post_json};
+use common::robot_http::{clear_fault, fault_state, get, post, target, wait_for};
 use serde_json::{Value, json};
 
 fn serve(emulator: &UrEmulator, extra: &[&str]) -> Server {
@@ -15,48 +16,6 @@ fn serve(emulator: &UrEmulator, extra: &[&str]) -> Server {
     let mut args = vec!["--backend", backend.as_str()];
     args.extend_from_slice(extra);
     Server::start(&args)
-}
-
-async fn get(client: &reqwest::Client, url: &str) -> Value {
-    client.get(url).send().await.unwrap().json().await.unwrap()
-}
-
-async fn post(client: &reqwest::Client, url: &str) -> (u16, Value) {
-    let response = client.post(url).send().await.unwrap();
-    (response.status().as_u16(), response.json().await.unwrap())
-}
-
-/// Polls `url` until `done` holds (or panics after `within`).
-async fn wait_for(
-    client: &reqwest::Client,
-    url: &str,
-    within: Duration,
-    done: impl Fn(&Value) -> bool,
-) -> Value {
-    let deadline = Instant::now() + within;
-    loop {
-        let value = get(client, url).await;
-        if done(&value) {
-            return value;
-        }
-        assert!(Instant::now() < deadline, "timed out waiting at {url}; last: {value}");
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
-}
-
-/// Waits (up to 2 s) for the robot to be in fault; returns that state.
-async fn fault_state(client: &reqwest::Client, server: &Server) -> Value {
-    wait_for(client, &server.url("/v1/robots/ur10/state"), Duration::from_secs(2), |s| s["mode"] == "fault")
-        .await
-}
-
-/// `POST clear_fault`: the status and the answer.
-async fn clear_fault(client: &reqwest::Client, server: &Server) -> (u16, Value) {
-    post(client, &server.url("/v1/robots/ur10/clear_fault")).await
-}
-
-fn target(position: [f64; 3], duration: f64) -> Value {
-    json!({"target": {"position": position}, "duration": duration})
 }
 
 fn norm(v: &Value) -> f64 {

@@ -113,18 +113,21 @@ impl AppState {
         }
     }
 
+    /// The same state with one setting changed (before it is shared with the servers).
+    fn with(self, change: impl FnOnce(&mut Inner)) -> Self {
+        let mut inner = Arc::unwrap_or_clone(self.inner);
+        change(&mut inner);
+        Self { inner: Arc::new(inner) }
+    }
+
     /// The same state, asking for these bearer tokens.
     pub fn with_auth(self, auth: auth::AuthConfig) -> Self {
-        let mut inner = Arc::unwrap_or_clone(self.inner);
-        inner.auth = auth;
-        Self { inner: Arc::new(inner) }
+        self.with(|inner| inner.auth = auth)
     }
 
     /// The same state, letting browsers on these origins call the API (CORS).
     pub fn with_cors(self, origins: Vec<axum::http::HeaderValue>) -> Self {
-        let mut inner = Arc::unwrap_or_clone(self.inner);
-        inner.cors_origins = origins;
-        Self { inner: Arc::new(inner) }
+        self.with(|inner| inner.cors_origins = origins)
     }
 
     /// A permit for one more stream of the client at `peer` (unknown peers, as in-process
@@ -142,9 +145,7 @@ impl AppState {
 
     /// The same state, with another per-client stream limit.
     pub fn with_stream_limit(self, per_client: usize) -> Self {
-        let mut inner = Arc::unwrap_or_clone(self.inner);
-        inner.max_streams_per_client = per_client.max(1);
-        Self { inner: Arc::new(inner) }
+        self.with(|inner| inner.max_streams_per_client = per_client.max(1))
     }
 
     /// Which tokens are accepted.

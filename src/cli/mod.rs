@@ -21,61 +21,7 @@ pub(crate) struct Cli {
 pub(crate) enum Command {
     /// Runs the motion service: HTTP on 127.0.0.1:8080, gRPC on 127.0.0.1:50051, one robot `ur10`
     /// on the simulated arm.
-    Serve {
-        /// HTTP listen address (HOST:PORT). Binds to loopback unless told otherwise.
-        #[arg(long)]
-        http: Option<String>,
-        /// gRPC listen address (HOST:PORT), default 127.0.0.1:50051.
-        #[arg(long)]
-        grpc: Option<String>,
-        /// The arm: `sim` (the built-in simulated arm), `rtde://HOST` (a UR controller; settings
-        /// as `?rtde_port=…&script_port=…&dashboard_port=…&watchdog_ms=…`) or
-        /// `coppeliasim://HOST:PORT` (CoppeliaSim's UR10 over the ZeroMQ remote API).
-        #[arg(long, default_value = "sim")]
-        backend: String,
-        /// Robot model (see `urmotion models`); default `ur10` (`ur10-coppeliasim` on CoppeliaSim).
-        #[arg(long)]
-        model: Option<String>,
-        /// Robot id in URLs (default: the model name, `ur10` for `ur10-coppeliasim`).
-        #[arg(long)]
-        id: Option<String>,
-        /// Control rate (Hz); default the model's controller cycle (125 Hz CB3, 500 Hz e-Series).
-        #[arg(long)]
-        rate: Option<f64>,
-        /// TOML file with several robots (`[[robot]]` tables with id, model, backend, rate).
-        #[arg(long)]
-        config: Option<PathBuf>,
-        /// Require `Authorization: Bearer TOKEN` on every call that changes state (repeat for
-        /// several tokens; also from URMOTION_TOKEN).
-        #[arg(long = "token", env = "URMOTION_TOKEN", value_delimiter = ',')]
-        tokens: Vec<String>,
-        /// Require a token on read-only calls too (health and the dashboard's files stay open).
-        #[arg(long)]
-        protect_reads: bool,
-        /// Let web pages from this origin call the API (CORS; repeat for several). None: no
-        /// CORS headers, browsers allow same-origin calls only.
-        #[arg(long = "cors-origin")]
-        cors_origins: Vec<String>,
-        /// Serve HTTPS and gRPC over TLS with this certificate chain (PEM); needs --tls-key.
-        #[arg(long, requires = "tls_key")]
-        tls_cert: Option<PathBuf>,
-        /// The private key of --tls-cert (PEM).
-        #[arg(long, requires = "tls_cert")]
-        tls_key: Option<PathBuf>,
-        /// State streams (SSE, WebSocket, gRPC) one client address may hold at once.
-        #[arg(long, default_value_t = urmotion::api::MAX_STREAMS_PER_CLIENT)]
-        max_streams_per_client: usize,
-        /// Run the control loop under SCHED_FIFO at this priority (1–99; needs CAP_SYS_NICE);
-        /// without it the loop runs at normal priority.
-        #[arg(long, value_parser = clap::value_parser!(u8).range(1..=99))]
-        rt_priority: Option<u8>,
-        /// Serve on a non-loopback address without a token (only on a network you trust).
-        #[arg(long)]
-        insecure: bool,
-        /// Run the control loops this many times faster than real time (testing only).
-        #[arg(long, default_value_t = 1.0, hide = true)]
-        time_scale: f64,
-    },
+    Serve(serve::ServeOptions),
     /// Prints the OpenAPI document of the HTTP API.
     Openapi,
     /// Forward kinematics and Jacobian: JSON lines `[q1,…,q6]` (rad) on stdin, one JSON object a

@@ -12,23 +12,61 @@ use urmotion::api::{AppState, serve, serve_tls};
 use urmotion::config::{BackendSpec, ConfigError, FileConfig, RobotConfig, start_sessions};
 use urmotion::metrics::Metrics;
 
-/// What `serve` was asked for.
-#[derive(Debug)]
+/// What `serve` was asked for (its command-line flags).
+#[derive(Debug, clap::Args)]
 pub(crate) struct ServeOptions {
+    /// HTTP listen address (HOST:PORT). Binds to loopback unless told otherwise.
+    #[arg(long)]
     pub(crate) http: Option<String>,
+    /// gRPC listen address (HOST:PORT), default 127.0.0.1:50051.
+    #[arg(long)]
     pub(crate) grpc: Option<String>,
+    /// The arm: `sim` (the built-in simulated arm), `rtde://HOST` (a UR controller; settings
+    /// as `?rtde_port=…&script_port=…&dashboard_port=…&watchdog_ms=…`) or
+    /// `coppeliasim://HOST:PORT` (CoppeliaSim's UR10 over the ZeroMQ remote API).
+    #[arg(long, default_value = "sim")]
     pub(crate) backend: String,
+    /// Robot model (see `urmotion models`); default `ur10` (`ur10-coppeliasim` on CoppeliaSim).
+    #[arg(long)]
     pub(crate) model: Option<String>,
+    /// Robot id in URLs (default: the model name, `ur10` for `ur10-coppeliasim`).
+    #[arg(long)]
     pub(crate) id: Option<String>,
+    /// Control rate (Hz); default the model's controller cycle (125 Hz CB3, 500 Hz e-Series).
+    #[arg(long)]
     pub(crate) rate: Option<f64>,
+    /// TOML file with several robots (`[[robot]]` tables with id, model, backend, rate).
+    #[arg(long)]
     pub(crate) config: Option<std::path::PathBuf>,
+    /// Require `Authorization: Bearer TOKEN` on every call that changes state (repeat for
+    /// several tokens; also from URMOTION_TOKEN).
+    #[arg(long = "token", env = "URMOTION_TOKEN", value_delimiter = ',')]
     pub(crate) tokens: Vec<String>,
+    /// Require a token on read-only calls too (health and the dashboard's files stay open).
+    #[arg(long)]
     pub(crate) protect_reads: bool,
+    /// Let web pages from this origin call the API (CORS; repeat for several). None: no
+    /// CORS headers, browsers allow same-origin calls only.
+    #[arg(long = "cors-origin")]
     pub(crate) cors_origins: Vec<String>,
-    pub(crate) insecure: bool,
-    pub(crate) rt_priority: Option<u8>,
+    /// Serve HTTPS and gRPC over TLS with this certificate chain (PEM); needs --tls-key.
+    #[arg(long, requires = "tls_key")]
+    pub(crate) tls_cert: Option<std::path::PathBuf>,
+    /// The private key of --tls-cert (PEM).
+    #[arg(long, requires = "tls_cert")]
+    pub(crate) tls_key: Option<std::path::PathBuf>,
+    /// State streams (SSE, WebSocket, gRPC) one client address may hold at once.
+    #[arg(long, default_value_t = urmotion::api::MAX_STREAMS_PER_CLIENT)]
     pub(crate) max_streams_per_client: usize,
-    pub(crate) tls: Option<(std::path::PathBuf, std::path::PathBuf)>,
+    /// Run the control loop under SCHED_FIFO at this priority (1–99; needs CAP_SYS_NICE);
+    /// without it the loop runs at normal priority.
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=99))]
+    pub(crate) rt_priority: Option<u8>,
+    /// Serve on a non-loopback address without a token (only on a network you trust).
+    #[arg(long)]
+    pub(crate) insecure: bool,
+    /// Run the control loops this many times faster than real time (testing only).
+    #[arg(long, default_value_t = 1.0, hide = true)]
     pub(crate) time_scale: f64,
 }
 
@@ -63,9 +101,9 @@ pub(crate) fn run(options: ServeOptions) -> Result<(), String> {
     if !(options.time_scale.is_finite() && options.time_scale > 0.0) {
         return Err(format!("--time-scale {}: must be above 0", options.time_scale));
     }
-    let tls = match &options.tls {
-        Some((cert, key)) => Some(TlsIdentity::from_files(cert, key)?),
-        None => None,
+    let tls = match (&options.tls_cert, &options.tls_key) {
+        (Some(cert), Some(key)) => Some(TlsIdentity::from_files(cert, key)?),
+        _ => None,
     };
     // Backends connect with blocking I/O of their own (some own a small runtime), so the
     // sessions start before the server's runtime does.

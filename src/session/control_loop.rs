@@ -64,7 +64,7 @@ pub enum LoopCommand {
 enum Activity {
     Idle,
     Moving { id: MoveId, plan: Plan, request: MoveRequest, start_tick: u64, phase: MovePhase },
-    Stopping { id: Option<MoveId>, from: Joints, start_tick: u64, shutdown: bool },
+    Stopping { id: Option<MoveId>, from: Joints, start_tick: u64 },
     Servo { target: ServoTarget, received: Instant, deadman: Duration },
     Fault { reason: Arc<str>, link: Link },
 }
@@ -213,7 +213,7 @@ impl ControlLoop {
         loop {
             match self.commands.try_recv() {
                 Ok(LoopCommand::Start { id, request }) => self.start(id, request),
-                Ok(LoopCommand::Stop) => self.begin_stop(false),
+                Ok(LoopCommand::Stop) => self.begin_stop(),
                 Ok(LoopCommand::Servo { target, deadman }) => self.servo(target, deadman),
                 Ok(LoopCommand::ClearFault { reply }) => {
                     // The client may have given up waiting; the outcome is in the state anyway.
@@ -224,7 +224,7 @@ impl ControlLoop {
                     if matches!(self.activity, Activity::Fault { .. }) {
                         return false;
                     }
-                    self.begin_stop(true);
+                    self.begin_stop();
                 }
                 Err(TryRecvError::Empty) => return true,
                 // Every API handle is gone: nobody can stop the arm any more, so stop it now.
@@ -233,7 +233,7 @@ impl ControlLoop {
                     if matches!(self.activity, Activity::Fault { .. }) {
                         return false;
                     }
-                    self.begin_stop(true);
+                    self.begin_stop();
                     return true;
                 }
             }
@@ -241,7 +241,7 @@ impl ControlLoop {
     }
 
     fn start(&mut self, id: MoveId, request: MoveRequest) {
-        if let Activity::Stopping { shutdown: true, .. } = self.activity {
+        if self.shutting_down {
             self.end_move(id, MovePhase::Failed, Some("the session is shutting down".into()), None);
             return;
         }
@@ -267,17 +267,19 @@ impl ControlLoop {
             Activity::Moving { id, plan, request, start_tick: self.tick, phase: MovePhase::Running };
     }
 
-    fn begin_stop(&mut self, shutdown: bool) {
-        match &mut self.activity {
-            // A second stop changes nothing, but can turn a stop into a shutdown.
-            Activity::Stopping { shutdown: already, .. } => *already |= shutdown,
+    /// Ramps the arm down to rest from the last command, starting this tick; `id` is the move
+    /// that ends `stopped` once it is at rest.
+    fn stopping(&self, id: Option<MoveId>) -> Activity {
+        Activity::Stopping { id, from: self.last_command, start_tick: self.tick }
+    }
+
+    fn begin_stop(&mut self) {
+        match self.activity {
+            // A second stop changes nothing (a shutdown is `shutting_down`, not the ramp's).
             // In fault nothing is commanded, so there is nothing to ramp down.
-            Activity::Fault { .. } => {}
-            Activity::Idle | Activity::Moving { .. } | Activity::Servo { .. } => {
-                let id = if let Activity::Moving { id, .. } = self.activity { Some(id) } else { None };
-                self.activity =
-                    Activity::Stopping { id, from: self.last_command, start_tick: self.tick, shutdown };
-            }
+            Activity::Stopping { .. } | Activity::Fault { .. } => {}
+            Activity::Moving { id, .. } => self.activity = self.stopping(Some(id)),
+            Activity::Idle | Activity::Servo { .. } => self.activity = self.stopping(None),
         }
     }
 
@@ -285,9 +287,9 @@ impl ControlLoop {
     /// shutting down (the session refuses those before they get here).
     fn servo(&mut self, target: ServoTarget, deadman: Duration) {
         match self.activity {
-            Activity::Idle
-            | Activity::Servo { .. }
-            | Activity::Stopping { id: None, shutdown: false, .. } => {
+            Activity::Idle | Activity::Servo { .. } | Activity::Stopping { id: None, .. }
+                if !self.shutting_down =>
+            {
                 self.activity = Activity::Servo { target, received: Instant::now(), deadman };
             }
             _ => {}
@@ -389,7 +391,7 @@ impl ControlLoop {
         // The deadman: a quiet servo client gets the arm brought to rest.
         if let Activity::Servo { received, deadman, .. } = self.activity {
             if received.elapsed() > deadman {
-                self.begin_stop(false);
+                self.begin_stop();
             }
         }
         let qdot = match self.activity {
@@ -399,10 +401,10 @@ impl ControlLoop {
                 clamped = was_clamped;
                 qdot
             }
-            Activity::Stopping { from, start_tick, shutdown, .. } => {
+            Activity::Stopping { from, start_tick, .. } => {
                 let s = (self.tick - start_tick) as f64 * self.dt;
                 if s >= STOP_TIME {
-                    finished = shutdown;
+                    finished = self.shutting_down;
                     Joints::zeros()
                 } else {
                     from * (1.0 - s / STOP_TIME)
@@ -411,41 +413,29 @@ impl ControlLoop {
             Activity::Moving { id, plan, start_tick, .. } => {
                 let t = (self.tick - start_tick) as f64 * self.dt;
                 match plan.step(&self.model, &q, t) {
-                    Ok(step) if self.beyond_tracking_bounds(&step).is_some() => {
-                        desired = Some(step.desired);
-                        actual = Some(step.actual);
-                        errors = (step.position_error, step.orientation_error);
-                        let reason = self.beyond_tracking_bounds(&step).unwrap_or_default();
-                        tracing::warn!(robot = %self.robot.robot, id, %reason, "move aborted");
-                        self.end_move(id, MovePhase::Failed, Some(reason), Some(&q));
-                        self.activity = Activity::Stopping {
-                            id: None,
-                            from: self.last_command,
-                            start_tick: self.tick,
-                            shutdown: false,
-                        };
-                        self.last_command
-                    }
                     Ok(step) => {
                         desired = Some(step.desired);
                         actual = Some(step.actual);
                         errors = (step.position_error, step.orientation_error);
-                        self.advance_move(&q, t, &step);
-                        // A move that ended this tick holds where it ended.
-                        if matches!(self.activity, Activity::Moving { .. }) {
-                            step.qdot
+                        if let Some(reason) = self.beyond_tracking_bounds(&step) {
+                            tracing::warn!(robot = %self.robot.robot, id, %reason, "move aborted");
+                            self.end_move(id, MovePhase::Failed, Some(reason), Some(&q));
+                            self.activity = self.stopping(None);
+                            // The ramp starts from the last command, this tick.
+                            self.last_command
                         } else {
-                            Joints::zeros()
+                            self.advance_move(&q, t, &step);
+                            // A move that ended this tick holds where it ended.
+                            if matches!(self.activity, Activity::Moving { .. }) {
+                                step.qdot
+                            } else {
+                                Joints::zeros()
+                            }
                         }
                     }
                     Err(e) => {
                         self.end_move(id, MovePhase::Failed, Some(format!("controller: {e}")), Some(&q));
-                        self.activity = Activity::Stopping {
-                            id: None,
-                            from: self.last_command,
-                            start_tick: self.tick,
-                            shutdown: false,
-                        };
+                        self.activity = self.stopping(None);
                         Joints::zeros()
                     }
                 }
@@ -463,12 +453,12 @@ impl ControlLoop {
         }
         self.last_command = qdot;
         // A stop ends its move once the arm is at rest.
-        if let Activity::Stopping { id, start_tick, shutdown, .. } = self.activity {
+        if let Activity::Stopping { id, start_tick, .. } = self.activity {
             if (self.tick - start_tick) as f64 * self.dt >= STOP_TIME {
                 if let Some(id) = id {
                     self.end_move(id, MovePhase::Stopped, Some("stopped by request".into()), Some(&q));
                 }
-                if !shutdown {
+                if !self.shutting_down {
                     self.activity = Activity::Idle;
                 }
             }

@@ -3,6 +3,7 @@
 #![allow(dead_code, unreachable_pub)]
 
 pub mod processes;
+pub mod robot_http;
 
 use std::path::PathBuf;
 

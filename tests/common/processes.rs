@@ -86,9 +86,40 @@ impl Server {
     }
 }
 
+/// A child process killed (SIGKILL) when dropped.
+pub struct Process(Child);
+
+impl Process {
+    /// SIGKILL, and reap it.
+    pub fn kill(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl Drop for Process {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+/// Starts `urmotion emulate ARGS…` and returns it with its first stdout line (where it listens).
+fn emulate(args: &[&str]) -> (Process, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_urmotion"))
+        .arg("emulate")
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    (Process(child), line)
+}
+
 /// `urmotion emulate ur` as a child process.
 pub struct UrEmulator {
-    child: Child,
+    process: Process,
     /// RTDE address.
     pub rtde: SocketAddr,
     /// Script port address.
@@ -113,23 +144,17 @@ impl UrEmulator {
 
     /// Starts an emulator on given ports (0: a free one).
     pub fn start_on(rtde: u16, script: u16, dashboard: u16, extra: &[&str]) -> Self {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_urmotion"))
-            .args(["emulate", "ur", "--listen", "127.0.0.1"])
-            .args(["--rtde-port", &rtde.to_string(), "--script-port", &script.to_string()])
-            .args(["--dashboard-port", &dashboard.to_string()])
-            .args(extra)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+        let (rtde, script, dashboard) = (rtde.to_string(), script.to_string(), dashboard.to_string());
+        let mut args = vec!["ur", "--listen", "127.0.0.1", "--rtde-port", &rtde, "--script-port", &script];
+        args.extend(["--dashboard-port", &dashboard]);
+        args.extend_from_slice(extra);
+        let (process, line) = emulate(&args);
         assert!(line.starts_with("urmotion emulate ur listening"), "unexpected first line {line:?}");
         Self {
             rtde: field(&line, "rtde"),
             script: field(&line, "script"),
             dashboard: field(&line, "dashboard"),
-            child,
+            process,
         }
     }
 
@@ -164,20 +189,13 @@ impl UrEmulator {
 
     /// SIGKILL.
     pub fn kill(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-impl Drop for UrEmulator {
-    fn drop(&mut self) {
-        self.kill();
+        self.process.kill();
     }
 }
 
 /// `urmotion emulate coppeliasim` as a child process.
 pub struct CoppeliaSimEmulator {
-    child: Child,
+    process: Process,
     /// `tcp://127.0.0.1:PORT`.
     pub endpoint: String,
     /// The port.
@@ -187,22 +205,17 @@ pub struct CoppeliaSimEmulator {
 impl CoppeliaSimEmulator {
     /// Starts an emulator on 127.0.0.1 (port 0: a free one) with extra arguments.
     pub fn start_on(port: u16, extra: &[&str]) -> Self {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_urmotion"))
-            .args(["emulate", "coppeliasim", "--listen", &format!("127.0.0.1:{port}")])
-            .args(extra)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+        let listen = format!("127.0.0.1:{port}");
+        let mut args = vec!["coppeliasim", "--listen", &listen];
+        args.extend_from_slice(extra);
+        let (process, line) = emulate(&args);
         let endpoint = line
             .strip_prefix("urmotion emulate coppeliasim listening ")
             .and_then(|rest| rest.split_whitespace().next())
             .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
             .to_owned();
         let port = endpoint.rsplit(':').next().unwrap().parse().unwrap();
-        Self { child, endpoint, port }
+        Self { process, endpoint, port }
     }
 
     /// The `--backend` value that drives this emulator, with extra settings (`timeout_ms=…`).
@@ -213,13 +226,6 @@ impl CoppeliaSimEmulator {
 
     /// SIGKILL.
     pub fn kill(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-impl Drop for CoppeliaSimEmulator {
-    fn drop(&mut self) {
-        self.kill();
+        self.process.kill();
     }
 }

@@ -318,6 +318,22 @@ pub fn encode_values(types: &[DataType], values: &[Value], out: &mut Vec<u8>) ->
     Ok(())
 }
 
+/// Writes a whole input data package (`U`, recipe id, values) into `out`, replacing what it
+/// held: the per-tick send path reuses one buffer instead of allocating a package.
+pub fn encode_data(
+    recipe: u8,
+    types: &[DataType],
+    values: &[Value],
+    out: &mut Vec<u8>,
+) -> Result<(), CodecError> {
+    out.clear();
+    out.extend_from_slice(&[0, 0, kind::DATA, recipe]);
+    encode_values(types, values, out)?;
+    let size = u16::try_from(out.len()).map_err(|_| CodecError::TooLarge(out.len()))?;
+    out[..2].copy_from_slice(&size.to_be_bytes());
+    Ok(())
+}
+
 /// Unpacks a data-package body (after the recipe id) by the recipe's types.
 pub fn decode_values(types: &[DataType], bytes: &[u8]) -> Result<Vec<Value>, CodecError> {
     let needed: usize = types.iter().map(|t| t.size()).sum();
@@ -792,6 +808,15 @@ mod tests {
         .unwrap();
         let input_data = hex("00 10 55 01 00 00 00 07 3f d0 00 00 00 00 00 00");
         assert_eq!(ClientPackage::Data { recipe: 1, body }.encode(2).unwrap(), input_data);
+        let mut reused = vec![0xaa; 40];
+        encode_data(
+            1,
+            &[DataType::Int32, DataType::Double],
+            &[Value::Int32(7), Value::Double(0.25)],
+            &mut reused,
+        )
+        .unwrap();
+        assert_eq!(reused, input_data, "the reusable-buffer encoder writes the same package");
         assert_eq!(ClientPackage::Pause.encode(2).unwrap(), hex("00 03 50"));
         assert_eq!(ServerPackage::Paused(true).encode(2).unwrap(), hex("00 04 50 01"));
     }

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use super::codec::{
     ClientPackage, CodecError, ControllerVersion, DataType, FieldType, HEADER_LEN, ServerPackage, Value,
-    decode_values, encode_values,
+    decode_values, encode_data,
 };
 
 /// How long the handshake may wait for each reply.
@@ -283,28 +283,26 @@ impl RtdeConnection {
         Ok(())
     }
 
-    /// Sends one input package.
+    /// Sends one input package (into a buffer the connection reuses: no allocation per tick).
     pub fn send_inputs(&mut self, recipe: &InputRecipe, values: &[Value]) -> Result<(), RtdeError> {
-        self.buffer.clear();
-        encode_values(&recipe.types, values, &mut self.buffer)
+        encode_data(recipe.id, &recipe.types, values, &mut self.buffer)
             .map_err(|e| RtdeError::Protocol { addr: self.addr, reason: e.to_string() })?;
-        let body = std::mem::take(&mut self.buffer);
-        let package = ClientPackage::Data { recipe: recipe.id, body };
-        let result = self.send(&package);
-        if let ClientPackage::Data { body, .. } = package {
-            self.buffer = body;
-        }
-        result
+        self.stream.write_all(&self.buffer).map_err(io("cannot write to RTDE at", self.addr))
     }
 
     /// Waits up to `timeout` for an output package newer than the `seen`-th; returns its
-    /// number and values.
-    pub fn next_output(&self, seen: u64, timeout: Duration) -> Result<(u64, Vec<Value>), RtdeError> {
+    /// number and what `decode` makes of its values (read in place, not copied).
+    pub fn next_output<T>(
+        &self,
+        seen: u64,
+        timeout: Duration,
+        decode: impl FnOnce(&[Value]) -> T,
+    ) -> Result<(u64, T), RtdeError> {
         let deadline = Instant::now() + timeout;
         let mut inbox = self.mailbox.inbox.lock().unwrap_or_else(|p| p.into_inner());
         loop {
             if inbox.count > seen {
-                return Ok((inbox.count, inbox.values.clone()));
+                return Ok((inbox.count, decode(&inbox.values)));
             }
             if let Some(reason) = &inbox.closed {
                 return Err(RtdeError::Closed { addr: self.addr, reason: reason.clone() });

@@ -159,9 +159,9 @@ impl RtdeBackend {
         rate: Option<f64>,
     ) -> Result<Self, RtdeSetupError> {
         let addr = address.socket(address.rtde_port).map_err(RtdeSetupError::Address)?;
-        let probe = RtdeConnection::connect(addr, CONNECT_TIMEOUT)?;
-        let version = probe.version();
-        drop(probe);
+        // One connection: its version fixes the rate, then it gets the recipes at that rate.
+        let rtde = RtdeConnection::connect(addr, CONNECT_TIMEOUT)?;
+        let version = rtde.version();
         let controller_rate = version.rate_hz();
         let model_rate = model.cycle().rate_hz();
         if (controller_rate - model_rate).abs() > 1e-9 {
@@ -202,15 +202,12 @@ impl RtdeBackend {
             sequence: 0,
             sent_since_start: 0,
         };
-        backend.open()?;
+        backend.attach(rtde)?;
         if let Err(error) = backend.read_fresh() {
             return Err(RtdeSetupError::Stream { host: backend.address.host.clone(), error });
         }
-        if let Some(dashboard) = backend.dashboard() {
-            let mut dashboard = dashboard;
-            if let Ok(polyscope) = dashboard.command("PolyscopeVersion") {
-                tracing::info!(%polyscope, "dashboard server");
-            }
+        if let Some(polyscope) = backend.dashboard().and_then(|mut d| d.command("PolyscopeVersion").ok()) {
+            tracing::info!(%polyscope, "dashboard server");
         }
         match backend.recover() {
             Ok(()) => {
@@ -221,21 +218,7 @@ impl RtdeBackend {
         Ok(backend)
     }
 
-    /// The controller's software version.
-    pub fn version(&self) -> ControllerVersion {
-        self.version
-    }
-
-    /// The latest controller state.
-    pub fn controller_state(&self) -> Option<ControllerState> {
-        self.latest
-    }
-
-    /// The program the backend sends.
-    pub fn program(&self) -> String {
-        self.params.render()
-    }
-
+    /// A new connection with the backend's recipes (after a lost one).
     fn open(&mut self) -> Result<(), RtdeError> {
         self.link = None;
         let addr = self.address.socket(self.address.rtde_port).map_err(|reason| RtdeError::Io {
@@ -243,7 +226,11 @@ impl RtdeBackend {
             addr: std::net::SocketAddr::from(([0, 0, 0, 0], self.address.rtde_port)),
             reason,
         })?;
-        let mut rtde = RtdeConnection::connect(addr, CONNECT_TIMEOUT)?;
+        self.attach(RtdeConnection::connect(addr, CONNECT_TIMEOUT)?)
+    }
+
+    /// Sets up the recipes on `rtde`, starts its stream and makes it the backend's link.
+    fn attach(&mut self, mut rtde: RtdeConnection) -> Result<(), RtdeError> {
         let outputs = output_names(self.address.register_base);
         let outputs: Vec<&str> = outputs.iter().map(String::as_str).collect();
         rtde.setup_outputs(self.rate_hz, &outputs)?;
@@ -271,17 +258,18 @@ impl RtdeBackend {
         let Some(link) = &mut self.link else {
             return Err(BackendError::Disconnected { reason: "not connected to the controller".into() });
         };
-        let (count, values) = match link.rtde.next_output(link.seen, self.address.timeout) {
-            Ok(output) => output,
-            Err(e) => {
-                if !matches!(e, RtdeError::Silent { .. }) {
-                    self.link = None;
+        let (count, state) =
+            match link.rtde.next_output(link.seen, self.address.timeout, ControllerState::from_values) {
+                Ok(output) => output,
+                Err(e) => {
+                    if !matches!(e, RtdeError::Silent { .. }) {
+                        self.link = None;
+                    }
+                    return Err(e.into());
                 }
-                return Err(e.into());
-            }
-        };
+            };
         link.seen = count;
-        let state = ControllerState::from_values(&values).ok_or_else(|| BackendError::Disconnected {
+        let state = state.ok_or_else(|| BackendError::Disconnected {
             reason: "an output package does not hold the recipe's variables".into(),
         })?;
         self.latest = Some(state);
