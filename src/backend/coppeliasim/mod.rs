@@ -255,12 +255,15 @@ impl Backend for CoppeliaSimBackend {
     }
 
     fn read(&mut self) -> Result<JointState, BackendError> {
-        self.ready()?;
         let mut q = Joints::zeros();
         for i in 0..6 {
             q[i] = self.number("sim.getJointPosition", vec![Value::Integer(self.joints[i].into())])?;
         }
-        self.time = Some(self.number("sim.getSimulationTime", vec![])?);
+        let time = self.number("sim.getSimulationTime", vec![])?;
+        // Checked after the reads: a stop restores the scene's initial joints, so a stop that
+        // lands during the reads must void them, not pass them on as the arm's position.
+        self.ready()?;
+        self.time = Some(time);
         Ok(JointState { position: q, velocity: None, time: self.time })
     }
 
