@@ -71,7 +71,7 @@ pub struct Metrics {
     pub deadline_misses: Family<RobotLabel, Counter>,
     /// Ended moves by outcome.
     pub moves: Family<OutcomeLabel, Counter>,
-    /// Open state streams (SSE and WebSocket) per robot.
+    /// Open state streams (SSE, WebSocket, gRPC StreamState, gRPC move feedback) per robot.
     pub subscribers: Family<RobotLabel, Gauge>,
     /// HTTP requests by route and status.
     pub http_requests: Family<RequestLabel, Counter>,
@@ -120,7 +120,11 @@ impl Metrics {
             deadline_misses.clone(),
         );
         registry.register("moves", "Moves ended, by outcome", moves.clone());
-        registry.register("subscribers", "Open state streams (SSE and WebSocket)", subscribers.clone());
+        registry.register(
+            "subscribers",
+            "Open state streams (SSE, WebSocket, gRPC StreamState and the feedback of gRPC moves)",
+            subscribers.clone(),
+        );
         registry.register("http_requests", "HTTP requests, by route and status", http_requests.clone());
         registry.register_with_unit(
             "http_request_duration",

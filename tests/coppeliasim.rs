@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 use common::processes::{CoppeliaSimEmulator, Server, post_json};
 use common::robot_http::{clear_fault, get, target, wait_for};
 use serde_json::Value;
+use urmotion::backend::coppeliasim::SIMULATION_ADVANCING;
 use urmotion::backend::coppeliasim::message::{as_f64, as_i64, field};
 use urmotion::backend::coppeliasim::remote_api::RemoteApi;
 
@@ -206,4 +207,42 @@ async fn a_stalled_simulator_is_a_timeout_and_a_killed_one_a_clean_fault() {
             .await;
     assert_eq!(done["phase"], "succeeded", "{done}");
     drop(emulator);
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn sigterm_mid_move_rests_the_arm_and_leaves_the_simulation_running_free() {
+    let emulator = CoppeliaSimEmulator::start_on(0, &[]);
+    let mut server = serve(&emulator, "");
+    let client = reqwest::Client::new();
+    let sse = client.get(server.url("/v1/robots/ur10/events?rate=20")).send().await.unwrap();
+    let reader = tokio::spawn(common::robot_http::read_sse(sse, |_, _| false));
+    let accepted =
+        post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.4, -0.4, 0.3], 4.0)).await;
+    tokio::time::sleep(Duration::from_millis(1000)).await;
+    let status = tokio::task::spawn_blocking(move || server.terminate()).await.unwrap();
+    assert_eq!(status.code(), Some(0));
+    let events = tokio::time::timeout(Duration::from_secs(5), reader).await.unwrap().unwrap();
+    let last_move = events.iter().rev().find(|(n, v)| n == "move" && v["id"] == accepted["id"]).unwrap();
+    assert_eq!(last_move.1["phase"], "stopped", "{:?}", last_move.1);
+    // The service said goodbye: no client holds the simulation at a step, so it runs on by
+    // itself, and the joints sit at their last targets (the stop ramp ended at rest).
+    let joints = |s: &ciborium::Value| -> Vec<f64> {
+        field(s, "joints").unwrap().as_array().unwrap().iter().map(|q| as_f64(q).unwrap()).collect()
+    };
+    let before = emulator_state(&emulator.endpoint).await;
+    assert_eq!(as_i64(field(&before, "stepping_clients").unwrap()), Some(0), "{before:?}");
+    assert_ne!(as_i64(field(&before, "state").unwrap()).unwrap() & SIMULATION_ADVANCING, 0);
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let after = emulator_state(&emulator.endpoint).await;
+    let (t0, t1) =
+        (as_f64(field(&before, "time").unwrap()).unwrap(), as_f64(field(&after, "time").unwrap()).unwrap());
+    assert!(t1 - t0 >= 0.1, "the simulation runs free: {t0} then {t1}");
+    for (a, b) in joints(&before).iter().zip(joints(&after)) {
+        assert!(
+            (a - b).abs() < 1e-6,
+            "the arm stays at rest: {:?} then {:?}",
+            joints(&before),
+            joints(&after)
+        );
+    }
 }

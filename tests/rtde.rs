@@ -8,7 +8,7 @@ mod common;
 use std::time::Duration;
 
 use common::processes::{Server, UrEmulator, post_json};
-use common::robot_http::{clear_fault, fault_state, get, post, target, wait_for};
+use common::robot_http::{clear_fault, fault_state, get, post, read_sse, target, wait_for};
 use serde_json::{Value, json};
 
 fn serve(emulator: &UrEmulator, extra: &[&str]) -> Server {
@@ -329,4 +329,32 @@ async fn grpc_clear_fault_says_why_not_with_failed_precondition() {
     assert!(status.message().contains("PROTECTIVE_STOP"), "{}", status.message());
     emulator.dashboard("unlock protective stop");
     assert_eq!(motion.clear_fault(request()).await.unwrap().into_inner().mode, "idle");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn sigterm_mid_move_stops_the_arm_ends_the_program_and_exits_zero() {
+    let emulator = UrEmulator::start(&[]);
+    let mut server = serve(&emulator, &[]);
+    let client = reqwest::Client::new();
+    let sse = client.get(server.url("/v1/robots/ur10/events?rate=25")).send().await.unwrap();
+    let reader = tokio::spawn(read_sse(sse, |_, _| false));
+    let accepted =
+        post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.4, -0.4, 0.3], 3.0)).await;
+    tokio::time::sleep(Duration::from_millis(1200)).await;
+    assert!(norm(&emulator.state()["qd"]) > 0.05, "moving before the SIGTERM");
+    let status = tokio::task::spawn_blocking(move || server.terminate()).await.unwrap();
+    assert_eq!(status.code(), Some(0));
+    // The stream ended with the move `stopped`, and the arm is at rest with the program ended
+    // by the service (mode -1), not left to the watchdog.
+    let events = tokio::time::timeout(Duration::from_secs(5), reader).await.unwrap().unwrap();
+    let last_move = events.iter().rev().find(|(n, v)| n == "move" && v["id"] == accepted["id"]).unwrap();
+    assert_eq!(last_move.1["phase"], "stopped", "{:?}", last_move.1);
+    let arm = emulator.state();
+    assert_eq!(norm(&arm["qd"]), 0.0, "{arm}");
+    assert!(!arm["program_running"].as_bool().unwrap(), "{arm}");
+    assert!(arm["last_stop_reason"].as_str().unwrap().contains("mode -1"), "{arm}");
+    // And it stays put.
+    let q = arm["q"].clone();
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    assert_eq!(emulator.state()["q"], q);
 }

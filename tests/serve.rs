@@ -8,44 +8,10 @@ use std::process::Command;
 use std::time::Duration;
 
 use common::processes::{Server, post_json};
+use common::robot_http::read_sse;
 
 use futures_util::StreamExt;
 use serde_json::{Value, json};
-
-/// Reads SSE events (`event`, parsed `data`) until `stop` says so or the stream ends.
-async fn read_sse(
-    response: reqwest::Response,
-    mut stop: impl FnMut(&str, &Value) -> bool,
-) -> Vec<(String, Value)> {
-    let mut stream = response.bytes_stream();
-    let mut buffer = String::new();
-    let mut events = Vec::new();
-    while let Some(chunk) = stream.next().await {
-        buffer.push_str(&String::from_utf8_lossy(&chunk.unwrap()));
-        while let Some(end) = buffer.find("\n\n") {
-            let block: String = buffer.drain(..end + 2).collect();
-            let mut name = String::from("message");
-            let mut data = String::new();
-            for line in block.lines() {
-                if let Some(v) = line.strip_prefix("event:") {
-                    name = v.trim().to_owned();
-                } else if let Some(v) = line.strip_prefix("data:") {
-                    data.push_str(v.trim());
-                }
-            }
-            if data.is_empty() {
-                continue;
-            }
-            let value: Value = serde_json::from_str(&data).unwrap();
-            let done = stop(&name, &value);
-            events.push((name, value));
-            if done {
-                return events;
-            }
-        }
-    }
-    events
-}
 
 #[tokio::test]
 async fn sse_shows_the_arm_going_there_and_the_move_succeeding() {
@@ -641,4 +607,103 @@ async fn tls_serves_https_and_grpc_with_the_given_certificate() {
     let refused =
         Server::try_start(&["--tls-cert", cert.to_str().unwrap(), "--tls-key", "/nonexistent/key.pem"]);
     assert!(refused.err().unwrap().1.contains("/nonexistent/key.pem"));
+}
+
+/// `urmotion_subscribers{robot="ur10"}` from `/metrics`: the streams the server is feeding.
+async fn subscribers(client: &reqwest::Client, server: &Server) -> u64 {
+    let metrics = client.get(server.url("/metrics")).send().await.unwrap().text().await.unwrap();
+    let line = metrics.lines().find(|l| l.starts_with("urmotion_subscribers{robot=\"ur10\"}")).unwrap();
+    line.rsplit(' ').next().unwrap().parse().unwrap()
+}
+
+/// Polls until the server feeds no stream any more (it noticed every client that left).
+async fn until_no_subscribers(client: &reqwest::Client, server: &Server, what: &str) {
+    for _ in 0..100 {
+        if subscribers(client, server).await == 0 {
+            return;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    panic!("the server still feeds a stream 2 s after {what} left");
+}
+
+#[tokio::test]
+async fn clients_leaving_mid_stream_change_nothing_and_free_their_place() {
+    use urmotion::api::grpc::pb;
+    use urmotion::api::grpc::pb::motion_client::MotionClient;
+    // One stream per client: each stream below is admitted only if the one before was let go.
+    let server = Server::start(&["--time-scale", "2", "--max-streams-per-client", "1"]);
+    let client = reqwest::Client::new();
+    let body = json!({"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 6.0});
+    // A client that asked to wait for a move and hung up 300 ms in: the move is the robot's, not
+    // the connection's, and goes on (Stop stops it).
+    let waiting = client.post(server.url("/v1/robots/ur10/moves?wait=true")).json(&body).send();
+    assert!(tokio::time::timeout(Duration::from_millis(300), waiting).await.is_err());
+    let state: Value =
+        client.get(server.url("/v1/robots/ur10/state")).send().await.unwrap().json().await.unwrap();
+    assert_eq!(state["mode"], "moving", "{state}");
+    let id = state["current_move"]["id"].as_u64().unwrap();
+
+    // SSE: three events, then the client goes.
+    let sse = client.get(server.url("/v1/robots/ur10/events?rate=50")).send().await.unwrap();
+    assert_eq!(sse.status(), 200);
+    let mut body_stream = sse.bytes_stream();
+    let mut text = String::new();
+    while text.matches("\n\n").count() < 3 {
+        text.push_str(&String::from_utf8_lossy(&body_stream.next().await.unwrap().unwrap()));
+    }
+    assert_eq!(subscribers(&client, &server).await, 1);
+    drop(body_stream);
+    until_no_subscribers(&client, &server, "an SSE client").await;
+
+    // WebSocket: three messages, then the TCP connection drops without a close frame.
+    let ws_url = server.url("/v1/robots/ur10/ws?rate=50").replacen("http://", "ws://", 1);
+    let (mut socket, _) = tokio_tungstenite::connect_async(ws_url).await.unwrap();
+    for _ in 0..3 {
+        socket.next().await.unwrap().unwrap();
+    }
+    drop(socket);
+    until_no_subscribers(&client, &server, "a WebSocket client").await;
+
+    // gRPC StreamState: three samples, then the call is dropped (RST_STREAM).
+    let mut motion = MotionClient::connect(format!("http://{}", server.grpc)).await.unwrap();
+    let mut states = motion
+        .stream_state(pb::StreamStateRequest { robot_id: "ur10".into(), rate: Some(50.0) })
+        .await
+        .unwrap()
+        .into_inner();
+    for _ in 0..3 {
+        assert_eq!(states.next().await.unwrap().unwrap().mode, "moving");
+    }
+    drop(states);
+    until_no_subscribers(&client, &server, "a gRPC StreamState client").await;
+
+    // Nobody watching any more, the move went on to its end.
+    let url = server.url(&format!("/v1/robots/ur10/moves/{id}"));
+    let ended =
+        common::robot_http::wait_for(&client, &url, Duration::from_secs(10), |m| m["ended"] == true).await;
+    assert_eq!(ended["phase"], "succeeded", "{ended}");
+
+    // A gRPC Move whose caller leaves after the acceptance: the move goes on to its end too.
+    let request = pb::JointMoveRequest {
+        robot_id: "ur10".into(),
+        joints: vec![0.3, -1.2, 1.3, -1.7, -1.5, 0.4],
+        duration: 1.5,
+        rate: Some(50.0),
+        ..Default::default()
+    };
+    let mut feedback = motion.joint_move(request).await.unwrap().into_inner();
+    let Some(pb::move_feedback::Kind::Accepted(accepted)) = feedback.next().await.unwrap().unwrap().kind
+    else {
+        panic!("the first feedback is the acceptance")
+    };
+    drop(feedback);
+    until_no_subscribers(&client, &server, "a gRPC Move caller").await;
+    let url = server.url(&format!("/v1/robots/ur10/moves/{}", accepted.id));
+    let ended =
+        common::robot_http::wait_for(&client, &url, Duration::from_secs(10), |m| m["ended"] == true).await;
+    assert_eq!(ended["phase"], "succeeded", "{ended}");
+    // And the server still admits a stream from this client: nothing was left holding it.
+    let sse = client.get(server.url("/v1/robots/ur10/events?rate=1")).send().await.unwrap();
+    assert_eq!(sse.status(), 200);
 }

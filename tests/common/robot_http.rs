@@ -2,6 +2,7 @@
 
 use std::time::{Duration, Instant};
 
+use futures_util::StreamExt;
 use serde_json::{Value, json};
 
 use super::processes::Server;
@@ -46,4 +47,39 @@ pub async fn clear_fault(client: &reqwest::Client, server: &Server) -> (u16, Val
 
 pub fn target(position: [f64; 3], duration: f64) -> Value {
     json!({"target": {"position": position}, "duration": duration})
+}
+
+/// Reads SSE events (`event`, parsed `data`) until `stop` says so or the stream ends.
+pub async fn read_sse(
+    response: reqwest::Response,
+    mut stop: impl FnMut(&str, &Value) -> bool,
+) -> Vec<(String, Value)> {
+    let mut stream = response.bytes_stream();
+    let mut buffer = String::new();
+    let mut events = Vec::new();
+    while let Some(chunk) = stream.next().await {
+        buffer.push_str(&String::from_utf8_lossy(&chunk.unwrap()));
+        while let Some(end) = buffer.find("\n\n") {
+            let block: String = buffer.drain(..end + 2).collect();
+            let mut name = String::from("message");
+            let mut data = String::new();
+            for line in block.lines() {
+                if let Some(v) = line.strip_prefix("event:") {
+                    name = v.trim().to_owned();
+                } else if let Some(v) = line.strip_prefix("data:") {
+                    data.push_str(v.trim());
+                }
+            }
+            if data.is_empty() {
+                continue;
+            }
+            let value: Value = serde_json::from_str(&data).unwrap();
+            let done = stop(&name, &value);
+            events.push((name, value));
+            if done {
+                return events;
+            }
+        }
+    }
+    events
 }
