@@ -18,6 +18,10 @@ fn committed_openapi_matches_the_code() {
             let responses = op["responses"].as_object().unwrap();
             assert!(!responses.is_empty(), "{method} {path} documents no response");
             for (status, response) in responses {
+                let response = match response["$ref"].as_str() {
+                    Some(name) => &doc["components"]["responses"][name.rsplit('/').next().unwrap()],
+                    None => response,
+                };
                 if status.starts_with('4') || status.starts_with('5') {
                     assert!(
                         response["content"].get("application/problem+json").is_some(),

@@ -352,3 +352,60 @@ async fn commands_are_scaled_to_the_speed_limits_and_the_stream_says_so() {
     let _ = s.wait_for_end(m.id).await;
     s.shutdown();
 }
+
+fn session_at(rate: f64) -> Session {
+    let model = RobotModel::ur10();
+    let arm = SimulatedArm::new(Joints::from(HOME), 1.0 / rate, CommandMode::Velocity);
+    let config = SessionConfig {
+        id: "ur10".into(),
+        model,
+        rate_hz: rate,
+        time_scale: 1.0,
+        safety: Default::default(),
+        rt_priority: None,
+    };
+    Session::spawn(config, Box::new(arm), Arc::new(Metrics::new())).unwrap()
+}
+
+/// A joint move schemathesis found: gains so high for a 25 Hz loop that the dry run diverged,
+/// and the SVD of the non-finite Jacobian never returned (a worker spun forever).
+fn diverging_joint_move() -> MoveRequest {
+    MoveRequest {
+        target: MoveTarget::Joints(Joints::from([4.98, -4.5e-259, -5.87, 4.26, 4.36, 1e-5])),
+        duration: 376.8,
+        gains: Gains { kp: 82.3, ko: 1.8e-109, damping: 5.6 },
+        tolerance: Tolerance::default(),
+        settle_timeout: 7.8,
+    }
+}
+
+#[tokio::test]
+async fn gains_too_high_for_the_loop_rate_are_refused_with_the_bound() {
+    let s = session_at(25.0);
+    let before = s.state().joints;
+    for refused in [
+        s.start_move(diverging_joint_move(), false).map(|_| ()),
+        s.dry_run(&diverging_joint_move()).map(|_| ()),
+    ] {
+        let Err(SessionError::InvalidRequest { field, problem }) = refused else { panic!("{refused:?}") };
+        assert_eq!(field, "gains.kp");
+        assert!(problem.contains("25 Hz") && problem.contains("at most 1/dt = 25.0"), "{problem}");
+    }
+    assert_eq!(s.state().joints, before, "nothing moved");
+    // The same gain is fine at 125 Hz (82.3 · 0.008 < 1).
+    let fast = session_at(125.0);
+    let request = MoveRequest { duration: 3.0, settle_timeout: 0.5, ..diverging_joint_move() };
+    assert!(
+        !matches!(fast.dry_run(&request), Err(SessionError::InvalidRequest { ref field, .. }) if field == "gains.kp")
+    );
+}
+
+#[test]
+fn a_diverging_dry_run_ends_with_an_error_instead_of_spinning() {
+    let model = RobotModel::ur10();
+    let outcome =
+        urmotion::session::prediction::predict(&model, &diverging_joint_move(), &Joints::from(HOME), 0.04);
+    let Err(SessionError::InvalidRequest { field, problem }) = outcome else { panic!("{outcome:?}") };
+    assert_eq!(field, "gains");
+    assert!(problem.contains("diverged"), "{problem}");
+}

@@ -13,6 +13,7 @@ pub mod meta;
 pub mod moves;
 pub mod openapi;
 pub mod robots;
+pub mod schema;
 pub mod streams;
 pub mod tls;
 pub mod web;

@@ -179,16 +179,24 @@ pub async fn events(
     params(("id" = String, Path, description = "Robot id"), RateQuery),
     responses(
         (status = 101, description = "Switching to WebSocket"),
+        (status = 400, description = "Not a WebSocket handshake (`Connection: upgrade`, `Upgrade: websocket`, `Sec-WebSocket-Version: 13`, `Sec-WebSocket-Key`)", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such robot", body = Problem, content_type = "application/problem+json"),
+        (status = 426, description = "The connection cannot be upgraded (HTTP/2 without extended CONNECT)", body = Problem, content_type = "application/problem+json"),
     ))]
 pub async fn ws(
     State(state): State<AppState>,
     peer: Peer,
     ApiPath(id): ApiPath<String>,
     ApiQuery(query): ApiQuery<RateQuery>,
-    upgrade: WebSocketUpgrade,
+    upgrade: Result<WebSocketUpgrade, axum::extract::ws::rejection::WebSocketUpgradeRejection>,
 ) -> Result<Response, AppError> {
     let session = state.robot(&id)?;
+    // A problem document like every other refusal, not the framework's plain text.
+    let upgrade = upgrade.map_err(|e| AppError::BadRequest {
+        detail: format!("{}; connect with a WebSocket client (ws://…/v1/robots/{id}/ws)", e.body_text()),
+        field: None,
+        status: e.status(),
+    })?;
     let rate = checked_rate(&query, &session)?;
     let permit = state.stream_permit(peer.0)?;
     Ok(upgrade

@@ -63,6 +63,7 @@ pub struct MoveBody {
     /// Where the effector goes; no orientation keeps the current one.
     pub target: PoseInput,
     /// `t_f` (s), in (0, 600].
+    #[schema(exclusive_minimum = 0.0, maximum = 600.0)]
     pub duration: f64,
     /// Controller gains (default the seed's `kp = ko = 1.5`, `damping = 0.01`).
     #[serde(default)]
@@ -72,6 +73,7 @@ pub struct MoveBody {
     pub tolerance: Tolerance,
     /// How long it may hold the target after `t_f` before it fails (s, default 3).
     #[serde(default = "default_settle_timeout")]
+    #[schema(minimum = 0.0, maximum = 60.0)]
     pub settle_timeout: f64,
     /// Replace a running move instead of getting 409.
     #[serde(default)]
@@ -87,8 +89,10 @@ pub struct MoveBody {
 #[schema(example = json!({"joints": [0.3, -1.2, 1.3, -1.7, -1.5, 0.4], "duration": 3.0}))]
 pub struct JointMoveBody {
     /// Target joints, base to wrist 3 (rad).
+    #[schema(schema_with = super::schema::joint_targets)]
     pub joints: [f64; 6],
     /// `t_f` (s), in (0, 600].
+    #[schema(exclusive_minimum = 0.0, maximum = 600.0)]
     pub duration: f64,
     /// Gains; `kp` is the joint-error feedback gain.
     #[serde(default)]
@@ -98,6 +102,7 @@ pub struct JointMoveBody {
     pub tolerance: Tolerance,
     /// How long it may hold the target after `t_f` (s, default 3).
     #[serde(default = "default_settle_timeout")]
+    #[schema(minimum = 0.0, maximum = 60.0)]
     pub settle_timeout: f64,
     /// Replace a running move instead of getting 409.
     #[serde(default)]
@@ -428,8 +433,10 @@ impl PredictionView {
 pub struct KinematicsBody {
     /// Model name (default `ur10`).
     #[serde(default = "default_model")]
+    #[schema(schema_with = super::schema::model_name)]
     pub model: String,
     /// Joints (rad).
+    #[schema(min_items = 6, max_items = 6)]
     pub joints: [f64; 6],
 }
 
@@ -497,6 +504,7 @@ pub struct WaitQuery {
 #[into_params(parameter_in = Query)]
 pub struct RateQuery {
     /// State samples per second (default 25, at most the loop rate); lifecycle events always come.
+    #[param(value_type = f64, required = false, exclusive_minimum = 0.0)]
     pub rate: Option<f64>,
 }
 

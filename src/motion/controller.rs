@@ -15,10 +15,13 @@ use crate::model::RobotModel;
 #[serde(default, deny_unknown_fields)]
 pub struct Gains {
     /// Position gain `Kp` (1/s).
+    #[schema(exclusive_minimum = 0.0, maximum = 100.0)]
     pub kp: f64,
     /// Orientation gain `Ko` (1/s).
+    #[schema(exclusive_minimum = 0.0, maximum = 100.0)]
     pub ko: f64,
     /// Damping `k` of the least-squares inverse (dimensionless, scales with `J`).
+    #[schema(minimum = 0.0, maximum = 10.0)]
     pub damping: f64,
 }
 

@@ -119,12 +119,14 @@ pub struct QuaternionInput {
 #[schema(example = json!({"position": [-0.5, -0.3, 0.6], "rotation_vector": [2.2214, 2.2214, 0.0]}))]
 pub struct PoseInput {
     /// `[x, y, z]` of the effector point, base frame (m).
+    #[schema(min_items = 3, max_items = 3)]
     pub position: [f64; 3],
     /// 3×3 rotation, row-major nested arrays.
     pub rotation: Option<[[f64; 3]; 3]>,
     /// Unit quaternion.
     pub quaternion: Option<QuaternionInput>,
     /// UR rotation vector `θ·u` (rad).
+    #[schema(min_items = 3, max_items = 3)]
     pub rotation_vector: Option<[f64; 3]>,
 }
 

@@ -272,7 +272,8 @@ impl Session {
         if let (false, Some(active)) = (preempt, book.active()) {
             return Err(SessionError::Busy { active });
         }
-        let status = book.accept(kind, request, state.time);
+        // Accepted now, after the dry run (which takes a while for a long move).
+        let status = book.accept(kind, request, self.state().time);
         // `accepted` goes out before the loop can hear of the move (it needs the book's lock to
         // publish `running`), so every stream sees the phases in order.
         let _ = self.inner.shared.events.send(MoveEvent { status: status.clone() });
@@ -401,7 +402,8 @@ impl Session {
 
     /// Checks every number of a request against the model, before any dry run.
     pub fn validate(&self, request: &MoveRequest) -> Result<(), SessionError> {
-        validate_request(&self.inner.model, request)
+        validate_request(&self.inner.model, request)?;
+        validate_gains_for_step(request, self.inner.info.dt)
     }
 }
 
@@ -414,6 +416,27 @@ fn finite_in(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<()
             format!("must be a finite number in ({lo}, {hi}] {unit}, got {value}"),
         ))
     }
+}
+
+/// Checks that the gains suit a loop stepping `dt` seconds. Integrating `q̇` once a tick (the
+/// seed's `q_{k+1} = q_k + q̇_k·dt`) shrinks the error by `1 − k·dt` a tick: past `k·dt = 1` it
+/// overshoots, past 2 it grows without bound, so a gain is refused above `1/dt`.
+pub fn validate_gains_for_step(request: &MoveRequest, dt: f64) -> Result<(), SessionError> {
+    let g = request.gains;
+    for (field, gain) in [("gains.kp", g.kp), ("gains.ko", g.ko)] {
+        if gain * dt > 1.0 {
+            return Err(SessionError::invalid(
+                field,
+                format!(
+                    "{gain} 1/s is too high for this robot's loop at {:.0} Hz (dt = {dt} s): \
+                     the joint update would overshoot; use at most 1/dt = {:.1} 1/s",
+                    1.0 / dt,
+                    1.0 / dt
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Checks a request's numbers, ranges and reach against `model`.

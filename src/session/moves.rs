@@ -72,10 +72,13 @@ pub enum MoveTarget {
 #[serde(default, deny_unknown_fields)]
 pub struct Tolerance {
     /// Largest final position error (m).
+    #[schema(exclusive_minimum = 0.0, maximum = 1.0)]
     pub position: f64,
     /// Largest final orientation error (rad).
+    #[schema(exclusive_minimum = 0.0)]
     pub orientation: f64,
     /// Largest final joint error, joint moves (rad).
+    #[schema(exclusive_minimum = 0.0)]
     pub joint: f64,
 }
 

@@ -111,6 +111,15 @@ pub fn predict(
         let t = tick as f64 * dt;
         let step = plan.step(model, &q, t)?;
         ticks = tick + 1;
+        // A diverging run ends here: an SVD of a non-finite Jacobian may never converge.
+        if !(q.iter().chain(step.qdot.iter()).all(|x| x.is_finite())) {
+            return Err(SessionError::invalid(
+                "gains",
+                format!(
+                    "the dry run diverged at t = {t:.3} s (joints or speeds not finite); lower gains.kp and gains.ko"
+                ),
+            ));
+        }
         let sigma = jacobian(model, &q).singular_values().min();
         min_singular_value = min_singular_value.min(sigma);
         for j in 0..6 {
