@@ -18,9 +18,17 @@ struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Set on the thread under watch: the test harness's own threads allocate when they like
+    /// (seen on a loaded machine: 4 allocations counted while 2000 ticks ran).
+    static WATCHED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        if WATCHED.with(|w| w.get()) {
+            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        }
         // SAFETY: forwards the caller's layout unchanged to the system allocator.
         unsafe { System.alloc(layout) }
     }
@@ -48,6 +56,7 @@ fn a_control_tick_allocates_nothing() {
     let mut arm = SimulatedArm::new(q0, 0.002, CommandMode::Position);
 
     let before = ALLOCATIONS.load(Ordering::SeqCst);
+    WATCHED.with(|w| w.set(true));
     let mut sum = 0.0;
     for tick in 0..2000 {
         let q = arm.read().unwrap().position;
@@ -56,6 +65,7 @@ fn a_control_tick_allocates_nothing() {
         sum += pose.position.x + j[(0, 0)] + controller.trajectory().sample(0.1).position.y;
         arm.command(&CommandMode::Position.command(&q, &step.joint_velocity, 0.002)).unwrap();
     }
+    WATCHED.with(|w| w.set(false));
     let after = ALLOCATIONS.load(Ordering::SeqCst);
     assert!(sum.is_finite());
     assert_eq!(after - before, 0, "the per-tick path allocated {} times in 2000 ticks", after - before);

@@ -1,8 +1,9 @@
 //! The control loop: one OS thread per robot, one tick per period.
 //!
 //! Each tick: take commands (stop wins: it is applied before anything else this tick), read the
-//! arm, step the active plan, command the arm, publish the sample. Phase changes are written to
-//! the move book and broadcast as events.
+//! arm, step the active plan, command the arm, publish the sample. Publishing is a push into a
+//! wait-free ring: the relay thread (`relay.rs`) broadcasts the samples, writes the phase
+//! changes to the move book and broadcasts them as events.
 
 use std::sync::mpsc::{Receiver, TryRecvError};
 use std::sync::{Arc, Mutex};
@@ -13,12 +14,13 @@ use tokio::sync::{broadcast, watch};
 use super::clock::Pacer;
 use super::moves::{MoveBook, MoveEvent, MoveId, MovePhase, MoveRequest};
 use super::plan::{Plan, PlanStep};
+use super::relay::Publisher;
 use super::safety::{SafetyConfig, scale_to_speed_limits};
 use super::sample::{Mode, StateSample};
 use super::servo::{ServoTarget, servo_command};
 use crate::backend::{Backend, BackendError};
 use crate::kinematics::{EffectorPose, Joints, forward};
-use crate::metrics::{Metrics, OutcomeLabel, RobotLabel};
+use crate::metrics::{Metrics, RobotLabel};
 use crate::model::RobotModel;
 
 /// How long a stop may take to bring the arm to rest (s): the commanded velocities ramp down
@@ -107,7 +109,6 @@ pub(crate) struct ControlLoop {
     pub(crate) dt: f64,
     pub(crate) pacer: Pacer,
     pub(crate) commands: Receiver<LoopCommand>,
-    pub(crate) shared: Arc<Shared>,
     pub(crate) metrics: Arc<Metrics>,
     pub(crate) robot: RobotLabel,
     pub(crate) tick: u64,
@@ -120,6 +121,10 @@ pub(crate) struct ControlLoop {
     /// Phase changes of this tick, applied to the book and broadcast after the tick's sample
     /// is published, so that whoever hears "ended" already sees the state it ended in.
     pending: Vec<Transition>,
+    /// Where samples and transitions go (the relay thread publishes them).
+    publisher: Publisher,
+    /// The sample published last.
+    last_sample: StateSample,
 }
 
 /// What one tick measured and commanded, for its sample.
@@ -138,12 +143,14 @@ struct Measured {
 
 /// One phase change, waiting for the end of its tick.
 #[derive(Debug)]
-struct Transition {
-    id: MoveId,
-    phase: MovePhase,
-    at: f64,
-    reason: Option<String>,
-    errors: Option<(f64, f64, Option<f64>)>,
+pub(crate) struct Transition {
+    pub(crate) id: MoveId,
+    pub(crate) phase: MovePhase,
+    /// Session time (s).
+    pub(crate) at: f64,
+    pub(crate) reason: Option<String>,
+    /// Final position, orientation and joint errors.
+    pub(crate) errors: Option<(f64, f64, Option<f64>)>,
 }
 
 impl ControlLoop {
@@ -154,18 +161,19 @@ impl ControlLoop {
         dt: f64,
         pacer: Pacer,
         commands: Receiver<LoopCommand>,
-        shared: Arc<Shared>,
+        shared: &Shared,
         metrics: Arc<Metrics>,
         robot: String,
         safety: SafetyConfig,
+        publisher: Publisher,
     ) -> Self {
+        let last_sample = shared.state.borrow().clone();
         Self {
             model,
             backend,
             dt,
             pacer,
             commands,
-            shared,
             metrics,
             robot: RobotLabel { robot },
             tick: 0,
@@ -174,19 +182,16 @@ impl ControlLoop {
             activity: Activity::Idle,
             shutting_down: false,
             pending: Vec::with_capacity(8),
+            publisher,
+            last_sample,
         }
     }
 
     /// Runs until shut down (or until every API handle is gone).
     pub(crate) fn run(mut self) {
-        let period = self.metrics.loop_period.get_or_create(&self.robot).clone();
         let misses = self.metrics.deadline_misses.get_or_create(&self.robot).clone();
-        let jitter = self.metrics.loop_jitter.get_or_create(&self.robot).clone();
-        let nominal = self.pacer.period().as_secs_f64();
         loop {
             let tick = self.pacer.wait();
-            period.observe(tick.period);
-            jitter.observe((tick.period - nominal).abs());
             if tick.missed_deadline {
                 misses.inc();
             }
@@ -198,9 +203,11 @@ impl ControlLoop {
             }
             self.tick += 1;
         }
-        // Whatever ended in the last commands (a move refused on the way out) is still told.
-        self.flush_transitions();
-        tracing::info!(robot = %self.robot.robot, ticks = self.tick, "control loop ended");
+        // Whatever ended in the last commands (a move refused on the way out) is still told,
+        // and everything is published before the loop's thread ends.
+        let pending = std::mem::take(&mut self.pending);
+        let skipped = self.publisher.finish(pending.into_iter());
+        tracing::info!(robot = %self.robot.robot, ticks = self.tick, skipped, "control loop ended");
     }
 
     fn now(&self) -> f64 {
@@ -533,36 +540,15 @@ impl ControlLoop {
         self.pending.push(Transition { id, phase, at, reason, errors });
     }
 
-    /// Applies this tick's phase changes to the book and broadcasts them.
+    /// Hands this tick's phase changes to the relay (which applies them to the book and
+    /// broadcasts them); any the ring has no room for wait for the next tick.
     fn flush_transitions(&mut self) {
-        for t in self.pending.drain(..) {
-            let status = {
-                let mut book = self.shared.book.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-                book.update(t.id, |s| {
-                    s.phase = t.phase;
-                    match t.phase {
-                        MovePhase::Running => s.started_at = Some(t.at),
-                        MovePhase::Accepted | MovePhase::Settling => {}
-                        _ => s.ended_at = Some(t.at),
-                    }
-                    if t.reason.is_some() {
-                        s.reason = t.reason;
-                    }
-                    if let Some((p, o, j)) = t.errors {
-                        s.final_position_error = Some(p);
-                        s.final_orientation_error = Some(o);
-                        s.final_joint_error = j;
-                    }
-                })
-            };
-            let Some(status) = status else { continue };
-            if status.phase.is_terminal() {
-                let label =
-                    OutcomeLabel { robot: self.robot.robot.clone(), outcome: status.phase.as_str().into() };
-                self.metrics.moves.get_or_create(&label).inc();
+        while !self.pending.is_empty() {
+            let t = self.pending.remove(0);
+            if let Err(t) = self.publisher.transition(t) {
+                self.pending.insert(0, t);
+                break;
             }
-            // No receiver is fine: nobody is watching.
-            let _ = self.shared.events.send(MoveEvent { status });
         }
     }
 
@@ -598,7 +584,7 @@ impl ControlLoop {
     }
 
     fn publish_fault(&mut self, measured_period: f64) -> bool {
-        let previous = self.shared.state.borrow().clone();
+        let previous = self.last_sample.clone();
         let sample = StateSample {
             time: self.now(),
             tick: self.tick,
@@ -642,9 +628,9 @@ impl ControlLoop {
     }
 
     fn send(&mut self, sample: StateSample) {
-        // Lagging receivers skip samples; none at all is fine.
-        let _ = self.shared.samples.send(sample.clone());
-        self.shared.state.send_replace(sample);
+        self.last_sample = sample.clone();
+        self.publisher.sample(sample);
         self.flush_transitions();
+        self.publisher.wake();
     }
 }

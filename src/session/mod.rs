@@ -11,6 +11,7 @@ pub mod error;
 pub mod moves;
 pub mod plan;
 pub mod prediction;
+mod relay;
 pub mod safety;
 pub mod sample;
 pub mod servo;
@@ -139,16 +140,22 @@ impl Session {
         let pacer = Pacer::new(dt, config.time_scale, !backend.paces_loop());
         // Every command passes the joint limits, whatever the backend.
         let backend: Box<dyn Backend> = Box::new(GuardedBackend::new(backend, *config.model.limits(), dt));
+        let label = crate::metrics::RobotLabel { robot: config.id.clone() };
+        let publisher =
+            relay::Publisher::spawn(shared.clone(), metrics.clone(), label, dt / config.time_scale).map_err(
+                |e| SessionError::BackendFault { reason: format!("cannot start the relay thread: {e}") },
+            )?;
         let control = ControlLoop::new(
             config.model,
             backend,
             dt,
             pacer,
             rx,
-            shared.clone(),
+            &shared,
             metrics,
             config.id.clone(),
             config.safety,
+            publisher,
         );
         let rt_priority = config.rt_priority;
         let thread = std::thread::Builder::new()
