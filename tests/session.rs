@@ -409,3 +409,31 @@ fn a_diverging_dry_run_ends_with_an_error_instead_of_spinning() {
     assert_eq!(field, "gains");
     assert!(problem.contains("diverged"), "{problem}");
 }
+
+#[tokio::test]
+async fn whoever_hears_a_move_ended_already_sees_the_state_it_ended_in() {
+    // The relay publishes a tick's sample before that tick's transitions: a client answered
+    // "succeeded" (or told by the event stream) reads a state where the move is over.
+    let s = session(40.0);
+    let mut events = s.subscribe_events();
+    for k in 0..3 {
+        let accepted = s.start_move(pose_move(0.05 * (k + 1) as f64, 0.5), false).unwrap();
+        let end = s.wait_for_end(accepted.id).await.unwrap();
+        assert_eq!(end.phase, MovePhase::Succeeded);
+        let state = s.state();
+        assert!(
+            state.current_move.is_none() && state.mode == Mode::Idle,
+            "{:?} {:?}",
+            state.mode,
+            state.current_move
+        );
+        assert!(state.time >= end.ended_at.unwrap(), "{} < {:?}", state.time, end.ended_at);
+        loop {
+            let event = events.recv().await.unwrap();
+            if event.status.id == accepted.id && event.status.phase.is_terminal() {
+                assert_eq!(s.state().mode, Mode::Idle);
+                break;
+            }
+        }
+    }
+}
