@@ -224,7 +224,8 @@ impl RemoteApi {
 impl Drop for RemoteApi {
     /// Says goodbye with `_*end*_`, as CoppeliaSim's C++ client does on shutdown: the server
     /// forgets this client and its stepping level at once, so the simulation runs on by itself
-    /// instead of waiting for steps from a client that left until its `timeout` (coppeliasim.md §7).
+    /// instead of waiting for steps from a client that left until its `timeout`
+    /// (coppeliasim.md §2 and §7).
     fn drop(&mut self) {
         if self.socket.is_some() && self.sent > 0 {
             let _ = self.round_trip(END, &[]);
