@@ -331,20 +331,11 @@ async fn a_faulted_robot_refuses_moves_with_503() {
     use urmotion::backend::sim::SimulatedArm;
     use urmotion::kinematics::Joints;
     use urmotion::model::RobotModel;
-    use urmotion::session::{Session, SessionConfig};
     let model = RobotModel::ur10();
     let arm = SimulatedArm::new(Joints::from(model.home()), 0.008, CommandMode::Velocity);
     let backend = common::FailingArm { arm, healthy_reads: 20 };
     let metrics = Arc::new(Metrics::new());
-    let config = SessionConfig {
-        id: "ur10".into(),
-        model,
-        rate_hz: 125.0,
-        time_scale: 10.0,
-        safety: Default::default(),
-        rt_priority: None,
-    };
-    let session = Session::spawn(config, Box::new(backend), metrics.clone()).unwrap();
+    let session = common::spawn_ur10(Box::new(backend), 125.0, 10.0, Default::default(), metrics.clone());
     let mut watch = session.watch_state();
     watch.wait_for(|s| s.mode == urmotion::session::Mode::Fault).await.unwrap();
     let state =

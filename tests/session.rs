@@ -13,9 +13,7 @@ use urmotion::kinematics::Joints;
 use urmotion::metrics::Metrics;
 use urmotion::model::RobotModel;
 use urmotion::motion::Gains;
-use urmotion::session::{
-    Mode, MovePhase, MoveRequest, MoveTarget, Session, SessionConfig, SessionError, Tolerance,
-};
+use urmotion::session::{Mode, MovePhase, MoveRequest, MoveTarget, Session, SessionError, Tolerance};
 
 const HOME: [f64; 6] = [
     0.0,
@@ -27,18 +25,13 @@ const HOME: [f64; 6] = [
 ];
 
 fn session(time_scale: f64) -> Session {
-    let model = RobotModel::ur10();
-    let rate = model.cycle().rate_hz();
+    session_at(RobotModel::ur10().cycle().rate_hz(), time_scale)
+}
+
+/// A simulated `ur10` with its loop at `rate` Hz, `time_scale` times real time.
+fn session_at(rate: f64, time_scale: f64) -> Session {
     let arm = SimulatedArm::new(Joints::from(HOME), 1.0 / rate, CommandMode::Velocity);
-    let config = SessionConfig {
-        id: "ur10".into(),
-        model,
-        rate_hz: rate,
-        time_scale,
-        safety: Default::default(),
-        rt_priority: None,
-    };
-    Session::spawn(config, Box::new(arm), Arc::new(Metrics::new())).unwrap()
+    common::spawn_ur10(Box::new(arm), rate, time_scale, Default::default(), Arc::new(Metrics::new()))
 }
 
 fn pose_move(dx: f64, duration: f64) -> MoveRequest {
@@ -225,19 +218,10 @@ async fn dry_run_predicts_without_moving() {
 
 #[tokio::test]
 async fn losing_the_arm_mid_move_faults_the_session_and_fails_the_move() {
-    let model = RobotModel::ur10();
     let arm = SimulatedArm::new(Joints::from(HOME), 0.008, CommandMode::Velocity);
     // One read at spawn, then about 1 s of ticks.
     let backend = common::FailingArm { arm, healthy_reads: 130 };
-    let config = SessionConfig {
-        id: "ur10".into(),
-        model,
-        rate_hz: 125.0,
-        time_scale: 10.0,
-        safety: Default::default(),
-        rt_priority: None,
-    };
-    let s = Session::spawn(config, Box::new(backend), Arc::new(Metrics::new())).unwrap();
+    let s = common::spawn_ur10(Box::new(backend), 125.0, 10.0, Default::default(), Arc::new(Metrics::new()));
     let m = s.start_move(pose_move(0.2, 3.0), false).unwrap();
     let end = s.wait_for_end(m.id).await.unwrap();
     assert_eq!(end.phase, MovePhase::Failed);
@@ -261,15 +245,7 @@ async fn a_backend_lost_during_the_shutdown_stop_still_ends_the_loop() {
     // Real time: the shutdown comes at tick 40 and the reads run out at tick 60, inside its
     // 25-tick (0.2 s) stop ramp.
     let backend = common::FailingArm { arm, healthy_reads: 60 };
-    let config = SessionConfig {
-        id: "ur10".into(),
-        model: RobotModel::ur10(),
-        rate_hz: 125.0,
-        time_scale: 1.0,
-        safety: Default::default(),
-        rt_priority: None,
-    };
-    let s = Session::spawn(config, Box::new(backend), Arc::new(Metrics::new())).unwrap();
+    let s = common::spawn_ur10(Box::new(backend), 125.0, 1.0, Default::default(), Arc::new(Metrics::new()));
     let m = s.start_move(pose_move(0.2, 3.0), false).unwrap();
     let mut state = s.watch_state();
     state.wait_for(|st| st.tick >= 40).await.unwrap();
@@ -291,15 +267,7 @@ async fn a_backend_lost_during_the_shutdown_stop_still_ends_the_loop() {
 fn sluggish_session(factor: f64, safety: urmotion::session::safety::SafetyConfig) -> Session {
     let arm = SimulatedArm::new(Joints::from(HOME), 0.008, CommandMode::Velocity);
     let backend = common::SluggishArm { arm, factor };
-    let config = SessionConfig {
-        id: "ur10".into(),
-        model: RobotModel::ur10(),
-        rate_hz: 125.0,
-        time_scale: 10.0,
-        safety,
-        rt_priority: None,
-    };
-    Session::spawn(config, Box::new(backend), Arc::new(Metrics::new())).unwrap()
+    common::spawn_ur10(Box::new(backend), 125.0, 10.0, safety, Arc::new(Metrics::new()))
 }
 
 #[tokio::test]
@@ -353,20 +321,6 @@ async fn commands_are_scaled_to_the_speed_limits_and_the_stream_says_so() {
     s.shutdown();
 }
 
-fn session_at(rate: f64) -> Session {
-    let model = RobotModel::ur10();
-    let arm = SimulatedArm::new(Joints::from(HOME), 1.0 / rate, CommandMode::Velocity);
-    let config = SessionConfig {
-        id: "ur10".into(),
-        model,
-        rate_hz: rate,
-        time_scale: 1.0,
-        safety: Default::default(),
-        rt_priority: None,
-    };
-    Session::spawn(config, Box::new(arm), Arc::new(Metrics::new())).unwrap()
-}
-
 /// A joint move schemathesis found: gains so high for a 25 Hz loop that the dry run diverged,
 /// and the SVD of the non-finite Jacobian never returned (a worker spun forever).
 fn diverging_joint_move() -> MoveRequest {
@@ -381,7 +335,7 @@ fn diverging_joint_move() -> MoveRequest {
 
 #[tokio::test]
 async fn gains_too_high_for_the_loop_rate_are_refused_with_the_bound() {
-    let s = session_at(25.0);
+    let s = session_at(25.0, 1.0);
     let before = s.state().joints;
     for refused in [
         s.start_move(diverging_joint_move(), false).map(|_| ()),
@@ -393,7 +347,7 @@ async fn gains_too_high_for_the_loop_rate_are_refused_with_the_bound() {
     }
     assert_eq!(s.state().joints, before, "nothing moved");
     // The same gain is fine at 125 Hz (82.3 · 0.008 < 1).
-    let fast = session_at(125.0);
+    let fast = session_at(125.0, 1.0);
     let request = MoveRequest { duration: 3.0, settle_timeout: 0.5, ..diverging_joint_move() };
     assert!(
         !matches!(fast.dry_run(&request), Err(SessionError::InvalidRequest { ref field, .. }) if field == "gains.kp")
@@ -413,7 +367,9 @@ fn a_diverging_dry_run_ends_with_an_error_instead_of_spinning() {
 #[tokio::test]
 async fn whoever_hears_a_move_ended_already_sees_the_state_it_ended_in() {
     // The relay publishes a tick's sample before that tick's transitions: a client answered
-    // "succeeded" (or told by the event stream) reads a state where the move is over.
+    // "succeeded" (or told by the event stream) reads a state where the move is over. A relay
+    // that published them the other way round fails this only when the reader wins the race
+    // (microseconds wide), so this is the contract as a client sees it, not a proof of order.
     let s = session(40.0);
     let mut events = s.subscribe_events();
     for k in 0..3 {

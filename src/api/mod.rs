@@ -134,7 +134,7 @@ impl AppState {
     /// A permit for one more stream of the client at `peer` (unknown peers, as in-process
     /// calls, are not counted), or `too_many_streams`.
     pub fn stream_permit(&self, peer: Option<std::net::IpAddr>) -> Result<StreamPermit, AppError> {
-        let Some(ip) = peer else { return Ok(StreamPermit { held: None }) };
+        let Some(ip) = peer else { return Ok(StreamPermit::uncounted()) };
         let mut streams = self.inner.streams.lock().unwrap_or_else(|p| p.into_inner());
         let n = streams.entry(ip).or_insert(0);
         if *n >= self.inner.max_streams_per_client {

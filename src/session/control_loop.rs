@@ -205,8 +205,7 @@ impl ControlLoop {
         }
         // Whatever ended in the last commands (a move refused on the way out) is still told,
         // and everything is published before the loop's thread ends.
-        let pending = std::mem::take(&mut self.pending);
-        let skipped = self.publisher.finish(pending.into_iter());
+        let skipped = self.publisher.finish(&mut self.pending);
         tracing::info!(robot = %self.robot.robot, ticks = self.tick, skipped, "control loop ended");
     }
 
@@ -540,18 +539,6 @@ impl ControlLoop {
         self.pending.push(Transition { id, phase, at, reason, errors });
     }
 
-    /// Hands this tick's phase changes to the relay (which applies them to the book and
-    /// broadcasts them); any the ring has no room for wait for the next tick.
-    fn flush_transitions(&mut self) {
-        while !self.pending.is_empty() {
-            let t = self.pending.remove(0);
-            if let Err(t) = self.publisher.transition(t) {
-                self.pending.insert(0, t);
-                break;
-            }
-        }
-    }
-
     /// Ends a move with `phase`, its final errors measured at `q` when given.
     fn end_move(&mut self, id: MoveId, phase: MovePhase, reason: Option<String>, q: Option<&Joints>) {
         let plan = match &self.activity {
@@ -630,7 +617,9 @@ impl ControlLoop {
     fn send(&mut self, sample: StateSample) {
         self.last_sample = sample.clone();
         self.publisher.sample(sample);
-        self.flush_transitions();
+        // After the sample: whoever hears "ended" already sees the state it ended in. Any the
+        // ring has no room for wait for the next tick.
+        self.publisher.transitions(&mut self.pending);
         self.publisher.wake();
     }
 }

@@ -68,16 +68,15 @@ impl Publisher {
         }
     }
 
-    /// Queues a transition, or gives it back when the ring is full (retry next tick: a
-    /// transition is never skipped).
-    pub(crate) fn transition(&mut self, transition: Transition) -> Result<(), Transition> {
-        let Some(ring) = &mut self.ring else { return Ok(()) };
-        if ring.slots() == 0 {
-            return Err(transition);
+    /// Queues as many of `pending` as the ring has room for, oldest first; the rest stay for
+    /// the next tick (a transition is never skipped).
+    pub(crate) fn transitions(&mut self, pending: &mut Vec<Transition>) {
+        let Some(ring) = &mut self.ring else { return };
+        let room = pending.len().min(ring.slots());
+        for t in pending.drain(..room) {
+            // Room was checked, and this is the only producer.
+            let _ = ring.push(Published::Transition(t));
         }
-        // Room was checked, and this is the only producer.
-        let _ = ring.push(Published::Transition(transition));
-        Ok(())
     }
 
     /// Tells the relay there is something to publish.
@@ -89,17 +88,13 @@ impl Publisher {
 
     /// Queues the last transitions, waiting for room if need be, then lets the relay publish
     /// everything and end. Returns how many samples were skipped over the loop's life.
-    pub(crate) fn finish(&mut self, mut last: impl Iterator<Item = Transition>) -> u64 {
-        let mut next = last.next();
-        while let Some(t) = next {
-            next = match self.transition(t) {
-                Ok(()) => last.next(),
-                Err(t) => {
-                    self.wake();
-                    std::thread::sleep(Duration::from_millis(1));
-                    Some(t)
-                }
-            };
+    pub(crate) fn finish(&mut self, pending: &mut Vec<Transition>) -> u64 {
+        while self.ring.is_some() && !pending.is_empty() {
+            self.transitions(pending);
+            if !pending.is_empty() {
+                self.wake();
+                std::thread::sleep(Duration::from_millis(1));
+            }
         }
         // Dropping the producer tells the relay the loop is done.
         self.ring = None;

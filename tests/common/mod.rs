@@ -68,6 +68,26 @@ pub fn standard_dh_frames(d: &[f64; 6], a: &[f64; 6], q: &[f64; 6]) -> [Matrix4<
     out
 }
 
+/// Spawns a session of a `ur10` named `ur10` on `backend`, its loop at `rate_hz` and
+/// `time_scale` times real time, at normal priority.
+pub fn spawn_ur10(
+    backend: Box<dyn urmotion::backend::Backend>,
+    rate_hz: f64,
+    time_scale: f64,
+    safety: urmotion::session::safety::SafetyConfig,
+    metrics: std::sync::Arc<urmotion::metrics::Metrics>,
+) -> urmotion::session::Session {
+    let config = urmotion::session::SessionConfig {
+        id: "ur10".into(),
+        model: urmotion::model::RobotModel::ur10(),
+        rate_hz,
+        time_scale,
+        safety,
+        rt_priority: None,
+    };
+    urmotion::session::Session::spawn(config, backend, metrics).unwrap()
+}
+
 /// An arm that works for `healthy_reads` reads, then loses its connection.
 pub struct FailingArm {
     pub arm: urmotion::backend::sim::SimulatedArm,
