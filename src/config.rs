@@ -149,6 +149,9 @@ pub fn start_sessions(
     time_scale: f64,
 ) -> Result<BTreeMap<String, Session>, ConfigError> {
     let mut sessions = BTreeMap::new();
+    // One preflight pool for every robot: it bounds the CPU that preflights take from the
+    // control loops, whichever robot they are for.
+    let preflight = crate::session::preflight::PreflightPool::for_this_machine();
     for robot in robots {
         let valid_id =
             !robot.id.is_empty() && robot.id.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
@@ -227,6 +230,8 @@ pub fn start_sessions(
             time_scale,
             safety: robot.safety(),
             rt_priority: robot.rt_priority,
+            preflight: preflight.clone(),
+            preflight_hook: None,
         };
         let session = Session::spawn(config, backend, metrics.clone())
             .map_err(|e| ConfigError(format!("robot `{}`: {e}", robot.id)))?;

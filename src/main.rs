@@ -14,8 +14,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Fk { model } => fk(&model),
-        Command::Simulate { request, out, mode } => {
-            match cli::simulate::simulate(&request, &out, mode.into()) {
+        Command::Simulate { request, out, mode, unchecked } => {
+            match cli::simulate::simulate(&request, &out, mode.into(), unchecked) {
                 Ok(summary) => {
                     eprintln!(
                         "{} ticks; final position error {:.3e} m, orientation error {:.3e} rad; {} limit violation(s); wrote {}",

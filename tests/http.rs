@@ -456,10 +456,16 @@ async fn a_flood_of_move_submissions_is_refused_past_the_rate_limit() {
     let mut refused = 0;
     let calls = (0..30).map(|_| call(&state, "POST", "/v1/robots/ur10/moves", Some(body)));
     for (status, ct, problem, _) in futures_util::future::join_all(calls).await {
-        if status == StatusCode::TOO_MANY_REQUESTS {
+        // Past the rate limit, the preflight pool may be full too: told when to come back.
+        if status == StatusCode::TOO_MANY_REQUESTS && problem["code"] == "preflight_busy" {
+            assert_problem(status, &ct, &problem, 429, "preflight_busy");
+            assert_eq!(problem["retry_after"], 1, "{problem}");
+        } else if status == StatusCode::TOO_MANY_REQUESTS {
             assert_problem(status, &ct, &problem, 429, "rate_limited");
             assert!(problem["detail"].as_str().unwrap().contains("20 moves"), "{problem}");
             refused += 1;
+        } else {
+            assert_eq!(status, StatusCode::OK, "{problem}");
         }
     }
     // A burst of 20 is let through, the rest refused but for the few tokens that come back

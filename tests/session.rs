@@ -160,7 +160,7 @@ async fn refusals_say_what_to_change_and_move_nothing() {
     };
     // Inside the link-length bound but past the real reach: the dry run ends short.
     let refusal = s.start_move(beyond, false).unwrap_err();
-    assert_eq!(refusal.code(), "unreachable_target", "{refusal}");
+    assert!(matches!(refusal, SessionError::UnreachableTarget { .. }), "{refusal}");
     assert!(refusal.to_string().contains("from the target"), "{refusal}");
 
     let out_of_range = MoveRequest {
@@ -169,7 +169,7 @@ async fn refusals_say_what_to_change_and_move_nothing() {
     };
     assert!(matches!(s.start_move(out_of_range, false), Err(SessionError::JointLimit { joint: 1, .. })));
     let bad_duration = pose_move(0.1, f64::NAN);
-    assert_eq!(s.start_move(bad_duration, false).unwrap_err().code(), "invalid_request");
+    assert!(matches!(s.start_move(bad_duration, false).unwrap_err(), SessionError::InvalidRequest { .. }));
     let zero_gain = MoveRequest { gains: Gains { kp: -1.0, ..Gains::default() }, ..pose_move(0.1, 2.0) };
     assert!(
         matches!(s.start_move(zero_gain, false), Err(SessionError::InvalidRequest { field, .. }) if field == "gains.kp")
@@ -232,7 +232,7 @@ async fn losing_the_arm_mid_move_faults_the_session_and_fails_the_move() {
     assert!(state.fault.unwrap().contains("connection reset"));
     // Nothing moves again: a new move is refused with the reason.
     let refusal = s.start_move(pose_move(0.1, 2.0), false).unwrap_err();
-    assert_eq!(refusal.code(), "backend_fault");
+    assert!(matches!(refusal, SessionError::BackendFault { .. }), "{refusal}");
     assert!(refusal.to_string().contains("connection reset"));
     // Stop is still accepted, and shutdown still ends the loop.
     assert!(s.stop().is_ok());

@@ -9,11 +9,133 @@ use utoipa::ToSchema;
 
 use crate::session::SessionError;
 
+/// Every kind of refusal a client can get: the one error table. Each row gives the stable
+/// `code` clients match on, the HTTP status and the gRPC code; both faces read it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ErrorCode {
+    /// Wrong fields (422).
+    InvalidRequest,
+    /// Malformed JSON or query (400).
+    MalformedRequest,
+    /// A body that is not JSON (415).
+    UnsupportedMediaType,
+    /// The arm cannot get there.
+    UnreachableTarget,
+    /// A joint would leave its range.
+    JointLimit,
+    /// A joint would exceed its speed limit.
+    JointSpeedLimit,
+    /// Someone else holds the arm.
+    Busy,
+    /// No such robot, move or route.
+    NotFound,
+    /// A known route with another method.
+    MethodNotAllowed,
+    /// No valid bearer token.
+    Unauthorized,
+    /// Too many move submissions a second.
+    RateLimited,
+    /// Every preflight worker is busy and the queue is full.
+    PreflightBusy,
+    /// Too many streams from one client.
+    TooManyStreams,
+    /// A body over the limit.
+    PayloadTooLarge,
+    /// The robot is in fault or recovering.
+    BackendFault,
+    /// The fault could not be cleared.
+    FaultNotCleared,
+    /// The session is shutting down, or its loop is behind.
+    Unavailable,
+    /// A bug.
+    Internal,
+}
+
+impl ErrorCode {
+    /// The table: stable code, HTTP status, gRPC code.
+    pub const fn row(self) -> (&'static str, StatusCode, tonic::Code) {
+        use tonic::Code as G;
+        match self {
+            Self::InvalidRequest => ("invalid_request", StatusCode::UNPROCESSABLE_ENTITY, G::InvalidArgument),
+            Self::MalformedRequest => ("invalid_request", StatusCode::BAD_REQUEST, G::InvalidArgument),
+            Self::UnsupportedMediaType => {
+                ("unsupported_media_type", StatusCode::UNSUPPORTED_MEDIA_TYPE, G::InvalidArgument)
+            }
+            Self::UnreachableTarget => {
+                ("unreachable_target", StatusCode::UNPROCESSABLE_ENTITY, G::FailedPrecondition)
+            }
+            Self::JointLimit => ("joint_limit", StatusCode::UNPROCESSABLE_ENTITY, G::FailedPrecondition),
+            Self::JointSpeedLimit => {
+                ("joint_speed_limit", StatusCode::UNPROCESSABLE_ENTITY, G::FailedPrecondition)
+            }
+            Self::Busy => ("busy", StatusCode::CONFLICT, G::Aborted),
+            Self::NotFound => ("not_found", StatusCode::NOT_FOUND, G::NotFound),
+            Self::MethodNotAllowed => {
+                ("method_not_allowed", StatusCode::METHOD_NOT_ALLOWED, G::Unimplemented)
+            }
+            Self::Unauthorized => ("unauthorized", StatusCode::UNAUTHORIZED, G::Unauthenticated),
+            Self::RateLimited => ("rate_limited", StatusCode::TOO_MANY_REQUESTS, G::ResourceExhausted),
+            Self::PreflightBusy => ("preflight_busy", StatusCode::TOO_MANY_REQUESTS, G::ResourceExhausted),
+            Self::TooManyStreams => ("too_many_streams", StatusCode::TOO_MANY_REQUESTS, G::ResourceExhausted),
+            Self::PayloadTooLarge => ("payload_too_large", StatusCode::PAYLOAD_TOO_LARGE, G::InvalidArgument),
+            Self::BackendFault => ("backend_fault", StatusCode::SERVICE_UNAVAILABLE, G::Unavailable),
+            Self::FaultNotCleared => ("fault_not_cleared", StatusCode::CONFLICT, G::FailedPrecondition),
+            Self::Unavailable => ("unavailable", StatusCode::SERVICE_UNAVAILABLE, G::Unavailable),
+            Self::Internal => ("internal", StatusCode::INTERNAL_SERVER_ERROR, G::Internal),
+        }
+    }
+
+    /// The stable code.
+    pub const fn as_str(self) -> &'static str {
+        self.row().0
+    }
+
+    /// The HTTP status.
+    pub const fn http(self) -> StatusCode {
+        self.row().1
+    }
+
+    /// The gRPC code.
+    pub const fn grpc(self) -> tonic::Code {
+        self.row().2
+    }
+
+    /// The code and title of a session refusal, keyed on its variant.
+    pub fn of_session(e: &SessionError) -> (Self, &'static str) {
+        match e {
+            SessionError::InvalidRequest { .. } => (Self::InvalidRequest, "Invalid request"),
+            SessionError::UnreachableTarget { .. } | SessionError::Control(_) => {
+                (Self::UnreachableTarget, "The arm cannot reach the target")
+            }
+            SessionError::JointLimit { .. } => (Self::JointLimit, "A joint would leave its range"),
+            SessionError::JointSpeedLimit { .. } => {
+                (Self::JointSpeedLimit, "A joint would exceed its speed limit")
+            }
+            SessionError::Busy { .. } => (Self::Busy, "A move is running"),
+            SessionError::Servoing => (Self::Busy, "A Servo stream is commanding the arm"),
+            SessionError::MoveNotFound { .. } => (Self::NotFound, "No such move"),
+            SessionError::BackendFault { .. } => (Self::BackendFault, "The robot is in fault"),
+            SessionError::Recovering => (Self::BackendFault, "The robot is recovering from a fault"),
+            SessionError::FaultNotCleared { .. } => (Self::FaultNotCleared, "The fault is not cleared"),
+            SessionError::RateLimited { .. } => (Self::RateLimited, "Too many moves"),
+            SessionError::PreflightBusy { .. } => (Self::PreflightBusy, "Too many preflights"),
+            SessionError::LoopBehind => (Self::Unavailable, "The control loop is behind"),
+            SessionError::ShutDown => (Self::Unavailable, "The robot session has shut down"),
+        }
+    }
+}
+
+impl Serialize for ErrorCode {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.as_str())
+    }
+}
+
 /// An RFC 9457 problem document.
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
 #[schema(example = json!({
     "type": "urn:urmotion:problem:busy", "title": "A move is running", "status": 409,
-    "detail": "move 3 is still running; wait for it to end, stop it, or send \"preempt\": true to replace it",
+    "detail": "move 3 is still running; wait for it to end, stop it, or submit the new move with preempt set to replace it",
     "code": "busy", "active_move": 3
 }))]
 pub struct Problem {
@@ -27,7 +149,8 @@ pub struct Problem {
     /// What was wrong and how to fix it.
     pub detail: String,
     /// Stable machine-readable code.
-    pub code: String,
+    #[schema(value_type = String)]
+    pub code: ErrorCode,
     /// The offending field, for `invalid_request`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub field: Option<String>,
@@ -40,46 +163,32 @@ pub struct Problem {
     /// The running move, for `busy`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub active_move: Option<u64>,
+    /// When to try again (s), for `preflight_busy`; also the `Retry-After` header.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub retry_after: Option<u64>,
 }
 
 impl Problem {
     /// A problem with no extension fields.
-    pub fn new(status: StatusCode, code: &str, title: &str, detail: impl Into<String>) -> Self {
+    pub fn new(code: ErrorCode, title: &str, detail: impl Into<String>) -> Self {
         Self {
-            kind: format!("urn:urmotion:problem:{code}"),
+            kind: format!("urn:urmotion:problem:{}", code.as_str()),
             title: title.to_owned(),
-            status: status.as_u16(),
+            status: code.http().as_u16(),
             detail: detail.into(),
-            code: code.to_owned(),
+            code,
             field: None,
             joint: None,
             shortest_duration: None,
             active_move: None,
+            retry_after: None,
         }
     }
 
     /// The problem of a session refusal.
     pub fn from_session(e: &SessionError) -> Self {
-        let (status, title) = match e {
-            SessionError::InvalidRequest { .. } => (StatusCode::UNPROCESSABLE_ENTITY, "Invalid request"),
-            SessionError::UnreachableTarget { .. } | SessionError::Control(_) => {
-                (StatusCode::UNPROCESSABLE_ENTITY, "The arm cannot reach the target")
-            }
-            SessionError::JointLimit { .. } => {
-                (StatusCode::UNPROCESSABLE_ENTITY, "A joint would leave its range")
-            }
-            SessionError::JointSpeedLimit { .. } => {
-                (StatusCode::UNPROCESSABLE_ENTITY, "A joint would exceed its speed limit")
-            }
-            SessionError::Busy { .. } => (StatusCode::CONFLICT, "A move is running"),
-            SessionError::Servoing => (StatusCode::CONFLICT, "A Servo stream is commanding the arm"),
-            SessionError::MoveNotFound { .. } => (StatusCode::NOT_FOUND, "No such move"),
-            SessionError::BackendFault { .. } => (StatusCode::SERVICE_UNAVAILABLE, "The robot is in fault"),
-            SessionError::FaultNotCleared { .. } => (StatusCode::CONFLICT, "The fault is not cleared"),
-            SessionError::RateLimited { .. } => (StatusCode::TOO_MANY_REQUESTS, "Too many moves"),
-            SessionError::ShutDown => (StatusCode::SERVICE_UNAVAILABLE, "The robot session has shut down"),
-        };
-        let mut p = Self::new(status, e.code(), title, e.to_string());
+        let (code, title) = ErrorCode::of_session(e);
+        let mut p = Self::new(code, title, e.to_string());
         match e {
             SessionError::InvalidRequest { field, .. } => p.field = Some(field.clone()),
             SessionError::JointLimit { joint, .. } => p.joint = Some(*joint),
@@ -88,6 +197,9 @@ impl Problem {
                 p.shortest_duration = *shortest_duration;
             }
             SessionError::Busy { active } => p.active_move = Some(*active),
+            SessionError::PreflightBusy { retry_after, .. } => {
+                p.retry_after = Some(retry_after.as_secs_f64().ceil() as u64)
+            }
             _ => {}
         }
         p
@@ -147,51 +259,27 @@ pub enum AppError {
 impl AppError {
     /// The problem document of this error.
     pub fn problem(&self) -> Problem {
-        match self {
-            Self::Session(e) => Problem::from_session(e),
-            Self::UnknownRobot { .. } => {
-                Problem::new(StatusCode::NOT_FOUND, "not_found", "No such robot", self.to_string())
-            }
-            Self::BadRequest { field, status, .. } => {
-                let title = match *status {
-                    StatusCode::BAD_REQUEST => "Malformed request",
-                    StatusCode::UNSUPPORTED_MEDIA_TYPE => "Unsupported media type",
-                    _ => "Invalid request",
-                };
-                let code = if *status == StatusCode::UNSUPPORTED_MEDIA_TYPE {
-                    "unsupported_media_type"
-                } else {
-                    "invalid_request"
-                };
-                let mut p = Problem::new(*status, code, title, self.to_string());
-                p.field = field.clone();
-                p
-            }
-            Self::PayloadTooLarge { .. } => Problem::new(
-                StatusCode::PAYLOAD_TOO_LARGE,
-                "payload_too_large",
-                "Request body too large",
-                self.to_string(),
-            ),
-            Self::NoRoute { .. } => {
-                Problem::new(StatusCode::NOT_FOUND, "not_found", "No such route", self.to_string())
-            }
-            Self::TooManyStreams { .. } => Problem::new(
-                StatusCode::TOO_MANY_REQUESTS,
-                "too_many_streams",
-                "Too many streams",
-                self.to_string(),
-            ),
-            Self::Unauthorized(_) => {
-                Problem::new(StatusCode::UNAUTHORIZED, "unauthorized", "Unauthorized", self.to_string())
-            }
-            Self::Internal(_) => Problem::new(
-                StatusCode::INTERNAL_SERVER_ERROR,
-                "internal",
-                "Internal error",
-                self.to_string(),
-            ),
+        let (code, title) = match self {
+            Self::Session(e) => return Problem::from_session(e),
+            Self::UnknownRobot { .. } => (ErrorCode::NotFound, "No such robot"),
+            Self::BadRequest { status, .. } => match *status {
+                StatusCode::BAD_REQUEST => (ErrorCode::MalformedRequest, "Malformed request"),
+                StatusCode::UNSUPPORTED_MEDIA_TYPE => {
+                    (ErrorCode::UnsupportedMediaType, "Unsupported media type")
+                }
+                _ => (ErrorCode::InvalidRequest, "Invalid request"),
+            },
+            Self::PayloadTooLarge { .. } => (ErrorCode::PayloadTooLarge, "Request body too large"),
+            Self::NoRoute { .. } => (ErrorCode::NotFound, "No such route"),
+            Self::TooManyStreams { .. } => (ErrorCode::TooManyStreams, "Too many streams"),
+            Self::Unauthorized(_) => (ErrorCode::Unauthorized, "Unauthorized"),
+            Self::Internal(_) => (ErrorCode::Internal, "Internal error"),
+        };
+        let mut p = Problem::new(code, title, self.to_string());
+        if let Self::BadRequest { field, .. } = self {
+            p.field = field.clone();
         }
+        p
     }
 }
 
@@ -201,6 +289,9 @@ pub fn problem_response(problem: &Problem) -> Response {
     let body = serde_json::to_vec(problem).unwrap_or_default();
     let mut response = (status, body).into_response();
     response.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static("application/problem+json"));
+    if let Some(seconds) = problem.retry_after {
+        response.headers_mut().insert(header::RETRY_AFTER, HeaderValue::from(seconds));
+    }
     response
 }
 

@@ -42,22 +42,10 @@ use pb::motion_server::{Motion, MotionServer};
 /// The gRPC status of a problem: the same detail as HTTP, its `code` in the
 /// `urmotion-code` metadata.
 pub fn status_of(problem: &Problem) -> Status {
-    let code = match problem.code.as_str() {
-        "invalid_request" | "payload_too_large" => tonic::Code::InvalidArgument,
-        "not_found" => tonic::Code::NotFound,
-        "unreachable_target" | "joint_limit" | "joint_speed_limit" | "fault_not_cleared" => {
-            tonic::Code::FailedPrecondition
-        }
-        "busy" => tonic::Code::Aborted,
-        "rate_limited" | "too_many_streams" => tonic::Code::ResourceExhausted,
-        "backend_fault" | "unavailable" => tonic::Code::Unavailable,
-        "unauthorized" => tonic::Code::Unauthenticated,
-        _ => tonic::Code::Internal,
-    };
-    let mut status = Status::new(code, problem.detail.clone());
-    if let Ok(value) = problem.code.parse() {
-        status.metadata_mut().insert("urmotion-code", value);
-    }
+    let mut status = Status::new(problem.code.grpc(), problem.detail.clone());
+    status
+        .metadata_mut()
+        .insert("urmotion-code", tonic::metadata::MetadataValue::from_static(problem.code.as_str()));
     status
 }
 
@@ -179,7 +167,7 @@ fn move_status(m: &MoveView) -> pb::MoveStatus {
 fn prediction(p: &PredictionView) -> pb::Prediction {
     pb::Prediction {
         ok: p.ok,
-        code: p.problem.as_ref().map(|x| x.code.clone()),
+        code: p.problem.as_ref().map(|x| x.code.as_str().to_owned()),
         detail: p.problem.as_ref().map(|x| x.detail.clone()),
         duration: p.duration,
         dt: p.dt,
@@ -243,14 +231,8 @@ impl MotionService {
         let session = self.robot(&robot)?;
         let rate = checked_rate(&RateQuery { rate }, &session).map_err(Status::from)?;
         if dry_run {
-            let s = session.clone();
-            let view = tokio::task::spawn_blocking(move || -> Result<PredictionView, SessionError> {
-                let (p, verdict) = s.dry_run(&request)?;
-                Ok(PredictionView::new(&p, verdict, s.model()))
-            })
-            .await
-            .map_err(|e| Status::internal(e.to_string()))?
-            .map_err(session_status)?;
+            let (p, verdict) = session.preview(request).await.map_err(session_status)?;
+            let view = PredictionView::new(&p, verdict, session.model());
             let item =
                 pb::MoveFeedback { kind: Some(pb::move_feedback::Kind::Prediction(prediction(&view))) };
             return Ok(Response::new(Box::pin(tokio_stream::once(Ok(item)))));
@@ -258,11 +240,7 @@ impl MotionService {
         // Subscribe before the move starts, so no event of it is missed.
         let mut items =
             spawn_producer(&self.state, robot.clone(), session.clone(), rate, StreamPermit::uncounted());
-        let s = session.clone();
-        let status = tokio::task::spawn_blocking(move || s.start_move(request, preempt))
-            .await
-            .map_err(|e| Status::internal(e.to_string()))?
-            .map_err(session_status)?;
+        let status = session.submit(request, preempt).await.map_err(session_status)?;
         let id = status.id;
         let (tx, rx) = mpsc::channel(64);
         let accepted = MoveView::new(&robot, &status);

@@ -2,7 +2,7 @@
 
 use axum::Json;
 use axum::extract::State;
-use axum::http::{StatusCode, Uri, header};
+use axum::http::{Uri, header};
 use axum::response::{IntoResponse, Response};
 
 use super::AppState;
@@ -46,8 +46,7 @@ pub async fn fallback(uri: Uri) -> AppError {
 /// A known route with the wrong method.
 pub async fn method_not_allowed() -> Response {
     super::error::problem_response(&super::error::Problem::new(
-        StatusCode::METHOD_NOT_ALLOWED,
-        "method_not_allowed",
+        super::error::ErrorCode::MethodNotAllowed,
         "Method not allowed",
         "this route does not take that method; see /openapi.json for the methods of each route",
     ))

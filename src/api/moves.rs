@@ -65,20 +65,13 @@ async fn submit(
     dry_run: bool,
     wait: bool,
 ) -> Result<Response, AppError> {
-    // The dry run is CPU work of a few milliseconds: off the async workers.
-    let s = session.clone();
+    // The preflight is CPU work (tens of milliseconds for the longest move): on the session's
+    // bounded preflight pool, off the async workers.
     if dry_run {
-        let view = tokio::task::spawn_blocking(move || -> Result<PredictionView, AppError> {
-            let (prediction, verdict) = s.dry_run(&request)?;
-            Ok(PredictionView::new(&prediction, verdict, s.model()))
-        })
-        .await
-        .map_err(|e| AppError::Internal(e.to_string()))??;
-        return Ok(Json(view).into_response());
+        let (prediction, verdict) = session.preview(request).await?;
+        return Ok(Json(PredictionView::new(&prediction, verdict, session.model())).into_response());
     }
-    let status = tokio::task::spawn_blocking(move || s.start_move(request, preempt))
-        .await
-        .map_err(|e| AppError::Internal(e.to_string()))??;
+    let status = session.submit(request, preempt).await?;
     if wait {
         let ended = session.wait_for_end(status.id).await?;
         return Ok(Json(MoveView::new(&robot, &ended)).into_response());

@@ -61,7 +61,11 @@ const COMMON: &[(&str, &str, &str)] = &[
     ("413", "TooLarge", "Body over 1 MiB"),
     ("415", "UnsupportedMediaType", "Not `Content-Type: application/json`"),
     ("422", "Invalid", "A value out of its range, with the field named"),
-    ("429", "TooMany", "Too many moves a second for this robot, or too many streams from this client"),
+    (
+        "429",
+        "TooMany",
+        "Too many moves a second for this robot, the preflight queue full (`Retry-After` says when to try again), or too many streams from this client",
+    ),
     ("503", "Unavailable", "The robot is in fault, or its session is shutting down"),
 ];
 

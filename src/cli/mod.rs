@@ -43,6 +43,10 @@ pub(crate) enum Command {
         /// How the simulated arm is commanded; both integrate `q + q̇·dt` and give the same run.
         #[arg(long, value_enum, default_value_t = Mode::Velocity)]
         mode: Mode,
+        /// Run a request that `serve` would refuse (gains too high for the step, a target out
+        /// of reach, …); a warning on stderr says it ran unchecked.
+        #[arg(long)]
+        unchecked: bool,
     },
     /// Lists the robot models, their limits and controller cycle, one JSON object a line.
     Models,

@@ -21,11 +21,25 @@ pub(crate) fn simulate(
     request_path: &Path,
     out: &Path,
     mode: CommandMode,
+    unchecked: bool,
 ) -> Result<Summary, SimulateFailure> {
     let text = std::fs::read_to_string(request_path)
         .map_err(|e| SimulateFailure::BadRequest(format!("cannot read {}: {e}", request_path.display())))?;
     let request = SimulationRequest::from_json(&text)
         .map_err(|e| SimulateFailure::BadRequest(format!("{}: {e}", request_path.display())))?;
+    // The same checks, and the same words, as `serve`.
+    match request.check() {
+        Ok(()) => {}
+        Err(e) if unchecked => {
+            eprintln!("warning: running unchecked: serve would refuse this request: {e}");
+        }
+        Err(e) => {
+            return Err(SimulateFailure::BadRequest(format!(
+                "{}: {e} (serve refuses this request too; --unchecked runs it anyway)",
+                request_path.display()
+            )));
+        }
+    }
     let simulation =
         run(&request, mode).map_err(|e| SimulateFailure::Failed(format!("the simulation stopped: {e}")))?;
     write_outputs(&simulation, out).map_err(|e| SimulateFailure::Failed(e.to_string()))

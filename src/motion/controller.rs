@@ -56,6 +56,8 @@ pub struct ControlStep {
     pub desired: DesiredPose,
     /// `e_p`, `e_o`, `L`.
     pub error: TrackingError,
+    /// The Jacobian at the effector point, at the measured joints.
+    pub jacobian: Matrix6<f64>,
 }
 
 /// `Jᵀ(J·Jᵀ + k²·I)⁻¹·v`, or `None` when the system is not positive definite.
@@ -106,6 +108,6 @@ impl CartesianController {
         if !joint_velocity.iter().all(|x| x.is_finite()) {
             return Err(ControlError::NonFiniteCommand);
         }
-        Ok(ControlStep { joint_velocity, actual, desired, error })
+        Ok(ControlStep { joint_velocity, actual, desired, error, jacobian: j })
     }
 }

@@ -5,6 +5,7 @@
 //! caller (the session, or `simulate`).
 
 pub mod axis_angle;
+pub mod conditioning;
 pub mod controller;
 pub mod joint_trajectory;
 pub mod quintic;
@@ -13,6 +14,7 @@ pub mod tracking_error;
 pub mod trajectory;
 
 pub use axis_angle::AxisAngle;
+pub use conditioning::SmallestSingularValue;
 pub use controller::{CartesianController, ControlError, ControlStep, Gains, damped_least_squares};
 pub use joint_trajectory::{JointSample, JointTrajectory};
 pub use quintic::{QuinticScaling, Scaling};

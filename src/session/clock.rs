@@ -36,6 +36,11 @@ impl Pacer {
         Self { period, spin: SPIN_MARGIN.min(period / 10), next: Instant::now(), last: None, sleeps }
     }
 
+    /// Whether the pacer sleeps between ticks (`false`: the backend paces the loop).
+    pub fn sleeps(&self) -> bool {
+        self.sleeps
+    }
+
     /// The wall-clock period (s).
     pub fn period(&self) -> Duration {
         self.period

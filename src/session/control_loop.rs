@@ -1,24 +1,28 @@
 //! The control loop: one OS thread per robot, one tick per period.
 //!
-//! Each tick: take commands (stop wins: it is applied before anything else this tick), read the
-//! arm, step the active plan, command the arm, publish the sample. Publishing is a push into a
+//! Each tick: take commands from the inbox in admission order (never waiting), read the arm,
+//! step the active plan, command the arm, publish the sample. Publishing is a push into a
 //! wait-free ring: the relay thread (`relay.rs`) broadcasts the samples, writes the phase
-//! changes to the move book and broadcasts them as events.
+//! changes to the move book and broadcasts them as events. Whatever may block on the
+//! backend (reconnecting, recovering a faulted arm) runs on a worker thread that holds the
+//! backend meanwhile; the loop keeps publishing (docs/architecture.md, "Threads").
 
-use std::sync::mpsc::{Receiver, TryRecvError};
 use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use tokio::sync::{broadcast, watch};
 
 use super::clock::Pacer;
-use super::moves::{MoveBook, MoveEvent, MoveId, MovePhase, MoveRequest};
+use super::commands::{Command, Inbox, LoopCommand, ServoCommand, Signal};
+use super::moves::{MoveEvent, MoveId, MovePhase, MoveRequest};
+use super::ownership::Arm;
 use super::plan::{Plan, PlanStep};
 use super::relay::Publisher;
 use super::safety::{SafetyConfig, scale_to_speed_limits};
 use super::sample::{Mode, StateSample};
 use super::servo::{ServoTarget, servo_command};
-use crate::backend::{Backend, BackendError};
+use crate::backend::{Backend, BackendError, JointCommand, JointState};
 use crate::kinematics::{EffectorPose, Joints, forward};
 use crate::metrics::{Metrics, RobotLabel};
 use crate::model::RobotModel;
@@ -32,52 +36,53 @@ pub const RECONNECT_BACKOFF: Duration = Duration::from_millis(100);
 /// Longest wait between reconnection attempts.
 pub const MAX_RECONNECT_BACKOFF: Duration = Duration::from_secs(2);
 
-/// What the API side asks of the loop.
-#[derive(Debug)]
-pub enum LoopCommand {
-    /// Start an accepted move (ending the current one as preempted).
-    Start {
-        /// Its id in the book.
-        id: MoveId,
-        /// What to do.
-        request: MoveRequest,
-    },
-    /// Bring the arm to rest and end the current move as stopped.
-    Stop,
-    /// Follow a servo velocity target until the next one, or rest after `deadman` without one.
-    Servo {
-        /// What to follow.
-        target: ServoTarget,
-        /// How long it holds without a new one.
-        deadman: Duration,
-    },
-    /// Leave `fault` if the backend can command the arm again; the reply says why not.
-    ClearFault {
-        /// Where the answer goes.
-        reply: tokio::sync::oneshot::Sender<Result<(), BackendError>>,
-    },
-    /// Stop the arm and end the loop.
-    Shutdown,
-}
+/// A worker thread holding the backend while it reconnects or recovers; it hands the backend
+/// back with the outcome.
+type Worker = JoinHandle<Option<(Box<dyn Backend>, Result<(), BackendError>)>>;
 
 // One per session; kept inline so that a tick allocates nothing.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug)]
 enum Activity {
     Idle,
-    Moving { id: MoveId, plan: Plan, request: MoveRequest, start_tick: u64, phase: MovePhase },
-    Stopping { id: Option<MoveId>, from: Joints, start_tick: u64 },
-    Servo { target: ServoTarget, received: Instant, deadman: Duration },
-    Fault { reason: Arc<str>, link: Link },
+    Moving {
+        id: MoveId,
+        plan: Plan,
+        request: MoveRequest,
+        start_tick: u64,
+        phase: MovePhase,
+    },
+    Stopping {
+        id: Option<MoveId>,
+        from: Joints,
+        start_tick: u64,
+    },
+    Servo {
+        target: ServoTarget,
+        received: Instant,
+        deadman: Duration,
+    },
+    Fault {
+        reason: Arc<str>,
+        link: Link,
+    },
+    /// A client asked to clear the fault; a worker runs the backend's recovery.
+    Recovering {
+        reason: Arc<str>,
+        worker: Worker,
+        reply: Option<tokio::sync::oneshot::Sender<Result<(), BackendError>>>,
+    },
 }
 
 /// The backend's connection while in fault.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug)]
 enum Link {
     /// Readable: the loop keeps publishing measured joints, commands nothing.
     Up,
     /// Lost: the loop reconnects at `next_attempt`, then waits `backoff` longer each time.
     Down { next_attempt: Instant, backoff: Duration },
+    /// A worker is reconnecting.
+    Reconnecting { worker: Worker, backoff: Duration },
 }
 
 impl Link {
@@ -90,11 +95,31 @@ impl Link {
     }
 }
 
+/// Stands in for the backend while a worker holds it: nothing can be read or commanded.
+#[derive(Debug)]
+struct Away;
+
+impl Backend for Away {
+    fn kind(&self) -> &'static str {
+        "away"
+    }
+    fn command_mode(&self) -> crate::backend::CommandMode {
+        crate::backend::CommandMode::Velocity
+    }
+    fn read(&mut self) -> Result<JointState, BackendError> {
+        Err(BackendError::NotReady { reason: "the backend is recovering".into() })
+    }
+    fn command(&mut self, _: &JointCommand) -> Result<(), BackendError> {
+        Err(BackendError::NotReady { reason: "the backend is recovering".into() })
+    }
+}
+
 /// Everything the loop shares with the API side.
 #[derive(Debug)]
 pub struct Shared {
-    /// The moves and which one is active.
-    pub book: Mutex<MoveBook>,
+    /// Who holds the arm, and the moves: the session's one lock. The loop never takes it
+    /// (the relay writes the phase changes).
+    pub arm: Mutex<Arm>,
     /// Latest sample.
     pub state: watch::Sender<StateSample>,
     /// Every sample, bounded; slow receivers lag.
@@ -108,7 +133,7 @@ pub(crate) struct ControlLoop {
     pub(crate) backend: Box<dyn Backend>,
     pub(crate) dt: f64,
     pub(crate) pacer: Pacer,
-    pub(crate) commands: Receiver<LoopCommand>,
+    inbox: Option<Inbox>,
     pub(crate) metrics: Arc<Metrics>,
     pub(crate) robot: RobotLabel,
     pub(crate) tick: u64,
@@ -160,7 +185,7 @@ impl ControlLoop {
         backend: Box<dyn Backend>,
         dt: f64,
         pacer: Pacer,
-        commands: Receiver<LoopCommand>,
+        inbox: Inbox,
         shared: &Shared,
         metrics: Arc<Metrics>,
         robot: String,
@@ -173,7 +198,7 @@ impl ControlLoop {
             backend,
             dt,
             pacer,
-            commands,
+            inbox: Some(inbox),
             metrics,
             robot: RobotLabel { robot },
             tick: 0,
@@ -213,37 +238,25 @@ impl ControlLoop {
         self.tick as f64 * self.dt
     }
 
-    /// Applies queued commands, in order; `false` when the loop must end now (a shutdown while
-    /// in fault: the arm cannot be commanded, so there is no stop to wait for).
+    /// Applies the commands waiting, in admission order; `false` when the loop must end now
+    /// (a shutdown while in fault: the arm cannot be commanded, so there is no stop to wait for).
     fn take_commands(&mut self) -> bool {
-        loop {
-            match self.commands.try_recv() {
-                Ok(LoopCommand::Start { id, request }) => self.start(id, request),
-                Ok(LoopCommand::Stop) => self.begin_stop(),
-                Ok(LoopCommand::Servo { target, deadman }) => self.servo(target, deadman),
-                Ok(LoopCommand::ClearFault { reply }) => {
-                    // The client may have given up waiting; the outcome is in the state anyway.
-                    let _ = reply.send(self.clear_fault());
-                }
-                Ok(LoopCommand::Shutdown) => {
-                    self.shutting_down = true;
-                    if matches!(self.activity, Activity::Fault { .. }) {
-                        return false;
-                    }
-                    self.begin_stop();
-                }
-                Err(TryRecvError::Empty) => return true,
-                // Every API handle is gone: nobody can stop the arm any more, so stop it now.
-                Err(TryRecvError::Disconnected) => {
-                    self.shutting_down = true;
-                    if matches!(self.activity, Activity::Fault { .. }) {
-                        return false;
-                    }
-                    self.begin_stop();
-                    return true;
-                }
+        let Some(mut inbox) = self.inbox.take() else { return false };
+        let signal = inbox.take(|command| match command {
+            Command::Loop(LoopCommand::Start { id, request }) => self.start(id, request),
+            Command::Loop(LoopCommand::ClearFault { reply }) => self.clear_fault(reply),
+            Command::Stop => self.begin_stop(),
+            Command::Servo(command) => self.servo(command),
+        });
+        self.inbox = Some(inbox);
+        if signal == Signal::Shutdown && !self.shutting_down {
+            self.shutting_down = true;
+            if matches!(self.activity, Activity::Fault { .. } | Activity::Recovering { .. }) {
+                return false;
             }
+            self.begin_stop();
         }
+        !(self.shutting_down && matches!(self.activity, Activity::Fault { .. } | Activity::Recovering { .. }))
     }
 
     fn start(&mut self, id: MoveId, request: MoveRequest) {
@@ -251,7 +264,7 @@ impl ControlLoop {
             self.end_move(id, MovePhase::Failed, Some("the session is shutting down".into()), None);
             return;
         }
-        if let Activity::Fault { reason, .. } = &self.activity {
+        if let Activity::Fault { reason, .. } | Activity::Recovering { reason, .. } = &self.activity {
             let reason = format!("backend_fault: {reason}");
             self.end_move(id, MovePhase::Failed, Some(reason), None);
             return;
@@ -283,15 +296,19 @@ impl ControlLoop {
         match self.activity {
             // A second stop changes nothing (a shutdown is `shutting_down`, not the ramp's).
             // In fault nothing is commanded, so there is nothing to ramp down.
-            Activity::Stopping { .. } | Activity::Fault { .. } => {}
-            Activity::Moving { id, .. } => self.activity = self.stopping(Some(id)),
+            Activity::Stopping { .. } | Activity::Fault { .. } | Activity::Recovering { .. } => {}
+            Activity::Moving { id, .. } => {
+                self.transition(id, MovePhase::Stopping, None, None);
+                self.activity = self.stopping(Some(id));
+            }
             Activity::Idle | Activity::Servo { .. } => self.activity = self.stopping(None),
         }
     }
 
-    /// A servo target: followed from now on, unless a move runs or the session is in fault or
+    /// A servo command: followed from now on, unless a move runs or the session is in fault or
     /// shutting down (the session refuses those before they get here).
-    fn servo(&mut self, target: ServoTarget, deadman: Duration) {
+    fn servo(&mut self, command: ServoCommand) {
+        let ServoCommand { target, deadman } = command;
         match self.activity {
             Activity::Idle | Activity::Servo { .. } | Activity::Stopping { id: None, .. }
                 if !self.shutting_down =>
@@ -302,53 +319,153 @@ impl ControlLoop {
         }
     }
 
-    /// A client's request to leave `fault`: reconnect if needed, let the backend recover.
-    fn clear_fault(&mut self) -> Result<(), BackendError> {
-        let Activity::Fault { link, .. } = self.activity else { return Ok(()) };
-        let result = match link {
-            Link::Down { .. } => self.backend.reconnect().and_then(|()| self.backend.recover()),
-            Link::Up => self.backend.recover(),
-        };
-        match &result {
-            Ok(()) => {
-                tracing::info!(robot = %self.robot.robot, "fault cleared");
-                self.activity = Activity::Idle;
-                self.last_command = Joints::zeros();
+    /// Hands the backend to a worker thread that runs `work` on it and gives it back. If the
+    /// thread cannot start, the backend stays here.
+    fn spawn_worker(
+        &mut self,
+        what: &str,
+        work: impl FnOnce(&mut dyn Backend) -> Result<(), BackendError> + Send + 'static,
+    ) -> Result<Worker, BackendError> {
+        let (hand_over, handed) = std::sync::mpsc::channel::<Box<dyn Backend>>();
+        let spawned =
+            std::thread::Builder::new().name(format!("{what}-{}", self.robot.robot)).spawn(move || {
+                let mut backend = handed.recv().ok()?;
+                let result = work(backend.as_mut());
+                Some((backend, result))
+            });
+        match spawned {
+            Ok(worker) => {
+                // The worker waits for it, so it is received.
+                let _ = hand_over.send(std::mem::replace(&mut self.backend, Box::new(Away)));
+                Ok(worker)
             }
-            Err(e) => {
-                tracing::warn!(robot = %self.robot.robot, error = %e, "fault not cleared");
-                // What prevents it now is what the state should say.
-                self.activity = Activity::Fault { reason: e.to_string().into(), link: Link::after(e) };
+            Err(e) => Err(BackendError::NotReady { reason: format!("cannot start a {what} thread: {e}") }),
+        }
+    }
+
+    /// Takes the backend back from a finished worker, with the outcome; the worker itself
+    /// while it still runs.
+    fn join_worker(&mut self, worker: Worker) -> Result<Result<(), BackendError>, Worker> {
+        if !worker.is_finished() {
+            return Err(worker);
+        }
+        match worker.join() {
+            Ok(Some((backend, result))) => {
+                self.backend = backend;
+                Ok(result)
+            }
+            _ => {
+                Ok(Err(BackendError::Disconnected { reason: "the recovery thread lost the backend".into() }))
             }
         }
-        result
+    }
+
+    /// A client's request to leave `fault`: a worker reconnects if needed and lets the backend
+    /// recover; the loop goes on publishing meanwhile and answers when it is done.
+    fn clear_fault(&mut self, reply: tokio::sync::oneshot::Sender<Result<(), BackendError>>) {
+        let activity = std::mem::replace(&mut self.activity, Activity::Idle);
+        let Activity::Fault { reason, link } = activity else {
+            // Not in fault (or already recovering): nothing to do here.
+            self.activity = activity;
+            let _ = reply.send(Ok(()));
+            return;
+        };
+        if let Link::Reconnecting { .. } = link {
+            self.activity = Activity::Fault { reason, link };
+            let _ = reply.send(Err(BackendError::NotReady {
+                reason: "reconnecting to the arm; clear the fault again once the state says it is readable"
+                    .into(),
+            }));
+            return;
+        }
+        let down = matches!(link, Link::Down { .. });
+        let work = move |backend: &mut dyn Backend| {
+            if down {
+                backend.reconnect()?;
+            }
+            backend.recover()
+        };
+        match self.spawn_worker("recover", work) {
+            Ok(worker) => self.activity = Activity::Recovering { reason, worker, reply: Some(reply) },
+            Err(e) => {
+                let _ = reply.send(Err(e));
+                self.activity = Activity::Fault { reason, link };
+            }
+        }
+    }
+
+    /// A tick while recovering: publish, and take the outcome once the worker is done.
+    fn recovering_tick(&mut self, measured_period: f64) -> bool {
+        let activity = std::mem::replace(&mut self.activity, Activity::Idle);
+        let Activity::Recovering { reason, worker, reply } = activity else {
+            self.activity = activity;
+            return false;
+        };
+        match self.join_worker(worker) {
+            Err(worker) => self.activity = Activity::Recovering { reason, worker, reply },
+            Ok(result) => {
+                match &result {
+                    Ok(()) => {
+                        tracing::info!(robot = %self.robot.robot, "fault cleared");
+                        self.activity = Activity::Idle;
+                        self.last_command = Joints::zeros();
+                    }
+                    Err(e) => {
+                        tracing::warn!(robot = %self.robot.robot, error = %e, "fault not cleared");
+                        // What prevents it now is what the state should say.
+                        self.activity =
+                            Activity::Fault { reason: e.to_string().into(), link: Link::after(e) };
+                    }
+                }
+                if let Some(reply) = reply {
+                    // The client may have given up waiting; the outcome is in the state anyway.
+                    let _ = reply.send(result);
+                }
+            }
+        }
+        self.rest_while_away();
+        self.publish_fault(measured_period)
+    }
+
+    /// With the backend away or down, nothing paces a loop that the backend paced: sleep a
+    /// period (at most 20 ms) instead of spinning.
+    fn rest_while_away(&self) {
+        if !self.pacer.sleeps() {
+            std::thread::sleep(self.pacer.period().min(Duration::from_millis(20)));
+        }
     }
 
     /// A tick in fault: nothing is commanded; the joints are still read and published while
     /// the backend is readable, and a lost backend is reconnected with backoff.
     fn fault_tick(&mut self, measured_period: f64) -> bool {
-        let Activity::Fault { link, .. } = &mut self.activity else { return false };
-        match *link {
-            Link::Down { next_attempt, backoff } => {
-                let now = Instant::now();
-                if now >= next_attempt {
-                    match self.backend.reconnect() {
-                        Ok(()) => {
-                            tracing::info!(robot = %self.robot.robot, "backend reconnected; clear the fault to command it");
-                            *link = Link::Up;
-                        }
-                        Err(e) => {
-                            tracing::debug!(robot = %self.robot.robot, error = %e, "reconnect failed");
-                            let backoff = (backoff * 2).min(MAX_RECONNECT_BACKOFF);
-                            *link = Link::Down { next_attempt: Instant::now() + backoff, backoff };
-                        }
+        let activity = std::mem::replace(&mut self.activity, Activity::Idle);
+        let Activity::Fault { reason, link } = activity else {
+            self.activity = activity;
+            return false;
+        };
+        let link = match link {
+            Link::Down { next_attempt, backoff } if Instant::now() >= next_attempt => {
+                let reconnect = |backend: &mut dyn Backend| backend.reconnect();
+                match self.spawn_worker("reconnect", reconnect) {
+                    Ok(worker) => Link::Reconnecting { worker, backoff },
+                    Err(e) => {
+                        tracing::warn!(robot = %self.robot.robot, error = %e, "cannot reconnect");
+                        Link::Down { next_attempt: Instant::now() + backoff, backoff }
                     }
-                } else if self.backend.paces_loop() {
-                    // The backend paced the loop; while it is gone, nothing else does.
-                    std::thread::sleep((next_attempt - now).min(Duration::from_millis(20)));
                 }
-                self.publish_fault(measured_period)
             }
+            Link::Reconnecting { worker, backoff } => match self.join_worker(worker) {
+                Err(worker) => Link::Reconnecting { worker, backoff },
+                Ok(Ok(())) => {
+                    tracing::info!(robot = %self.robot.robot, "backend reconnected; clear the fault to command it");
+                    Link::Up
+                }
+                Ok(Err(e)) => {
+                    tracing::debug!(robot = %self.robot.robot, error = %e, "reconnect failed");
+                    let backoff = (backoff * 2).min(MAX_RECONNECT_BACKOFF);
+                    Link::Down { next_attempt: Instant::now() + backoff, backoff }
+                }
+            },
             Link::Up => match self.backend.read() {
                 Ok(state) => {
                     let q = state.position;
@@ -362,24 +479,33 @@ impl ControlLoop {
                         clamped: false,
                         backend_time: state.time,
                     };
+                    self.activity = Activity::Fault { reason, link: Link::Up };
                     self.publish(&measured, measured_period);
-                    self.shutting_down
+                    return self.shutting_down;
                 }
                 Err(e) => {
-                    *link = Link::after(&e);
+                    let link = Link::after(&e);
                     if matches!(link, Link::Up) {
                         std::thread::sleep(Duration::from_millis(20).min(self.pacer.period()));
                     }
-                    self.publish_fault(measured_period)
+                    link
                 }
             },
+            down @ Link::Down { .. } => down,
+        };
+        if !matches!(link, Link::Up) {
+            self.rest_while_away();
         }
+        self.activity = Activity::Fault { reason, link };
+        self.publish_fault(measured_period)
     }
 
     /// One tick of work; `true` when the loop should end.
     fn step(&mut self, measured_period: f64) -> bool {
-        if matches!(self.activity, Activity::Fault { .. }) {
-            return self.fault_tick(measured_period);
+        match self.activity {
+            Activity::Fault { .. } => return self.fault_tick(measured_period),
+            Activity::Recovering { .. } => return self.recovering_tick(measured_period),
+            _ => {}
         }
         let state = match self.backend.read() {
             Ok(state) => state,
@@ -401,7 +527,7 @@ impl ControlLoop {
             }
         }
         let qdot = match self.activity {
-            Activity::Idle | Activity::Fault { .. } => Joints::zeros(),
+            Activity::Idle | Activity::Fault { .. } | Activity::Recovering { .. } => Joints::zeros(),
             Activity::Servo { target, .. } => {
                 let (qdot, was_clamped) = servo_command(&self.model, &q, &target, self.dt);
                 clamped = was_clamped;
@@ -553,7 +679,7 @@ impl ControlLoop {
     }
 
     fn fault(&mut self, error: &BackendError) {
-        if matches!(self.activity, Activity::Fault { .. }) {
+        if matches!(self.activity, Activity::Fault { .. } | Activity::Recovering { .. }) {
             return;
         }
         tracing::error!(robot = %self.robot.robot, %error, "backend fault");
@@ -565,17 +691,19 @@ impl ControlLoop {
 
     fn fault_reason(&self) -> Option<Arc<str>> {
         match &self.activity {
-            Activity::Fault { reason, .. } => Some(reason.clone()),
+            Activity::Fault { reason, .. } | Activity::Recovering { reason, .. } => Some(reason.clone()),
             _ => None,
         }
     }
 
     fn publish_fault(&mut self, measured_period: f64) -> bool {
         let previous = self.last_sample.clone();
+        let mode =
+            if matches!(self.activity, Activity::Recovering { .. }) { Mode::Recovering } else { Mode::Fault };
         let sample = StateSample {
             time: self.now(),
             tick: self.tick,
-            mode: Mode::Fault,
+            mode,
             current_move: None,
             loop_period: measured_period,
             fault: self.fault_reason(),
@@ -590,8 +718,9 @@ impl ControlLoop {
             Activity::Idle => (Mode::Idle, None),
             Activity::Servo { .. } => (Mode::Servoing, None),
             Activity::Moving { id, phase, .. } => (Mode::Moving, Some((*id, *phase))),
-            Activity::Stopping { id, .. } => (Mode::Stopping, id.map(|id| (id, MovePhase::Running))),
+            Activity::Stopping { id, .. } => (Mode::Stopping, id.map(|id| (id, MovePhase::Stopping))),
             Activity::Fault { .. } => (Mode::Fault, None),
+            Activity::Recovering { .. } => (Mode::Recovering, None),
         };
         let sample = StateSample {
             time: self.now(),

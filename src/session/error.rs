@@ -1,5 +1,5 @@
-//! Why a session refused a request. Each variant has a stable `code` that the HTTP problem and
-//! the gRPC status carry to the client.
+//! Why a session refused a request, in domain words. The faces turn each variant into a
+//! stable code, an HTTP status and a gRPC code through one table (`api::error`).
 
 use super::moves::MoveId;
 use crate::motion::ControlError;
@@ -65,7 +65,7 @@ pub enum SessionError {
     },
     /// Another move is running.
     #[error(
-        "move {active} is still running; wait for it to end, stop it, or send \"preempt\": true to replace it"
+        "move {active} is still running; wait for it to end, stop it, or submit the new move with preempt set to replace it"
     )]
     Busy {
         /// The running move.
@@ -102,6 +102,25 @@ pub enum SessionError {
         /// The limit.
         per_second: u32,
     },
+    /// A client asked to clear the fault and the backend is still recovering.
+    #[error(
+        "the robot is recovering from a fault; wait for the recovery to end (the state's mode leaves `recovering`)"
+    )]
+    Recovering,
+    /// Every preflight worker is busy and the queue is full.
+    #[error(
+        "{running} preflights are running and the queue is full; try again in {} s",
+        retry_after.as_secs_f64()
+    )]
+    PreflightBusy {
+        /// When to try again.
+        retry_after: std::time::Duration,
+        /// Preflights that run at once.
+        running: usize,
+    },
+    /// The control loop has not taken its last commands yet.
+    #[error("the control loop is not keeping up with its commands; try again")]
+    LoopBehind,
     /// The controller could not follow the planned move.
     #[error("the controller cannot follow this move: {0}")]
     Control(#[from] ControlError),
@@ -111,22 +130,6 @@ pub enum SessionError {
 }
 
 impl SessionError {
-    /// The stable code clients match on.
-    pub fn code(&self) -> &'static str {
-        match self {
-            Self::InvalidRequest { .. } => "invalid_request",
-            Self::UnreachableTarget { .. } | Self::Control(_) => "unreachable_target",
-            Self::JointLimit { .. } => "joint_limit",
-            Self::JointSpeedLimit { .. } => "joint_speed_limit",
-            Self::Busy { .. } | Self::Servoing => "busy",
-            Self::MoveNotFound { .. } => "not_found",
-            Self::BackendFault { .. } => "backend_fault",
-            Self::FaultNotCleared { .. } => "fault_not_cleared",
-            Self::RateLimited { .. } => "rate_limited",
-            Self::ShutDown => "unavailable",
-        }
-    }
-
     /// Shorthand for [`SessionError::InvalidRequest`].
     pub fn invalid(field: impl Into<String>, problem: impl Into<String>) -> Self {
         Self::InvalidRequest { field: field.into(), problem: problem.into() }

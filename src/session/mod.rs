@@ -1,22 +1,29 @@
-//! Robot sessions: one control-loop thread per robot, the move lifecycle and the state fan-out.
+//! Robot sessions: one control-loop thread per robot, who holds the arm, the move lifecycle
+//! and the state fan-out (docs/architecture.md).
 //!
-//! A [`Session`] is the handle the API layers share. It validates and dry-runs a move before
-//! anything moves ([`prediction`]), keeps the move book ([`moves`]), and talks to its
-//! [`control_loop`] thread through a channel; the loop publishes every tick's
-//! [`StateSample`] to a latest-value `watch` and a bounded `broadcast`.
+//! A [`Session`] is the handle the API layers share. A move is checked by the one validator
+//! ([`validate`]), preflighted on the bounded pool ([`preflight`]) by the one rollout of the
+//! control law ([`rollout`], [`prediction`]), then admitted or refused under the session's one
+//! lock against who holds the arm ([`ownership`]). The [`control_loop`] thread takes commands
+//! from its [`commands`] inbox without ever waiting and publishes every tick's
+//! [`StateSample`] through the relay to a latest-value `watch` and a bounded `broadcast`.
 
 pub mod clock;
+pub mod commands;
 pub mod control_loop;
 pub mod error;
 pub mod moves;
+pub mod ownership;
 pub mod plan;
 pub mod prediction;
+pub mod preflight;
 mod relay;
+pub mod rollout;
 pub mod safety;
 pub mod sample;
 pub mod servo;
+pub mod validate;
 
-use std::sync::mpsc;
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 
@@ -26,10 +33,14 @@ pub use error::SessionError;
 pub use moves::{MoveEvent, MoveId, MoveKind, MovePhase, MoveRequest, MoveStatus, MoveTarget, Tolerance};
 pub use prediction::Prediction;
 pub use sample::{Mode, StateSample};
+pub use validate::{validate_gains_for_step, validate_request};
 
 use self::clock::Pacer;
-use self::control_loop::{ControlLoop, LoopCommand, Shared};
-use self::moves::{MAX_DURATION, MAX_SETTLE_TIMEOUT, MOVE_HISTORY, MoveBook};
+use self::commands::{LoopCommand, Outbox, ServoCommand};
+use self::control_loop::{ControlLoop, Shared};
+use self::moves::MOVE_HISTORY;
+use self::ownership::{Arm, Claim, Grant};
+use self::preflight::PreflightPool;
 use crate::backend::Backend;
 use crate::backend::guard::GuardedBackend;
 use crate::kinematics::{Joints, forward};
@@ -40,6 +51,17 @@ use crate::model::RobotModel;
 pub const SAMPLE_BUFFER: usize = 1024;
 /// Lifecycle events a subscriber may fall behind before it starts skipping.
 pub const EVENT_BUFFER: usize = 256;
+
+/// Called after a move's preflight and before its admission; tests hold a submission there to
+/// interleave another client deterministically.
+#[derive(Clone)]
+pub struct PreflightHook(pub Arc<dyn Fn() + Send + Sync>);
+
+impl std::fmt::Debug for PreflightHook {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("PreflightHook")
+    }
+}
 
 /// How a session is set up.
 #[derive(Debug, Clone)]
@@ -56,6 +78,27 @@ pub struct SessionConfig {
     pub safety: safety::SafetyConfig,
     /// Run the control thread under SCHED_FIFO at this priority (1–99), if the OS allows it.
     pub rt_priority: Option<u8>,
+    /// Where preflights run (one pool for every session of a server).
+    pub preflight: Arc<PreflightPool>,
+    /// Test builds: runs between a move's preflight and its admission.
+    pub preflight_hook: Option<PreflightHook>,
+}
+
+impl SessionConfig {
+    /// A session of `model` named `id` at `rate_hz`, real time, default bounds, normal priority,
+    /// with a preflight pool of its own sized for this machine.
+    pub fn new(id: impl Into<String>, model: RobotModel, rate_hz: f64) -> Self {
+        Self {
+            id: id.into(),
+            model,
+            rate_hz,
+            time_scale: 1.0,
+            safety: safety::SafetyConfig::default(),
+            rt_priority: None,
+            preflight: PreflightPool::for_this_machine(),
+            preflight_hook: None,
+        }
+    }
 }
 
 /// What a robot session says about itself.
@@ -84,15 +127,15 @@ struct Inner {
     info: SessionInfo,
     model: RobotModel,
     shared: Arc<Shared>,
-    commands: Mutex<mpsc::Sender<LoopCommand>>,
+    outbox: Outbox,
     state: watch::Receiver<StateSample>,
     thread: Mutex<Option<JoinHandle<()>>>,
-    /// The Servo stream commanding the arm, if any, and the next stream number.
-    servo: Mutex<(Option<u64>, u64)>,
     /// The safety bounds and limits it runs with.
     safety: safety::SafetyConfig,
     /// Move submissions per second (a flood of moves or dry runs is refused, not queued).
     submissions: governor::DefaultDirectRateLimiter,
+    preflight: Arc<PreflightPool>,
+    preflight_hook: Option<PreflightHook>,
 }
 
 impl Session {
@@ -124,7 +167,7 @@ impl Session {
         };
         let (state_tx, state_rx) = watch::channel(initial);
         let shared = Arc::new(Shared {
-            book: Mutex::new(MoveBook::default()),
+            arm: Mutex::new(Arm::default()),
             state: state_tx,
             samples: broadcast::channel(SAMPLE_BUFFER).0,
             events: broadcast::channel(EVENT_BUFFER).0,
@@ -136,7 +179,7 @@ impl Session {
             rate_hz: config.rate_hz,
             dt,
         };
-        let (tx, rx) = mpsc::channel();
+        let (outbox, inbox) = commands::inbox();
         let pacer = Pacer::new(dt, config.time_scale, !backend.paces_loop());
         // Every command passes the joint limits, whatever the backend.
         let backend: Box<dyn Backend> = Box::new(GuardedBackend::new(backend, *config.model.limits(), dt));
@@ -150,7 +193,7 @@ impl Session {
             backend,
             dt,
             pacer,
-            rx,
+            inbox,
             &shared,
             metrics,
             config.id.clone(),
@@ -174,15 +217,16 @@ impl Session {
                 info,
                 model: config.model,
                 shared,
-                commands: Mutex::new(tx),
+                outbox,
                 state: state_rx,
                 thread: Mutex::new(Some(thread)),
-                servo: Mutex::new((None, 0)),
                 safety: config.safety,
                 submissions: governor::RateLimiter::direct(governor::Quota::per_second(
                     std::num::NonZeroU32::new(config.safety.max_moves_per_second)
                         .unwrap_or(std::num::NonZeroU32::MIN),
                 )),
+                preflight: config.preflight,
+                preflight_hook: config.preflight_hook,
             }),
         })
     }
@@ -217,13 +261,30 @@ impl Session {
         self.inner.shared.events.subscribe()
     }
 
-    fn book(&self) -> MutexGuard<'_, MoveBook> {
-        self.inner.shared.book.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    /// The session's one lock: who holds the arm, and the move book.
+    fn arm(&self) -> MutexGuard<'_, Arm> {
+        self.inner.shared.arm.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    /// Admits `claim` under the arm lock against the latest sample; `then` runs under the same
+    /// lock with the grant, so nothing can slip in between.
+    fn admit<T>(
+        &self,
+        claim: Claim,
+        then: impl FnOnce(&mut Arm, Grant) -> Result<T, SessionError>,
+    ) -> Result<T, SessionError> {
+        let mut arm = self.arm();
+        let (mode, fault) = {
+            let state = self.inner.state.borrow();
+            (state.mode, state.fault.clone())
+        };
+        let grant = arm.admit(claim, mode, fault.as_deref())?;
+        then(&mut arm, grant)
     }
 
     /// A move's record.
     pub fn move_status(&self, id: MoveId) -> Result<MoveStatus, SessionError> {
-        self.book().get(id).cloned().ok_or_else(|| SessionError::MoveNotFound {
+        self.arm().book.get(id).cloned().ok_or_else(|| SessionError::MoveNotFound {
             robot: self.inner.info.id.clone(),
             id,
             kept: MOVE_HISTORY,
@@ -232,18 +293,25 @@ impl Session {
 
     /// The active move, if any.
     pub fn active_move(&self) -> Option<MoveStatus> {
-        let book = self.book();
-        book.active().and_then(|id| book.get(id).cloned())
+        let arm = self.arm();
+        arm.book.active().and_then(|id| arm.book.get(id).cloned())
     }
 
-    /// The dry run: checks `request`, rolls it out from the current joints and says whether it
-    /// would be accepted (the refusal a submission would get), moving nothing. The prediction and
-    /// its verdict come from the same joints.
+    /// The dry run, on the calling thread: checks `request`, rolls it out from the current
+    /// joints and says whether it would be accepted (the refusal a submission would get),
+    /// moving nothing. The prediction and its verdict come from the same joints.
     pub fn dry_run(
         &self,
         request: &MoveRequest,
     ) -> Result<(Prediction, Result<(), SessionError>), SessionError> {
-        self.admit()?;
+        self.rate_limit()?;
+        self.predict_now(request)
+    }
+
+    fn predict_now(
+        &self,
+        request: &MoveRequest,
+    ) -> Result<(Prediction, Result<(), SessionError>), SessionError> {
         self.validate(request)?;
         let (model, q, dt) = (&self.inner.model, self.state().joints, self.inner.info.dt);
         let prediction = prediction::predict(model, request, &q, dt)?;
@@ -251,42 +319,60 @@ impl Session {
         Ok((prediction, verdict))
     }
 
-    /// Validates, dry-runs and starts a move. With `preempt: false` a running move makes this
-    /// [`SessionError::Busy`]; with `preempt: true` the running move ends `preempted` and this
-    /// one starts from the arm's state at the next tick.
+    /// [`dry_run`](Self::dry_run) on the preflight pool: what the faces call.
+    pub async fn preview(
+        &self,
+        request: MoveRequest,
+    ) -> Result<(Prediction, Result<(), SessionError>), SessionError> {
+        self.rate_limit()?;
+        let session = self.clone();
+        self.inner.preflight.run(move || session.predict_now(&request)).await
+    }
+
+    /// Validates, preflights and starts a move, on the calling thread. With `preempt: false` a
+    /// running move makes this [`SessionError::Busy`]; with `preempt: true` the running move
+    /// ends `preempted` and this one starts from the arm's state at the next tick. Who holds
+    /// the arm is decided after the preflight, under the arm lock.
     pub fn start_move(&self, request: MoveRequest, preempt: bool) -> Result<MoveStatus, SessionError> {
-        self.admit()?;
-        let state = self.state();
-        if let Some(reason) = &state.fault {
-            return Err(SessionError::BackendFault { reason: reason.to_string() });
-        }
-        if self.servo_owner().is_some() {
-            return Err(SessionError::Servoing);
-        }
-        if !preempt {
-            if let Some(active) = self.book().active() {
-                return Err(SessionError::Busy { active });
-            }
-        }
+        self.rate_limit()?;
+        self.preflight_and_start(request, preempt)
+    }
+
+    fn preflight_and_start(&self, request: MoveRequest, preempt: bool) -> Result<MoveStatus, SessionError> {
+        // Refuse early what would be refused anyway, before spending the preflight on it.
+        self.admit(Claim::Move { preempt }, |_, _| Ok(()))?;
         self.validate(&request)?;
+        let state = self.state();
         prediction::check(&self.inner.model, &request, &state.joints, self.inner.info.dt)?;
+        if let Some(hook) = &self.inner.preflight_hook {
+            (hook.0)();
+        }
         let kind = match request.target {
             MoveTarget::Pose { .. } => MoveKind::Cartesian,
             MoveTarget::Joints(_) => MoveKind::Joint,
         };
-        // Check-and-accept under one lock, so two clients cannot both start a move.
-        let mut book = self.book();
-        if let (false, Some(active)) = (preempt, book.active()) {
-            return Err(SessionError::Busy { active });
-        }
-        // Accepted now, after the dry run (which takes a while for a long move).
-        let status = book.accept(kind, request, self.state().time);
-        // `accepted` goes out before the loop can hear of the move (it needs the book's lock to
-        // publish `running`), so every stream sees the phases in order.
-        let _ = self.inner.shared.events.send(MoveEvent { status: status.clone() });
-        self.send(LoopCommand::Start { id: status.id, request })?;
-        drop(book);
-        Ok(status)
+        self.admit(Claim::Move { preempt }, |arm, _| {
+            // Accepted now, after the preflight (which takes a while for a long move).
+            let status = arm.book.accept(kind, request, self.state().time);
+            if let Err(e) = self.inner.outbox.send(LoopCommand::Start { id: status.id, request }) {
+                arm.book.update(status.id, |s| {
+                    s.phase = MovePhase::Failed;
+                    s.reason = Some(e.to_string());
+                });
+                return Err(e);
+            }
+            // `accepted` goes out before the loop can publish `running` (the relay needs this
+            // lock for that), so every stream sees the phases in order.
+            let _ = self.inner.shared.events.send(MoveEvent { status: status.clone() });
+            Ok(status)
+        })
+    }
+
+    /// [`start_move`](Self::start_move) with its preflight on the pool: what the faces call.
+    pub async fn submit(&self, request: MoveRequest, preempt: bool) -> Result<MoveStatus, SessionError> {
+        self.rate_limit()?;
+        let session = self.clone();
+        self.inner.preflight.run(move || session.preflight_and_start(request, preempt)).await
     }
 
     /// Waits until move `id` has ended and returns its final record.
@@ -310,24 +396,40 @@ impl Session {
     /// Brings the arm to rest (within [`control_loop::STOP_TIME`]) and ends the current move
     /// as `stopped`. Always accepted; returns the move it stops, if any.
     pub fn stop(&self) -> Result<Option<MoveId>, SessionError> {
+        let mut arm = self.arm();
         // A stop also ends any Servo stream's hold on the arm: its next command is refused.
-        self.inner.servo.lock().unwrap_or_else(|p| p.into_inner()).0 = None;
-        let active = self.book().active();
-        self.send(LoopCommand::Stop)?;
-        Ok(active)
+        arm.revoke_servo();
+        self.inner.outbox.stop();
+        Ok(arm.book.active())
     }
 
     /// Leaves `fault` once the backend can command the arm again (reconnected, controller
     /// program restarted, …). Not in fault: nothing to do. Otherwise the error says what still
-    /// prevents it; the session stays in fault and nothing moves.
+    /// prevents it; the session stays in fault and nothing moves. The recovery runs beside the
+    /// control loop, which publishes mode `recovering` meanwhile.
     pub async fn clear_fault(&self) -> Result<(), SessionError> {
         let (reply, answer) = tokio::sync::oneshot::channel();
-        self.send(LoopCommand::ClearFault { reply })?;
+        let recovering = self.admit(Claim::ClearFault, |arm, grant| match grant {
+            Grant::Recover => match self.inner.outbox.send(LoopCommand::ClearFault { reply }) {
+                Ok(()) => Ok(true),
+                Err(e) => {
+                    arm.recovered();
+                    Err(e)
+                }
+            },
+            _ => Ok(false),
+        })?;
+        if !recovering {
+            return Ok(());
+        }
+        // However this future ends (answered, or dropped by a client that left), the arm
+        // is no longer marked recovering once the loop has answered.
+        let _done = RecoveryDone(self.clone());
         match answer.await {
             Ok(Ok(())) => {
                 // Answer once the published state has left fault, so the caller sees it.
                 let mut state = self.watch_state();
-                let left = state.wait_for(|s| s.mode != Mode::Fault);
+                let left = state.wait_for(|s| !matches!(s.mode, Mode::Fault | Mode::Recovering));
                 let _ = tokio::time::timeout(std::time::Duration::from_secs(1), left).await;
                 Ok(())
             }
@@ -337,186 +439,68 @@ impl Session {
     }
 
     /// The submission rate limit.
-    fn admit(&self) -> Result<(), SessionError> {
+    fn rate_limit(&self) -> Result<(), SessionError> {
         self.inner
             .submissions
             .check()
             .map_err(|_| SessionError::RateLimited { per_second: self.inner.safety.max_moves_per_second })
     }
 
-    fn servo_owner(&self) -> Option<u64> {
-        self.inner.servo.lock().unwrap_or_else(|p| p.into_inner()).0
-    }
-
     /// Takes the arm for a Servo stream: refused while a move runs, another stream servos, or
-    /// the robot is in fault. Returns the stream's token.
+    /// the robot is in fault or recovering. Returns the stream's token.
     pub fn begin_servo(&self) -> Result<u64, SessionError> {
-        if let Some(reason) = &self.state().fault {
-            return Err(SessionError::BackendFault { reason: reason.to_string() });
-        }
-        let book = self.book();
-        if let Some(active) = book.active() {
-            return Err(SessionError::Busy { active });
-        }
-        let mut servo = self.inner.servo.lock().unwrap_or_else(|p| p.into_inner());
-        if servo.0.is_some() {
-            return Err(SessionError::Servoing);
-        }
-        servo.1 += 1;
-        servo.0 = Some(servo.1);
-        drop(book);
-        Ok(servo.1)
+        self.admit(Claim::Servo, |_, grant| match grant {
+            Grant::Servo(token) => Ok(token),
+            _ => Err(SessionError::Servoing),
+        })
     }
 
-    /// One servo command of the stream `token`.
+    /// One servo command of the stream `token`; it replaces any the loop has not taken yet.
     pub fn servo(
         &self,
         token: u64,
         target: servo::ServoTarget,
         deadman: std::time::Duration,
     ) -> Result<(), SessionError> {
-        if self.servo_owner() != Some(token) {
-            return Err(SessionError::Servoing);
-        }
         if !target.is_finite() {
             return Err(SessionError::invalid("target", "every velocity must be a finite number"));
         }
-        self.send(LoopCommand::Servo { target, deadman })
+        let arm = self.arm();
+        if !arm.servo_holds(token) {
+            return Err(SessionError::Servoing);
+        }
+        self.inner.outbox.servo(ServoCommand { target, deadman });
+        Ok(())
     }
 
     /// Ends the Servo stream `token`: the arm is brought to rest.
     pub fn end_servo(&self, token: u64) {
-        let mut servo = self.inner.servo.lock().unwrap_or_else(|p| p.into_inner());
-        if servo.0 == Some(token) {
-            servo.0 = None;
-            let _ = self.send(LoopCommand::Stop);
+        let mut arm = self.arm();
+        if arm.release_servo(token) {
+            self.inner.outbox.stop();
         }
     }
 
     /// Stops the arm, ends the loop and waits for its thread.
     pub fn shutdown(&self) {
-        let _ = self.send(LoopCommand::Shutdown);
+        self.inner.outbox.shutdown();
         let thread = self.inner.thread.lock().unwrap_or_else(|p| p.into_inner()).take();
         if let Some(thread) = thread {
             let _ = thread.join();
         }
     }
 
-    fn send(&self, command: LoopCommand) -> Result<(), SessionError> {
-        let sender = self.inner.commands.lock().unwrap_or_else(|p| p.into_inner());
-        sender.send(command).map_err(|_| SessionError::ShutDown)
-    }
-
-    /// Checks every number of a request against the model, before any dry run.
+    /// Checks every number of a request against the model and this robot's loop step.
     pub fn validate(&self, request: &MoveRequest) -> Result<(), SessionError> {
-        validate_request(&self.inner.model, request)?;
-        validate_gains_for_step(request, self.inner.info.dt)
+        validate::validate_move(&self.inner.model, request, self.inner.info.dt)
     }
 }
 
-fn finite_in(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<(), SessionError> {
-    if value.is_finite() && value > lo && value <= hi {
-        Ok(())
-    } else {
-        Err(SessionError::invalid(
-            field,
-            format!("must be a finite number in ({lo}, {hi}] {unit}, got {value}"),
-        ))
-    }
-}
+/// Marks the end of a recovery when dropped.
+struct RecoveryDone(Session);
 
-/// Checks that the gains suit a loop stepping `dt` seconds. Integrating `q̇` once a tick (the
-/// seed's `q_{k+1} = q_k + q̇_k·dt`) shrinks the error by `1 − k·dt` a tick: past `k·dt = 1` it
-/// overshoots, past 2 it grows without bound, so a gain is refused above `1/dt`.
-pub fn validate_gains_for_step(request: &MoveRequest, dt: f64) -> Result<(), SessionError> {
-    let g = request.gains;
-    for (field, gain) in [("gains.kp", g.kp), ("gains.ko", g.ko)] {
-        if gain * dt > 1.0 {
-            return Err(SessionError::invalid(
-                field,
-                format!(
-                    "{gain} 1/s is too high for this robot's loop at {:.0} Hz (dt = {dt} s): \
-                     the joint update would overshoot; use at most 1/dt = {:.1} 1/s",
-                    1.0 / dt,
-                    1.0 / dt
-                ),
-            ));
-        }
+impl Drop for RecoveryDone {
+    fn drop(&mut self) {
+        self.0.arm().recovered();
     }
-    Ok(())
-}
-
-/// Checks a request's numbers, ranges and reach against `model`.
-pub fn validate_request(model: &RobotModel, request: &MoveRequest) -> Result<(), SessionError> {
-    finite_in("duration", request.duration, 0.0, MAX_DURATION, "s")?;
-    if !(request.settle_timeout.is_finite() && (0.0..=MAX_SETTLE_TIMEOUT).contains(&request.settle_timeout)) {
-        return Err(SessionError::invalid(
-            "settle_timeout",
-            format!("must be a finite number in [0, {MAX_SETTLE_TIMEOUT}] s, got {}", request.settle_timeout),
-        ));
-    }
-    let g = request.gains;
-    finite_in("gains.kp", g.kp, 0.0, 100.0, "1/s")?;
-    finite_in("gains.ko", g.ko, 0.0, 100.0, "1/s")?;
-    if !(g.damping.is_finite() && (0.0..=10.0).contains(&g.damping)) {
-        return Err(SessionError::invalid(
-            "gains.damping",
-            format!("must be a finite number in [0, 10], got {}", g.damping),
-        ));
-    }
-    let t = request.tolerance;
-    finite_in("tolerance.position", t.position, 0.0, 1.0, "m")?;
-    finite_in("tolerance.orientation", t.orientation, 0.0, std::f64::consts::PI, "rad")?;
-    finite_in("tolerance.joint", t.joint, 0.0, std::f64::consts::PI, "rad")?;
-    match request.target {
-        MoveTarget::Pose { position, .. } => {
-            if !position.iter().all(|x| x.is_finite()) {
-                return Err(SessionError::invalid(
-                    "target.position",
-                    "must be three finite numbers [x, y, z] in metres",
-                ));
-            }
-            let geometry = model.spec().geometry;
-            let shoulder = nalgebra::Vector3::new(0.0, 0.0, geometry.d1);
-            // No pose of the arm is farther from the shoulder than the sum of its links.
-            let reach = geometry.a2.abs()
-                + geometry.a3.abs()
-                + geometry.d4.abs()
-                + geometry.d5.abs()
-                + geometry.d6.abs();
-            let distance = (position - shoulder).norm();
-            if distance > reach {
-                return Err(SessionError::UnreachableTarget {
-                    detail: format!(
-                        "target.position is {distance:.3} m from the shoulder; no pose of the {} reaches farther than {reach:.3} m",
-                        model.name()
-                    ),
-                });
-            }
-        }
-        MoveTarget::Joints(q) => {
-            let limits = model.limits();
-            for j in 0..6 {
-                if !q[j].is_finite() {
-                    return Err(SessionError::invalid(
-                        format!("joints[{j}]"),
-                        "must be a finite number of radians",
-                    ));
-                }
-                if !limits.contains_position(j, q[j]) {
-                    let bound = if q[j] < limits.position_min[j] { "lower" } else { "upper" };
-                    return Err(SessionError::JointLimit {
-                        joint: j + 1,
-                        bound,
-                        limit: if bound == "lower" { limits.position_min[j] } else { limits.position_max[j] },
-                        value: q[j],
-                        time: request.duration,
-                        min: limits.position_min[j],
-                        max: limits.position_max[j],
-                    });
-                }
-            }
-        }
-    }
-    Ok(())
 }

@@ -1,6 +1,7 @@
 //! Moves: what was asked, where each one is in its lifecycle, and how it ended.
 //!
-//! `accepted → running → settling → succeeded | failed | stopped | preempted`.
+//! `accepted → running → settling → succeeded | failed | preempted`, and from running or
+//! settling `stopping → stopped` (or `preempted`, or `failed` if the backend faults).
 
 use std::collections::BTreeMap;
 
@@ -23,6 +24,8 @@ pub enum MovePhase {
     Running,
     /// Holding the target until the error is under tolerance (`t ≥ t_f`).
     Settling,
+    /// A stop is bringing the arm to rest; ends `stopped`.
+    Stopping,
     /// Ended on target.
     Succeeded,
     /// Ended off target (settle timeout, controller or backend failure).
@@ -45,6 +48,7 @@ impl MovePhase {
             Self::Accepted => "accepted",
             Self::Running => "running",
             Self::Settling => "settling",
+            Self::Stopping => "stopping",
             Self::Succeeded => "succeeded",
             Self::Failed => "failed",
             Self::Stopped => "stopped",

@@ -1,6 +1,8 @@
 //! A move turned into something the loop can step: the Cartesian law or a joint quintic.
 
-use crate::kinematics::{EffectorPose, Joints, forward};
+use nalgebra::Matrix6;
+
+use crate::kinematics::{EffectorPose, Joints, forward, forward_and_jacobian};
 use crate::model::RobotModel;
 use crate::motion::{AxisAngle, CartesianController, CartesianTrajectory, ControlError, JointTrajectory};
 
@@ -37,6 +39,8 @@ pub struct PlanStep {
     pub orientation_error: f64,
     /// Largest `|q_d − q|` (rad); 0 for Cartesian moves.
     pub joint_error: f64,
+    /// The Jacobian at the effector point, at the measured joints.
+    pub jacobian: Matrix6<f64>,
 }
 
 impl Plan {
@@ -53,6 +57,14 @@ impl Plan {
                 trajectory: JointTrajectory::new(*q, target, request.duration),
                 kp: request.gains.kp,
             },
+        }
+    }
+
+    /// The Cartesian trajectory, for a Cartesian plan.
+    pub fn cartesian_trajectory(&self) -> Option<&CartesianTrajectory> {
+        match self {
+            Self::Cartesian(c) => Some(c.trajectory()),
+            Self::Joint { .. } => None,
         }
     }
 
@@ -79,11 +91,12 @@ impl Plan {
                     position_error: step.error.position_norm(),
                     orientation_error: step.error.orientation_norm(),
                     joint_error: 0.0,
+                    jacobian: step.jacobian,
                 })
             }
             Self::Joint { trajectory, kp } => {
                 let (desired_joints, qdot) = trajectory.command(q, t, *kp);
-                let actual = forward(model, q);
+                let (actual, jacobian) = forward_and_jacobian(model, q);
                 let desired = forward(model, &desired_joints.position);
                 Ok(PlanStep {
                     qdot,
@@ -92,6 +105,7 @@ impl Plan {
                     position_error: (desired.position - actual.position).norm(),
                     orientation_error: AxisAngle::between(&actual.rotation, &desired.rotation).angle,
                     joint_error: (desired_joints.position - q).amax(),
+                    jacobian,
                 })
             }
         }

@@ -1,17 +1,39 @@
-//! The dry run: a move rolled out on the model, faster than real time, before anything moves.
+//! The preflight (dry run): a move rolled out on the model by the one [`Rollout`], faster than
+//! real time, before anything moves (docs/architecture.md, "The life of a move").
 //!
-//! It integrates `q ← q + q̇·dt` exactly as the simulated arm does, at the session's `dt`,
-//! until the move has arrived after `t_f` or its settle timeout has passed, and records what a
-//! client needs to trust the move: peak joint speeds against limits, limit margins, the
-//! smallest singular value of `J` along the path and the predicted final error.
+//! It runs until the move has arrived after `t_f` or its settle timeout has passed, and
+//! records what a client needs to trust the move: peak joint speeds against limits, limit
+//! margins, how close the path comes to a singularity (a cheap running estimate of the
+//! smallest singular value, [`SmallestSingularValue`]) and the predicted final error.
+//!
+//! **Step.** On loops faster than [`MAX_PREDICTION_STEP`] the rollout takes a whole multiple
+//! of the loop's step (2 ms → 4 ms), halving the cost of a long move. The difference from the
+//! full-rate rollout is bounded and tested (`tests/properties.rs`): peak joint speeds within
+//! [`SPEED_BOUND`] (relative), joint positions within [`POSITION_BOUND`] rad. A coarse verdict
+//! that comes within those bounds of a limit, or near the settle timeout, is decided again at
+//! the loop's own step, so the verdict is always the full-rate one.
 
 use serde::Serialize;
 
 use super::error::SessionError;
 use super::moves::{MAX_DURATION, MoveRequest, MoveTarget};
 use super::plan::Plan;
-use crate::kinematics::{Joints, jacobian};
+use super::rollout::Rollout;
+use crate::kinematics::Joints;
 use crate::model::RobotModel;
+use crate::motion::SmallestSingularValue;
+
+/// Longest step the preflight takes when the loop's is shorter (s).
+pub const MAX_PREDICTION_STEP: f64 = 0.004;
+/// Largest `k·step` (k the larger of `kp`, `ko`) at which a coarser step is taken: the
+/// feedback's discretisation error grows with it.
+const MAX_COARSE_GAIN_STEP: f64 = 0.05;
+/// Bound on the relative difference of peak joint speeds between the coarse and the
+/// full-rate rollout.
+pub const SPEED_BOUND: f64 = 0.01;
+/// Bound on the difference of joint positions between the coarse and the full-rate rollout
+/// (rad).
+pub const POSITION_BOUND: f64 = 2e-3;
 
 /// Most points the decimated path carries.
 pub const PATH_POINTS: usize = 200;
@@ -77,6 +99,17 @@ impl Prediction {
         })
     }
 
+    /// Whether a coarse prediction is within the coarse step's bounds of a verdict's edge: a
+    /// speed or position limit, or arriving near the end of the settle timeout.
+    fn too_close_to_call(&self, model: &RobotModel, request: &MoveRequest) -> bool {
+        let speed =
+            (0..6).any(|j| (self.peak_joint_speed[j] / self.speed_limit[j] - 1.0).abs() <= SPEED_BOUND);
+        let position = self.position_margin(model).iter().any(|m| m.abs() <= POSITION_BOUND);
+        let deadline = request.duration + request.settle_timeout;
+        let arrival = self.arrival_time.is_none_or(|t| t >= deadline - 4.0 * self.dt);
+        speed || position || arrival
+    }
+
     /// The worst speed overshoot: joint index and `peak / limit`, when above 1.
     pub fn worst_speed_ratio(&self) -> Option<(usize, f64)> {
         (0..6)
@@ -86,32 +119,57 @@ impl Prediction {
     }
 }
 
-/// Rolls `request` out from joints `q0` with step `dt`.
+/// How many loop steps one preflight step spans for a loop of step `dt` (s).
+pub fn prediction_stride(request: &MoveRequest, dt: f64) -> usize {
+    let k = request.gains.kp.max(request.gains.ko);
+    let by_step = (MAX_PREDICTION_STEP / dt + 1e-9).floor();
+    let by_gain = (MAX_COARSE_GAIN_STEP / (k * dt)).floor();
+    by_step.min(by_gain).max(1.0) as usize
+}
+
+/// Predicts `request` from joints `q0` for a loop of step `dt`: coarse where that is safe, and
+/// at `dt` itself whenever the coarse verdict is too close to call.
 pub fn predict(
     model: &RobotModel,
     request: &MoveRequest,
     q0: &Joints,
     dt: f64,
 ) -> Result<Prediction, SessionError> {
-    let plan = Plan::new(model, request, q0);
+    let stride = prediction_stride(request, dt);
+    let prediction = roll_out(model, request, q0, dt * stride as f64)?;
+    if stride == 1 || !prediction.too_close_to_call(model, request) {
+        return Ok(prediction);
+    }
+    roll_out(model, request, q0, dt)
+}
+
+/// Rolls `request` out from joints `q0` with step `step` (s).
+pub fn roll_out(
+    model: &RobotModel,
+    request: &MoveRequest,
+    q0: &Joints,
+    step: f64,
+) -> Result<Prediction, SessionError> {
+    let dt = step;
+    let mut rollout = Rollout::new(*model, Plan::new(model, request, q0), *q0, dt);
     let limits = model.limits();
     let t_f = request.duration;
     let max_ticks = ((t_f + request.settle_timeout) / dt).ceil() as usize + 1;
     let stride = max_ticks.div_ceil(PATH_POINTS - 1).max(1);
-    let mut q = *q0;
     let mut path = Vec::with_capacity(PATH_POINTS + 1);
     let mut peak = [0.0f64; 6];
     let mut peak_time = [0.0f64; 6];
     let mut range: [(f64, f64); 6] = std::array::from_fn(|j| (q0[j], q0[j]));
     let mut position_violation = None;
+    let mut conditioning = SmallestSingularValue::default();
     let mut min_singular_value = f64::INFINITY;
     let mut arrival_time = None;
     let mut ticks = 0;
-    for tick in 0..max_ticks {
-        let t = tick as f64 * dt;
-        let step = plan.step(model, &q, t)?;
+    for _ in 0..max_ticks {
+        let now = rollout.step()?;
+        let (tick, t, q, step) = (now.tick, now.t, now.q, now.step);
         ticks = tick + 1;
-        // A diverging run ends here: an SVD of a non-finite Jacobian may never converge.
+        // A diverging run ends here.
         if !(q.iter().chain(step.qdot.iter()).all(|x| x.is_finite())) {
             return Err(SessionError::invalid(
                 "gains",
@@ -120,8 +178,7 @@ pub fn predict(
                 ),
             ));
         }
-        let sigma = jacobian(model, &q).singular_values().min();
-        min_singular_value = min_singular_value.min(sigma);
+        min_singular_value = min_singular_value.min(conditioning.update(&step.jacobian));
         for j in 0..6 {
             let speed = step.qdot[j].abs();
             if speed > peak[j] {
@@ -137,7 +194,7 @@ pub fn predict(
                 }
             }
         }
-        let done = t >= t_f && plan.arrived(&step, &request.tolerance);
+        let done = t >= t_f && rollout.plan().arrived(&step, &request.tolerance);
         if tick % stride == 0 || done || tick + 1 == max_ticks {
             path.push(PathPoint {
                 t,
@@ -150,9 +207,10 @@ pub fn predict(
             arrival_time = Some(t);
             break;
         }
-        q += step.qdot * dt;
+        rollout.advance(&now);
     }
-    let (final_position_error, final_orientation_error, final_joint_error) = plan.final_errors(model, &q);
+    let (final_position_error, final_orientation_error, final_joint_error) =
+        rollout.plan().final_errors(model, rollout.joints());
     Ok(Prediction {
         duration: t_f,
         dt,

@@ -142,12 +142,12 @@ fn relay(
 /// Applies a phase change to the book and broadcasts it.
 fn apply(shared: &Shared, metrics: &Metrics, robot: &RobotLabel, t: Transition) {
     let status = {
-        let mut book = shared.book.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-        book.update(t.id, |s| {
+        let mut arm = shared.arm.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        arm.book.update(t.id, |s| {
             s.phase = t.phase;
             match t.phase {
                 MovePhase::Running => s.started_at = Some(t.at),
-                MovePhase::Accepted | MovePhase::Settling => {}
+                MovePhase::Accepted | MovePhase::Settling | MovePhase::Stopping => {}
                 _ => s.ended_at = Some(t.at),
             }
             if t.reason.is_some() {

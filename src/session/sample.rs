@@ -21,6 +21,9 @@ pub enum Mode {
     Servoing,
     /// The backend lost the arm or the arm faulted; nothing moves.
     Fault,
+    /// A client asked to clear the fault; the backend is recovering beside the loop, which
+    /// commands nothing meanwhile.
+    Recovering,
 }
 
 /// One tick's state.

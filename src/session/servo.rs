@@ -5,6 +5,7 @@ use std::time::Duration;
 
 use nalgebra::{Vector3, Vector6};
 
+use super::safety::scale_to_speed_limits;
 use crate::kinematics::{Joints, forward_and_jacobian};
 use crate::model::RobotModel;
 use crate::motion::damped_least_squares;
@@ -68,9 +69,8 @@ pub fn servo_command(model: &RobotModel, q: &Joints, target: &ServoTarget, dt: f
         }
     };
     let limits = model.limits();
-    let ratio = (0..6).map(|j| requested[j].abs() / limits.speed_max[j]).fold(0.0, f64::max);
-    let mut clamped = ratio > 1.0;
-    let mut command = if clamped { requested / ratio } else { requested };
+    let (mut command, factor) = scale_to_speed_limits(limits, &requested);
+    let mut clamped = factor < 1.0;
     for j in 0..6 {
         let next = q[j] + command[j] * dt;
         if next > limits.position_max[j] || next < limits.position_min[j] {

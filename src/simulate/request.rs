@@ -7,6 +7,8 @@ use crate::kinematics::Joints;
 use crate::model::{RobotModel, known_model_names};
 use crate::motion::Gains;
 use crate::motion::target::{FieldError, PoseInput};
+use crate::session::validate::validate_move;
+use crate::session::{MoveRequest, MoveTarget, SessionError, Tolerance};
 
 /// Most ticks one simulation may run (memory for the trace and the figures stays bounded).
 pub const MAX_TICKS: usize = 2_000_000;
@@ -85,6 +87,24 @@ impl SimulationRequest {
             FieldError::new(field, e.into_inner().to_string())
         })?;
         input.validate()
+    }
+
+    /// The move as the session runs it: target, duration, gains, with `settle` as the settle
+    /// timeout and the session's default tolerance.
+    pub fn move_request(&self) -> MoveRequest {
+        MoveRequest {
+            target: MoveTarget::Pose { position: self.target.position, rotation: self.target.rotation },
+            duration: self.duration,
+            gains: self.gains,
+            tolerance: Tolerance::default(),
+            settle_timeout: self.settle,
+        }
+    }
+
+    /// The checks `serve` makes before any preflight (the one validator, with this run's
+    /// step): `Err` says what serve would refuse, in serve's words.
+    pub fn check(&self) -> Result<(), SessionError> {
+        validate_move(&self.model, &self.move_request(), self.dt)
     }
 
     /// Number of ticks: `round((duration + settle) / dt)`.

@@ -1,4 +1,5 @@
-//! One move on the simulated arm, tick by tick, in the order of `../shared/reference/README.md`.
+//! One move on the simulated arm, tick by tick (docs/control-law.md, "One tick"): the session's
+//! one rollout of the control law, with the simulated arm integrating the commands.
 
 use nalgebra::Vector3;
 
@@ -6,7 +7,9 @@ use super::request::SimulationRequest;
 use crate::backend::sim::SimulatedArm;
 use crate::backend::{Backend, BackendError, CommandMode};
 use crate::kinematics::{EffectorPose, Joints, forward};
-use crate::motion::{CartesianController, CartesianTrajectory, ControlError};
+use crate::motion::{CartesianTrajectory, ControlError};
+use crate::session::plan::Plan;
+use crate::session::rollout::Rollout;
 
 /// One tick of the trace.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,6 +68,9 @@ pub enum SimulationError {
         /// Cause.
         source: ControlError,
     },
+    /// The request's plan is not a Cartesian move (simulate runs Cartesian moves).
+    #[error("simulate runs Cartesian moves only")]
+    NotCartesian,
     /// The simulated arm refused a command.
     #[error("tick {tick}: {source}")]
     Backend {
@@ -78,34 +84,31 @@ pub enum SimulationError {
 /// Runs the request with the arm commanded in `mode` (both give the same motion).
 pub fn run(request: &SimulationRequest, mode: CommandMode) -> Result<Simulation, SimulationError> {
     let model = request.model;
-    let start = forward(&model, &request.initial_joints);
-    let target = EffectorPose {
-        position: request.target.position,
-        rotation: request.target.rotation.unwrap_or(start.rotation),
-    };
-    let trajectory = CartesianTrajectory::new(start, target, request.duration);
-    let controller = CartesianController::new(model, trajectory, request.gains);
+    let plan = Plan::new(&model, &request.move_request(), &request.initial_joints);
+    let trajectory = *plan.cartesian_trajectory().ok_or(SimulationError::NotCartesian)?;
+    let mut rollout = Rollout::new(model, plan, request.initial_joints, request.dt);
     let mut arm = SimulatedArm::new(request.initial_joints, request.dt, mode);
     let ticks = request.ticks();
     let mut trace = Vec::with_capacity(ticks);
     let backend_error = |tick| move |source| SimulationError::Backend { tick, source };
     for tick in 0..ticks {
         let t = tick as f64 * request.dt;
-        let q = arm.read().map_err(backend_error(tick))?.position;
-        let step = controller.step(&q, t).map_err(|source| SimulationError::Control { tick, t, source })?;
+        let now = rollout.step().map_err(|source| SimulationError::Control { tick, t, source })?;
+        let step = &now.step;
         trace.push(TraceRow {
             tick,
             t,
-            q,
-            qdot: step.joint_velocity,
+            q: now.q,
+            qdot: step.qdot,
             actual: step.actual.position,
             desired: step.desired.position,
-            position_error: step.error.position_norm(),
-            orientation_error: step.error.orientation_norm(),
+            position_error: step.position_error,
+            orientation_error: step.orientation_error,
         });
-        arm.command(&mode.command(&q, &step.joint_velocity, request.dt)).map_err(backend_error(tick))?;
+        arm.command(&mode.command(&now.q, &step.qdot, request.dt)).map_err(backend_error(tick))?;
+        rollout.advance_to(arm.read().map_err(backend_error(tick + 1))?.position);
     }
-    let final_joints = arm.read().map_err(backend_error(ticks))?.position;
+    let final_joints = *rollout.joints();
     Ok(Simulation {
         request: *request,
         trajectory,

@@ -78,12 +78,9 @@ pub fn spawn_ur10(
     metrics: std::sync::Arc<urmotion::metrics::Metrics>,
 ) -> urmotion::session::Session {
     let config = urmotion::session::SessionConfig {
-        id: "ur10".into(),
-        model: urmotion::model::RobotModel::ur10(),
-        rate_hz,
         time_scale,
         safety,
-        rt_priority: None,
+        ..urmotion::session::SessionConfig::new("ur10", urmotion::model::RobotModel::ur10(), rate_hz)
     };
     urmotion::session::Session::spawn(config, backend, metrics).unwrap()
 }

@@ -1,0 +1,262 @@
+//! How the API side talks to the control loop without the loop ever waiting or the inbox
+//! growing without bound (docs/architecture.md, "Threads").
+//!
+//! - Starts and fault clearing go through a bounded channel; a full one is refused
+//!   ([`SessionError::LoopBehind`]), never queued.
+//! - A stop is a sequence number in an atomic: always accepted, never lost, however many come.
+//! - A servo command goes into a triple buffer: the latest wins, earlier ones not yet taken
+//!   are replaced.
+//!
+//! Every command gets a sequence number from one counter, taken under the session's arm lock,
+//! so the loop applies the three kinds in the order the session admitted them.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError, sync_channel};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use super::error::SessionError;
+use super::moves::{MoveId, MoveRequest};
+use super::servo::ServoTarget;
+use crate::backend::BackendError;
+
+/// Starts and fault clearings the loop may not have taken yet.
+pub const COMMAND_CAPACITY: usize = 16;
+
+/// What goes through the channel.
+#[derive(Debug)]
+pub enum LoopCommand {
+    /// Start an accepted move (ending the current one as preempted).
+    Start {
+        /// Its id in the book.
+        id: MoveId,
+        /// What to do.
+        request: MoveRequest,
+    },
+    /// Leave `fault` if the backend can command the arm again; the reply says why not.
+    ClearFault {
+        /// Where the answer goes.
+        reply: tokio::sync::oneshot::Sender<Result<(), BackendError>>,
+    },
+}
+
+/// One servo command: follow `target` until the next one, or rest after `deadman` without one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ServoCommand {
+    /// What to follow.
+    pub target: ServoTarget,
+    /// How long it holds without a new one.
+    pub deadman: Duration,
+}
+
+/// What the loop takes from its inbox, in admission order.
+#[derive(Debug)]
+pub enum Command {
+    /// From the channel.
+    Loop(LoopCommand),
+    /// Bring the arm to rest and end the current move as stopped.
+    Stop,
+    /// The latest servo command.
+    Servo(ServoCommand),
+}
+
+type Sequenced<T> = (u64, T);
+
+/// The API side's end.
+#[derive(Debug)]
+pub struct Outbox {
+    sequence: AtomicU64,
+    channel: SyncSender<Sequenced<LoopCommand>>,
+    stop: Arc<AtomicU64>,
+    shutdown: Arc<AtomicBool>,
+    servo: Mutex<triple_buffer::Input<Option<Sequenced<ServoCommand>>>>,
+}
+
+/// The loop's end.
+#[derive(Debug)]
+pub struct Inbox {
+    channel: Receiver<Sequenced<LoopCommand>>,
+    stop: Arc<AtomicU64>,
+    stops_taken: u64,
+    shutdown: Arc<AtomicBool>,
+    servo: triple_buffer::Output<Option<Sequenced<ServoCommand>>>,
+}
+
+/// A connected pair.
+pub fn inbox() -> (Outbox, Inbox) {
+    let (channel, receiver) = sync_channel(COMMAND_CAPACITY);
+    let stop = Arc::new(AtomicU64::new(0));
+    let shutdown = Arc::new(AtomicBool::new(false));
+    let (servo_in, servo_out) = triple_buffer::triple_buffer(&None);
+    (
+        Outbox {
+            sequence: AtomicU64::new(0),
+            channel,
+            stop: stop.clone(),
+            shutdown: shutdown.clone(),
+            servo: Mutex::new(servo_in),
+        },
+        Inbox { channel: receiver, stop, stops_taken: 0, shutdown, servo: servo_out },
+    )
+}
+
+impl Outbox {
+    fn next(&self) -> u64 {
+        self.sequence.fetch_add(1, Ordering::AcqRel) + 1
+    }
+
+    /// Queues a start or a fault clearing; refused when the loop has [`COMMAND_CAPACITY`]
+    /// not yet taken.
+    pub fn send(&self, command: LoopCommand) -> Result<(), SessionError> {
+        match self.channel.try_send((self.next(), command)) {
+            Ok(()) => Ok(()),
+            Err(TrySendError::Full(_)) => Err(SessionError::LoopBehind),
+            Err(TrySendError::Disconnected(_)) => Err(SessionError::ShutDown),
+        }
+    }
+
+    /// Asks for a stop.
+    pub fn stop(&self) {
+        self.stop.fetch_max(self.next(), Ordering::AcqRel);
+    }
+
+    /// Replaces the servo command the loop has not taken yet, if any.
+    pub fn servo(&self, command: ServoCommand) {
+        let sequence = self.next();
+        self.servo.lock().unwrap_or_else(|p| p.into_inner()).write(Some((sequence, command)));
+    }
+
+    /// Asks the loop to bring the arm to rest and end.
+    pub fn shutdown(&self) {
+        self.shutdown.store(true, Ordering::Release);
+    }
+}
+
+/// What [`Inbox::take`] found besides commands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Signal {
+    /// Keep going.
+    Running,
+    /// A shutdown was asked for, or every API handle is gone.
+    Shutdown,
+}
+
+impl Inbox {
+    /// Hands every command waiting to `apply`, in admission order, and says whether a
+    /// shutdown was asked for. Never blocks, never allocates.
+    pub fn take(&mut self, mut apply: impl FnMut(Command)) -> Signal {
+        let stop = self.stop.load(Ordering::Acquire);
+        let mut stop = (stop > self.stops_taken).then_some(stop);
+        self.stops_taken = self.stops_taken.max(stop.unwrap_or(0));
+        let mut servo = if self.servo.update() { *self.servo.peek_output_buffer() } else { None };
+        let mut disconnected = false;
+        loop {
+            let next = match self.channel.try_recv() {
+                Ok(item) => Some(item),
+                Err(TryRecvError::Empty) => None,
+                Err(TryRecvError::Disconnected) => {
+                    disconnected = true;
+                    None
+                }
+            };
+            let before = next.as_ref().map_or(u64::MAX, |(sequence, _)| *sequence);
+            // A stop and a servo command that were admitted before `next` go first, in order.
+            loop {
+                let stop_first = stop.filter(|s| *s < before);
+                let servo_first = servo.filter(|(s, _)| *s < before);
+                match (stop_first, servo_first) {
+                    (Some(s), Some((v, _))) if s < v => {
+                        apply(Command::Stop);
+                        stop = None;
+                    }
+                    (_, Some((_, command))) => {
+                        apply(Command::Servo(command));
+                        servo = None;
+                    }
+                    (Some(_), None) => {
+                        apply(Command::Stop);
+                        stop = None;
+                    }
+                    (None, None) => break,
+                }
+            }
+            match next {
+                Some((_, command)) => apply(Command::Loop(command)),
+                None => break,
+            }
+        }
+        if disconnected || self.shutdown.load(Ordering::Acquire) { Signal::Shutdown } else { Signal::Running }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::Joints;
+
+    fn servo(v: f64) -> ServoCommand {
+        ServoCommand { target: ServoTarget::Joints(Joints::repeat(v)), deadman: Duration::from_millis(100) }
+    }
+
+    fn taken(inbox: &mut Inbox) -> Vec<String> {
+        let mut seen = Vec::new();
+        inbox.take(|c| {
+            seen.push(match c {
+                Command::Stop => "stop".to_owned(),
+                Command::Servo(s) => format!("servo {:?}", s.target),
+                Command::Loop(LoopCommand::Start { id, .. }) => format!("start {id}"),
+                Command::Loop(LoopCommand::ClearFault { .. }) => "clear".to_owned(),
+            })
+        });
+        seen
+    }
+
+    fn start(id: MoveId) -> LoopCommand {
+        LoopCommand::Start {
+            id,
+            request: MoveRequest {
+                target: super::super::moves::MoveTarget::Joints(Joints::zeros()),
+                duration: 1.0,
+                gains: crate::motion::Gains::default(),
+                tolerance: super::super::moves::Tolerance::default(),
+                settle_timeout: 1.0,
+            },
+        }
+    }
+
+    #[test]
+    fn commands_come_out_in_admission_order_and_the_latest_servo_wins() {
+        let (outbox, mut inbox) = inbox();
+        outbox.send(start(1)).unwrap();
+        outbox.stop();
+        outbox.send(start(2)).unwrap();
+        assert_eq!(taken(&mut inbox), ["start 1", "stop", "start 2"]);
+        // Many servo commands between two ticks: only the last is taken.
+        for v in [0.1, 0.2, 0.3] {
+            outbox.servo(servo(v));
+        }
+        outbox.stop();
+        outbox.stop();
+        let seen = taken(&mut inbox);
+        assert_eq!(seen.len(), 2, "{seen:?}");
+        assert!(seen[0].contains("0.3") && seen[1] == "stop", "{seen:?}");
+        assert!(taken(&mut inbox).is_empty(), "nothing is taken twice");
+    }
+
+    #[test]
+    fn a_full_channel_is_refused_not_queued() {
+        let (outbox, mut inbox) = inbox();
+        for id in 0..COMMAND_CAPACITY as u64 {
+            outbox.send(start(id)).unwrap();
+        }
+        assert_eq!(outbox.send(start(99)), Err(SessionError::LoopBehind));
+        // A stop still gets through.
+        outbox.stop();
+        let seen = taken(&mut inbox);
+        assert_eq!(seen.len(), COMMAND_CAPACITY + 1);
+        assert_eq!(seen.last().map(String::as_str), Some("stop"));
+        assert_eq!(inbox.take(|_| {}), Signal::Running);
+        outbox.shutdown();
+        assert_eq!(inbox.take(|_| {}), Signal::Shutdown);
+    }
+}

@@ -1,0 +1,219 @@
+//! Who holds the arm: one state machine, decided under one lock (docs/architecture.md, "Who
+//! holds the arm").
+//!
+//! `idle → move(id) | servo(token)`, `move → stopping → idle`, `any → fault → recovering →
+//! idle | fault`. Every start (move, joint move, servo, clear fault) is a [`Claim`] that
+//! [`Arm::admit`] grants or refuses while the caller holds the session's one `Mutex<Arm>`,
+//! after any preflight, so no interleaving of clients lets two holders in. The control loop
+//! stays the last word on fault and stopping: it publishes them in every sample, and the
+//! lock's holder reads the latest sample's mode.
+
+use super::error::SessionError;
+use super::moves::{MoveBook, MoveId};
+use super::sample::Mode;
+
+/// Who holds the arm now.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Holder {
+    /// Nobody: the arm holds its joints.
+    Idle,
+    /// A move, until it ends.
+    Move(MoveId),
+    /// A Servo stream, until it ends, goes quiet or is stopped.
+    Servo(u64),
+    /// A stop is bringing the arm to rest (no move is left to end).
+    Stopping,
+    /// The backend faulted; nothing is commanded.
+    Fault,
+    /// A client asked to clear the fault and the backend is recovering, beside the loop.
+    Recovering,
+}
+
+/// What a client asks to start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Claim {
+    /// A move (Cartesian or joint); `preempt` replaces a running move.
+    Move {
+        /// Replace a running move instead of being refused.
+        preempt: bool,
+    },
+    /// A Servo stream.
+    Servo,
+    /// Leaving fault.
+    ClearFault,
+}
+
+/// What a granted claim gives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Grant {
+    /// Record the move in the book and send it to the loop.
+    Move,
+    /// The stream's token.
+    Servo(u64),
+    /// Start the recovery.
+    Recover,
+    /// Nothing to do (clearing a fault that is not there).
+    Nothing,
+}
+
+/// Everything the session's one lock protects.
+#[derive(Debug, Default)]
+pub struct Arm {
+    /// The moves, and which one is active.
+    pub book: MoveBook,
+    /// The Servo stream holding the arm.
+    servo: Option<u64>,
+    /// The last token given out.
+    last_token: u64,
+    /// A recovery runs.
+    recovering: bool,
+}
+
+impl Arm {
+    /// Who holds the arm, given the mode of the loop's latest sample.
+    pub fn holder(&self, loop_mode: Mode) -> Holder {
+        if self.recovering || loop_mode == Mode::Recovering {
+            Holder::Recovering
+        } else if loop_mode == Mode::Fault {
+            Holder::Fault
+        } else if let Some(id) = self.book.active() {
+            Holder::Move(id)
+        } else if let Some(token) = self.servo {
+            Holder::Servo(token)
+        } else if loop_mode == Mode::Stopping {
+            Holder::Stopping
+        } else {
+            Holder::Idle
+        }
+    }
+
+    /// Grants `claim` (and records a servo or recovery holder) or says why not. `fault` is the
+    /// latest sample's fault reason.
+    pub fn admit(
+        &mut self,
+        claim: Claim,
+        loop_mode: Mode,
+        fault: Option<&str>,
+    ) -> Result<Grant, SessionError> {
+        let holder = self.holder(loop_mode);
+        let in_fault = || SessionError::BackendFault { reason: fault.unwrap_or("unknown").to_owned() };
+        match (claim, holder) {
+            (Claim::ClearFault, Holder::Fault) => {
+                self.recovering = true;
+                Ok(Grant::Recover)
+            }
+            (Claim::ClearFault, Holder::Recovering) => Err(SessionError::FaultNotCleared {
+                reason: "a recovery is already under way; wait for it to end".into(),
+            }),
+            (Claim::ClearFault, _) => Ok(Grant::Nothing),
+            (_, Holder::Recovering) => Err(SessionError::Recovering),
+            (_, Holder::Fault) => Err(in_fault()),
+            (_, Holder::Servo(_)) => Err(SessionError::Servoing),
+            (Claim::Move { preempt: false }, Holder::Move(active)) | (Claim::Servo, Holder::Move(active)) => {
+                Err(SessionError::Busy { active })
+            }
+            (Claim::Move { .. }, _) => Ok(Grant::Move),
+            (Claim::Servo, Holder::Idle | Holder::Stopping) => {
+                self.last_token += 1;
+                self.servo = Some(self.last_token);
+                Ok(Grant::Servo(self.last_token))
+            }
+        }
+    }
+
+    /// Whether stream `token` holds the arm.
+    pub fn servo_holds(&self, token: u64) -> bool {
+        self.servo == Some(token)
+    }
+
+    /// Ends the hold of stream `token`; `true` if it held the arm.
+    pub fn release_servo(&mut self, token: u64) -> bool {
+        let held = self.servo == Some(token);
+        if held {
+            self.servo = None;
+        }
+        held
+    }
+
+    /// A stop ends any stream's hold on the arm.
+    pub fn revoke_servo(&mut self) {
+        self.servo = None;
+    }
+
+    /// The recovery has ended, either way.
+    pub fn recovered(&mut self) {
+        self.recovering = false;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::Gains;
+    use crate::session::moves::{MoveKind, MoveRequest, MoveTarget, Tolerance};
+
+    fn request() -> MoveRequest {
+        MoveRequest {
+            target: MoveTarget::Joints(crate::kinematics::Joints::zeros()),
+            duration: 1.0,
+            gains: Gains::default(),
+            tolerance: Tolerance::default(),
+            settle_timeout: 1.0,
+        }
+    }
+
+    #[test]
+    fn one_holder_at_a_time() {
+        let mut arm = Arm::default();
+        assert_eq!(arm.admit(Claim::Servo, Mode::Idle, None), Ok(Grant::Servo(1)));
+        // The stream holds the arm: neither a move, even a preempting one, nor a second stream.
+        assert_eq!(
+            arm.admit(Claim::Move { preempt: true }, Mode::Servoing, None),
+            Err(SessionError::Servoing)
+        );
+        assert_eq!(arm.admit(Claim::Servo, Mode::Servoing, None), Err(SessionError::Servoing));
+        assert!(arm.release_servo(1));
+        assert_eq!(arm.admit(Claim::Move { preempt: false }, Mode::Idle, None), Ok(Grant::Move));
+        let id = arm.book.accept(MoveKind::Joint, request(), 0.0).id;
+        assert_eq!(arm.holder(Mode::Moving), Holder::Move(id));
+        assert_eq!(arm.admit(Claim::Servo, Mode::Moving, None), Err(SessionError::Busy { active: id }));
+        assert_eq!(
+            arm.admit(Claim::Move { preempt: false }, Mode::Moving, None),
+            Err(SessionError::Busy { active: id })
+        );
+        assert_eq!(arm.admit(Claim::Move { preempt: true }, Mode::Moving, None), Ok(Grant::Move));
+    }
+
+    #[test]
+    fn fault_and_recovery_admit_nothing_but_one_recovery() {
+        let mut arm = Arm::default();
+        assert_eq!(arm.admit(Claim::ClearFault, Mode::Idle, None), Ok(Grant::Nothing));
+        let fault = Some("lost");
+        assert!(matches!(
+            arm.admit(Claim::Move { preempt: true }, Mode::Fault, fault),
+            Err(SessionError::BackendFault { .. })
+        ));
+        assert!(matches!(
+            arm.admit(Claim::Servo, Mode::Fault, fault),
+            Err(SessionError::BackendFault { .. })
+        ));
+        assert_eq!(arm.admit(Claim::ClearFault, Mode::Fault, fault), Ok(Grant::Recover));
+        assert_eq!(arm.holder(Mode::Fault), Holder::Recovering);
+        assert!(matches!(
+            arm.admit(Claim::ClearFault, Mode::Fault, fault),
+            Err(SessionError::FaultNotCleared { .. })
+        ));
+        assert_eq!(arm.admit(Claim::Servo, Mode::Fault, fault), Err(SessionError::Recovering));
+        arm.recovered();
+        assert_eq!(arm.holder(Mode::Idle), Holder::Idle);
+    }
+
+    #[test]
+    fn a_stop_in_progress_admits_a_new_holder() {
+        let mut arm = Arm::default();
+        assert_eq!(arm.holder(Mode::Stopping), Holder::Stopping);
+        assert_eq!(arm.admit(Claim::Servo, Mode::Stopping, None), Ok(Grant::Servo(1)));
+        arm.revoke_servo();
+        assert_eq!(arm.admit(Claim::Move { preempt: false }, Mode::Stopping, None), Ok(Grant::Move));
+    }
+}

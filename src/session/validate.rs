@@ -1,0 +1,120 @@
+//! The one validator of a move: every number, range and the reach, checked against the model
+//! and the loop's step before any preflight. `serve` (both faces) and `simulate` call it.
+
+use super::error::SessionError;
+use super::moves::{MAX_DURATION, MAX_SETTLE_TIMEOUT, MoveRequest, MoveTarget};
+use crate::model::RobotModel;
+
+/// Everything checked before a preflight: [`validate_request`] against the model, then
+/// [`validate_gains_for_step`] against the loop's step `dt` (s).
+pub fn validate_move(model: &RobotModel, request: &MoveRequest, dt: f64) -> Result<(), SessionError> {
+    validate_request(model, request)?;
+    validate_gains_for_step(request, dt)
+}
+
+fn finite_in(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<(), SessionError> {
+    if value.is_finite() && value > lo && value <= hi {
+        Ok(())
+    } else {
+        Err(SessionError::invalid(
+            field,
+            format!("must be a finite number in ({lo}, {hi}] {unit}, got {value}"),
+        ))
+    }
+}
+
+/// Checks that the gains suit a loop stepping `dt` seconds. Integrating `q̇` once a tick (the
+/// seed's `q_{k+1} = q_k + q̇_k·dt`) shrinks the error by `1 − k·dt` a tick: past `k·dt = 1` it
+/// overshoots, past 2 it grows without bound, so a gain is refused above `1/dt`.
+pub fn validate_gains_for_step(request: &MoveRequest, dt: f64) -> Result<(), SessionError> {
+    let g = request.gains;
+    for (field, gain) in [("gains.kp", g.kp), ("gains.ko", g.ko)] {
+        if gain * dt > 1.0 {
+            return Err(SessionError::invalid(
+                field,
+                format!(
+                    "{gain} 1/s is too high for this robot's loop at {:.0} Hz (dt = {dt} s): \
+                     the joint update would overshoot; use at most 1/dt = {:.1} 1/s",
+                    1.0 / dt,
+                    1.0 / dt
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Checks a request's numbers, ranges and reach against `model`.
+pub fn validate_request(model: &RobotModel, request: &MoveRequest) -> Result<(), SessionError> {
+    finite_in("duration", request.duration, 0.0, MAX_DURATION, "s")?;
+    if !(request.settle_timeout.is_finite() && (0.0..=MAX_SETTLE_TIMEOUT).contains(&request.settle_timeout)) {
+        return Err(SessionError::invalid(
+            "settle_timeout",
+            format!("must be a finite number in [0, {MAX_SETTLE_TIMEOUT}] s, got {}", request.settle_timeout),
+        ));
+    }
+    let g = request.gains;
+    finite_in("gains.kp", g.kp, 0.0, 100.0, "1/s")?;
+    finite_in("gains.ko", g.ko, 0.0, 100.0, "1/s")?;
+    if !(g.damping.is_finite() && (0.0..=10.0).contains(&g.damping)) {
+        return Err(SessionError::invalid(
+            "gains.damping",
+            format!("must be a finite number in [0, 10], got {}", g.damping),
+        ));
+    }
+    let t = request.tolerance;
+    finite_in("tolerance.position", t.position, 0.0, 1.0, "m")?;
+    finite_in("tolerance.orientation", t.orientation, 0.0, std::f64::consts::PI, "rad")?;
+    finite_in("tolerance.joint", t.joint, 0.0, std::f64::consts::PI, "rad")?;
+    match request.target {
+        MoveTarget::Pose { position, .. } => {
+            if !position.iter().all(|x| x.is_finite()) {
+                return Err(SessionError::invalid(
+                    "target.position",
+                    "must be three finite numbers [x, y, z] in metres",
+                ));
+            }
+            let geometry = model.spec().geometry;
+            let shoulder = nalgebra::Vector3::new(0.0, 0.0, geometry.d1);
+            // No pose of the arm is farther from the shoulder than the sum of its links.
+            let reach = geometry.a2.abs()
+                + geometry.a3.abs()
+                + geometry.d4.abs()
+                + geometry.d5.abs()
+                + geometry.d6.abs();
+            let distance = (position - shoulder).norm();
+            if distance > reach {
+                return Err(SessionError::UnreachableTarget {
+                    detail: format!(
+                        "target.position is {distance:.3} m from the shoulder; no pose of the {} reaches farther than {reach:.3} m",
+                        model.name()
+                    ),
+                });
+            }
+        }
+        MoveTarget::Joints(q) => {
+            let limits = model.limits();
+            for j in 0..6 {
+                if !q[j].is_finite() {
+                    return Err(SessionError::invalid(
+                        format!("joints[{j}]"),
+                        "must be a finite number of radians",
+                    ));
+                }
+                if !limits.contains_position(j, q[j]) {
+                    let bound = if q[j] < limits.position_min[j] { "lower" } else { "upper" };
+                    return Err(SessionError::JointLimit {
+                        joint: j + 1,
+                        bound,
+                        limit: if bound == "lower" { limits.position_min[j] } else { limits.position_max[j] },
+                        value: q[j],
+                        time: request.duration,
+                        min: limits.position_min[j],
+                        max: limits.position_max[j],
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
+}
