@@ -429,6 +429,68 @@ mod grpc {
     }
 
     #[tokio::test]
+    async fn one_holder_across_faces_an_http_move_and_a_grpc_servo_stream() {
+        use common::robot_http::wait_for;
+        let server = Server::start(&[]);
+        let http = reqwest::Client::new();
+        let mut motion = client(&server).await;
+        let command = |robot: &str| pb::ServoCommand {
+            robot_id: robot.into(),
+            target: Some(pb::servo_command::Target::JointVelocities(pb::JointVelocities {
+                values: vec![0.0; 6],
+            })),
+            deadman_ms: Some(1000),
+        };
+        // An HTTP move holds the arm: a Servo stream is refused.
+        let moving = post_json(
+            &http,
+            &server.url("/v1/robots/ur10/moves"),
+            &json!({"target": {"position": [-0.6, -0.2, 0.5]}, "duration": 30}),
+        )
+        .await;
+        assert_eq!(moving["phase"], "accepted", "{moving}");
+        let (tx, rx) = tokio::sync::mpsc::channel(4);
+        tx.send(command("ur10")).await.unwrap();
+        let refused = motion.servo(tokio_stream::wrappers::ReceiverStream::new(rx)).await.unwrap_err();
+        assert_eq!(refused.code(), tonic::Code::Aborted, "{refused:?}");
+        assert_eq!(refused.metadata().get("urmotion-code").unwrap(), "busy");
+        // Stopped, the move reports stopping, then stopped; the arm is free.
+        let stop = http.post(server.url("/v1/robots/ur10/stop")).send().await.unwrap();
+        assert_eq!(stop.status(), 202);
+        let href = server.url(moving["href"].as_str().unwrap());
+        let ended = wait_for(&http, &href, Duration::from_secs(5), |m| m["ended"] == true).await;
+        assert_eq!(ended["phase"], "stopped", "{ended}");
+        // A Servo stream holds the arm: an HTTP move, preempting or not, is refused.
+        let (tx, rx) = tokio::sync::mpsc::channel(4);
+        tx.send(command("ur10")).await.unwrap();
+        let mut replies =
+            motion.servo(tokio_stream::wrappers::ReceiverStream::new(rx)).await.unwrap().into_inner();
+        replies.next().await.unwrap().unwrap();
+        for preempt in [false, true] {
+            let body = json!({"target": {"position": [-0.6, -0.2, 0.5]}, "duration": 3, "preempt": preempt});
+            let response = http.post(server.url("/v1/robots/ur10/moves")).json(&body).send().await.unwrap();
+            assert_eq!(response.status(), 409);
+            let problem: Value = response.json().await.unwrap();
+            assert_eq!(problem["code"], "busy", "{problem}");
+            assert!(problem["detail"].as_str().unwrap().contains("Servo"), "{problem}");
+        }
+        // The stream ends: the arm is free again.
+        drop(tx);
+        while replies.next().await.is_some() {}
+        wait_for(&http, &server.url("/v1/robots/ur10/state"), Duration::from_secs(5), |s| {
+            s["mode"] == "idle"
+        })
+        .await;
+        let moved = post_json(
+            &http,
+            &server.url("/v1/robots/ur10/moves"),
+            &json!({"target": {"position": [-0.6, -0.2, 0.5]}, "duration": 1}),
+        )
+        .await;
+        assert_eq!(moved["phase"], "accepted", "{moved}");
+    }
+
+    #[tokio::test]
     async fn servo_follows_clamps_and_the_deadman_rests_the_arm() {
         let server = Server::start(&[]);
         let mut motion = client(&server).await;

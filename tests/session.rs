@@ -99,7 +99,13 @@ async fn stop_brings_the_arm_to_rest_and_ends_the_move_stopped() {
     };
     state.wait_for(|st| st.time > started + 1.2).await.unwrap();
     let stop_time = s.state().time;
+    let mut events = s.subscribe_events();
     assert_eq!(s.stop().unwrap(), Some(m.id));
+    // While it comes to rest the move says so, in its events and in the state.
+    let stopping = events.recv().await.unwrap().status;
+    assert_eq!((stopping.id, stopping.phase), (m.id, MovePhase::Stopping));
+    let during = state.wait_for(|st| st.mode == Mode::Stopping).await.unwrap().current_move;
+    assert_eq!(during, Some((m.id, MovePhase::Stopping)));
     let end = s.wait_for_end(m.id).await.unwrap();
     assert_eq!(end.phase, MovePhase::Stopped);
     assert!(
@@ -391,5 +397,210 @@ async fn whoever_hears_a_move_ended_already_sees_the_state_it_ended_in() {
                 break;
             }
         }
+    }
+}
+
+/// A session whose every preflight waits at the hook until the test lets it go: the test can
+/// then interleave another client between a move's preflight and its admission.
+fn gated_session() -> (Session, std::sync::mpsc::Receiver<()>, std::sync::mpsc::Sender<()>) {
+    let (reached_tx, reached) = std::sync::mpsc::channel();
+    let (go, go_rx) = std::sync::mpsc::channel::<()>();
+    let go_rx = std::sync::Mutex::new(go_rx);
+    let hook = urmotion::session::PreflightHook(Arc::new(move || {
+        let _ = reached_tx.send(());
+        let _ = go_rx.lock().unwrap().recv();
+    }));
+    let rate = RobotModel::ur10().cycle().rate_hz();
+    let arm = SimulatedArm::new(Joints::from(HOME), 1.0 / rate, CommandMode::Velocity);
+    let config = urmotion::session::SessionConfig {
+        time_scale: 10.0,
+        preflight_hook: Some(hook),
+        ..urmotion::session::SessionConfig::new("ur10", RobotModel::ur10(), rate)
+    };
+    let session = Session::spawn(config, Box::new(arm), Arc::new(Metrics::new())).unwrap();
+    (session, reached, go)
+}
+
+#[tokio::test]
+async fn a_servo_stream_taken_during_a_moves_preflight_keeps_the_arm_alone() {
+    let (s, reached, go) = gated_session();
+    let submitter = {
+        let s = s.clone();
+        std::thread::spawn(move || s.start_move(pose_move(0.2, 3.0), false))
+    };
+    // The move has passed its preflight and waits to be admitted; a Servo stream comes now.
+    reached.recv().unwrap();
+    let token = s.begin_servo().expect("nobody holds the arm yet");
+    go.send(()).unwrap();
+    let refused = submitter.join().unwrap();
+    assert_eq!(refused, Err(SessionError::Servoing), "the move must not be admitted beside the stream");
+    assert!(s.active_move().is_none());
+    s.end_servo(token);
+    s.shutdown();
+}
+
+#[tokio::test]
+async fn two_moves_whose_preflights_overlap_get_one_holder() {
+    let (s, reached, go) = gated_session();
+    let first = {
+        let s = s.clone();
+        std::thread::spawn(move || s.start_move(pose_move(0.2, 3.0), false))
+    };
+    reached.recv().unwrap();
+    let second = {
+        let s = s.clone();
+        std::thread::spawn(move || s.start_move(pose_move(-0.1, 3.0), false))
+    };
+    reached.recv().unwrap();
+    // Both preflights are done; they are admitted one after the other.
+    go.send(()).unwrap();
+    go.send(()).unwrap();
+    let outcomes = [first.join().unwrap(), second.join().unwrap()];
+    let admitted: Vec<_> = outcomes.iter().filter_map(|o| o.as_ref().ok()).collect();
+    assert_eq!(admitted.len(), 1, "{outcomes:?}");
+    let busy = outcomes.iter().find_map(|o| o.as_ref().err()).unwrap();
+    assert_eq!(*busy, SessionError::Busy { active: admitted[0].id });
+    s.stop().unwrap();
+    s.shutdown();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn preflights_beyond_the_pool_are_refused_with_when_to_retry() {
+    let (reached_tx, reached) = std::sync::mpsc::channel();
+    let (go, go_rx) = std::sync::mpsc::channel::<()>();
+    let go_rx = std::sync::Mutex::new(go_rx);
+    let hook = urmotion::session::PreflightHook(Arc::new(move || {
+        let _ = reached_tx.send(());
+        let _ = go_rx.lock().unwrap().recv();
+    }));
+    let rate = RobotModel::ur10().cycle().rate_hz();
+    let arm = SimulatedArm::new(Joints::from(HOME), 1.0 / rate, CommandMode::Velocity);
+    // One worker, one place in the queue.
+    let pool = Arc::new(urmotion::session::preflight::PreflightPool::new(1, 1));
+    let config = urmotion::session::SessionConfig {
+        time_scale: 10.0,
+        preflight: pool.clone(),
+        preflight_hook: Some(hook),
+        ..urmotion::session::SessionConfig::new("ur10", RobotModel::ur10(), rate)
+    };
+    let s = Session::spawn(config, Box::new(arm), Arc::new(Metrics::new())).unwrap();
+    let running = tokio::spawn({
+        let s = s.clone();
+        async move { s.submit(pose_move(0.2, 3.0), false).await }
+    });
+    reached.recv().unwrap();
+    let queued = tokio::spawn({
+        let s = s.clone();
+        async move { s.submit(pose_move(0.1, 3.0), true).await }
+    });
+    // The queued one holds its place before the third comes; the third is refused at once.
+    while pool.admitted() < 2 {
+        tokio::task::yield_now().await;
+    }
+    let third = s.preview(pose_move(0.3, 3.0)).await.unwrap_err();
+    assert!(matches!(third, SessionError::PreflightBusy { running: 1, .. }), "{third}");
+    go.send(()).unwrap();
+    go.send(()).unwrap();
+    assert!(running.await.unwrap().is_ok());
+    assert!(queued.await.unwrap().is_ok());
+    s.stop().unwrap();
+    s.shutdown();
+}
+
+/// An arm that is not ready until a recovery, which waits for the test's word.
+struct SlowToRecover {
+    arm: SimulatedArm,
+    ready: bool,
+    release: std::sync::mpsc::Receiver<()>,
+}
+
+impl urmotion::backend::Backend for SlowToRecover {
+    fn kind(&self) -> &'static str {
+        "slow-to-recover"
+    }
+    fn command_mode(&self) -> CommandMode {
+        CommandMode::Velocity
+    }
+    fn recover(&mut self) -> Result<(), urmotion::backend::BackendError> {
+        // Over RTDE this waits for the controller to start the program: seconds.
+        let _ = self.release.recv();
+        self.ready = true;
+        Ok(())
+    }
+    fn read(&mut self) -> Result<urmotion::backend::JointState, urmotion::backend::BackendError> {
+        if self.ready {
+            urmotion::backend::Backend::read(&mut self.arm)
+        } else {
+            Err(urmotion::backend::BackendError::NotReady { reason: "protective stop".into() })
+        }
+    }
+    fn command(
+        &mut self,
+        command: &urmotion::backend::JointCommand,
+    ) -> Result<(), urmotion::backend::BackendError> {
+        urmotion::backend::Backend::command(&mut self.arm, command)
+    }
+}
+
+#[tokio::test]
+async fn the_loop_keeps_publishing_while_the_backend_recovers() {
+    let rate = RobotModel::ur10().cycle().rate_hz();
+    let (release, release_rx) = std::sync::mpsc::channel();
+    let mut arm = SimulatedArm::new(Joints::from(HOME), 1.0 / rate, CommandMode::Velocity);
+    // The session reads the arm once at its start; the loop's first read faults.
+    let first = urmotion::backend::Backend::read(&mut arm).unwrap();
+    let backend = SlowToRecover { arm, ready: false, release: release_rx };
+    let _ = first;
+    let config = urmotion::session::SessionConfig {
+        time_scale: 10.0,
+        ..urmotion::session::SessionConfig::new("ur10", RobotModel::ur10(), rate)
+    };
+    let s =
+        Session::spawn(config, Box::new(Started(Some(first), backend)), Arc::new(Metrics::new())).unwrap();
+    let mut state = s.watch_state();
+    state.wait_for(|x| x.mode == Mode::Fault).await.unwrap();
+    let clearing = tokio::spawn({
+        let s = s.clone();
+        async move { s.clear_fault().await }
+    });
+    // While recover() is blocked the loop goes on: samples keep coming, in mode recovering,
+    // and nothing else may take the arm.
+    let at = state.wait_for(|x| x.mode == Mode::Recovering).await.unwrap().tick;
+    let later = state.wait_for(|x| x.tick > at + 10).await.unwrap().clone();
+    assert_eq!(later.mode, Mode::Recovering);
+    assert_eq!(s.begin_servo(), Err(SessionError::Recovering));
+    assert!(matches!(s.clear_fault().await, Err(SessionError::FaultNotCleared { .. })));
+    release.send(()).unwrap();
+    clearing.await.unwrap().unwrap();
+    assert_eq!(s.state().mode, Mode::Idle);
+    let done = s.start_move(pose_move(0.05, 0.5), false).unwrap();
+    assert_eq!(s.wait_for_end(done.id).await.unwrap().phase, MovePhase::Succeeded);
+    s.shutdown();
+}
+
+/// Answers the session's first read from `0`, then hands everything to `1`.
+struct Started<B>(Option<urmotion::backend::JointState>, B);
+
+impl<B: urmotion::backend::Backend> urmotion::backend::Backend for Started<B> {
+    fn kind(&self) -> &'static str {
+        self.1.kind()
+    }
+    fn command_mode(&self) -> CommandMode {
+        self.1.command_mode()
+    }
+    fn recover(&mut self) -> Result<(), urmotion::backend::BackendError> {
+        self.1.recover()
+    }
+    fn read(&mut self) -> Result<urmotion::backend::JointState, urmotion::backend::BackendError> {
+        match self.0.take() {
+            Some(first) => Ok(first),
+            None => self.1.read(),
+        }
+    }
+    fn command(
+        &mut self,
+        command: &urmotion::backend::JointCommand,
+    ) -> Result<(), urmotion::backend::BackendError> {
+        self.1.command(command)
     }
 }

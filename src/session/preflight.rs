@@ -54,6 +54,11 @@ impl PreflightPool {
         self.workers
     }
 
+    /// Preflights running or waiting now.
+    pub fn admitted(&self) -> usize {
+        self.admitted.load(Ordering::Acquire)
+    }
+
     /// Runs `work` on a blocking thread once a place is free, or refuses at once when the
     /// queue is full.
     pub async fn run<T: Send + 'static>(
