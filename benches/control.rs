@@ -11,6 +11,7 @@ use urmotion::backend::{Backend, CommandMode};
 use urmotion::kinematics::{EffectorPose, Joints, forward, forward_and_jacobian, jacobian};
 use urmotion::model::RobotModel;
 use urmotion::motion::{CartesianController, CartesianTrajectory, Gains};
+use urmotion::session::{MoveRequest, MoveTarget, Tolerance, prediction};
 use urmotion::simulate::request::Target;
 use urmotion::simulate::{SimulationRequest, run};
 
@@ -78,5 +79,37 @@ fn whole_move(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, kinematics, control_step, whole_move);
+/// The preflight of a move of `duration` seconds on a UR10e (500 Hz), the 90° move above.
+fn preflight_request(model: &RobotModel, duration: f64) -> MoveRequest {
+    let target = *move_controller(*model).trajectory().target();
+    MoveRequest {
+        target: MoveTarget::Pose { position: target.position, rotation: Some(target.rotation) },
+        duration,
+        gains: Gains::default(),
+        tolerance: Tolerance::default(),
+        settle_timeout: 3.0,
+    }
+}
+
+fn preflight(c: &mut Criterion) {
+    let model = RobotModel::named("ur10e").unwrap_or_else(|_| RobotModel::ur10());
+    let q0 = Joints::from(Q0);
+    let dt = 0.002;
+    let mut group = c.benchmark_group("preflight");
+    group.sample_size(10);
+    for duration in [10.0, 600.0] {
+        let request = preflight_request(&model, duration);
+        // What a dry run costs: the coarse rollout, re-run at 2 ms only when too close to call.
+        group.bench_function(format!("check_{duration}s_500hz"), |b| {
+            b.iter(|| prediction::check(black_box(&model), black_box(&request), &q0, dt))
+        });
+        // The same rollout at the loop's own step, for comparison.
+        group.bench_function(format!("full_rate_{duration}s_500hz"), |b| {
+            b.iter(|| prediction::roll_out(black_box(&model), black_box(&request), &q0, dt))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, kinematics, control_step, whole_move, preflight);
 criterion_main!(benches);

@@ -166,3 +166,69 @@ proptest! {
         prop_assert!((aa.scaled_rotation(1.0) - r.matrix()).norm() < 1e-12);
     }
 }
+
+mod preflight_step {
+    use super::*;
+    use urmotion::session::prediction::{
+        BOUNDED_RATIO, POSITION_BOUND, SPEED_BOUND, WILD_POSITION_BOUND, check, roll_out,
+    };
+    use urmotion::session::{MoveRequest, MoveTarget, Tolerance};
+
+    /// Start joints well inside the workspace (elbow bent, wrist away from q5 = 0) and a
+    /// target up to 0.3 m and 90° away.
+    fn moves() -> impl Strategy<Value = (Joints, MoveRequest)> {
+        (
+            prop::array::uniform6(-0.4..0.4f64),
+            prop::array::uniform3(-0.3..0.3f64),
+            unit_vector(),
+            0.0..std::f64::consts::FRAC_PI_2,
+            0.5..10.0f64,
+        )
+            .prop_map(|(dq, dx, axis, angle, duration)| {
+                let q0 = Joints::new(0.3, -1.4, 1.6, -1.8, -1.4, 0.2) + Joints::from(dq) * 0.5;
+                let model = RobotModel::named("ur10e").unwrap();
+                let start = forward(&model, &q0);
+                let request = MoveRequest {
+                    target: MoveTarget::Pose {
+                        position: start.position + Vector3::from(dx),
+                        rotation: Some(start.rotation * Rotation3::from_axis_angle(&axis, angle)),
+                    },
+                    duration,
+                    gains: Gains::default(),
+                    tolerance: Tolerance::default(),
+                    settle_timeout: 3.0,
+                };
+                (q0, request)
+            })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+
+        /// The coarse preflight step (4 ms for a 2 ms loop) stays within the stated bounds of
+        /// the full-rate rollout, and the verdict a client gets is the full-rate one.
+        #[test]
+        fn the_coarse_preflight_is_within_its_bounds_of_the_full_rate_one((q0, request) in moves()) {
+            let model = RobotModel::named("ur10e").unwrap();
+            let fine = roll_out(&model, &request, &q0, 0.002).unwrap();
+            let coarse = roll_out(&model, &request, &q0, 0.004).unwrap();
+            let bounded = (0..6).all(|j| {
+                coarse.peak_joint_speed[j].max(fine.peak_joint_speed[j]) <= BOUNDED_RATIO * fine.speed_limit[j]
+            });
+            for j in 0..6 {
+                let speed = (coarse.peak_joint_speed[j] - fine.peak_joint_speed[j]).abs() / fine.speed_limit[j];
+                prop_assert!(!bounded || speed <= SPEED_BOUND, "joint {j}: peak speeds differ by {speed} of the limit");
+                let (lo, hi) = (coarse.position_range[j], fine.position_range[j]);
+                let position = (lo.0 - hi.0).abs().max((lo.1 - hi.1).abs());
+                let bound = if bounded { POSITION_BOUND } else { WILD_POSITION_BOUND };
+                prop_assert!(position <= bound, "joint {j}: ranges differ by {position} rad");
+            }
+            let full_rate = urmotion::session::prediction::verdict(&model, &request, &q0, 0.002, &fine);
+            let served = check(&model, &request, &q0, 0.002).map(|_| ());
+            prop_assert_eq!(std::mem::discriminant(&served), std::mem::discriminant(&full_rate));
+            if let (Err(a), Err(b)) = (&served, &full_rate) {
+                prop_assert_eq!(std::mem::discriminant(a), std::mem::discriminant(b));
+            }
+        }
+    }
+}

@@ -1,6 +1,7 @@
 //! `POST /v1/kinematics/forward` and `/jacobian`: stateless, for any model.
 
 use axum::Json;
+use nalgebra::Matrix6;
 
 use super::error::{AppError, Problem};
 use super::extract::ApiJson;
@@ -9,17 +10,30 @@ use crate::kinematics::{Joints, forward_and_jacobian};
 use crate::model::{RobotModel, known_model_names};
 use crate::session::SessionError;
 
-fn parse(body: &KinematicsBody) -> Result<(RobotModel, Joints), AppError> {
-    let model = RobotModel::named(&body.model).map_err(|_| {
+/// The model and joints a kinematics request names, checked: both faces call this.
+pub fn resolve(model: &str, joints: &[f64; 6]) -> Result<(RobotModel, Joints), SessionError> {
+    let found = RobotModel::named(model).map_err(|_| {
         SessionError::invalid(
             "model",
-            format!("unknown model `{}`; known models: {}", body.model, known_model_names().join(", ")),
+            format!("unknown model `{model}`; known models: {}", known_model_names().join(", ")),
         )
     })?;
-    if !all_finite(&body.joints) {
-        return Err(SessionError::invalid("joints", "must be six finite joint angles in radians").into());
+    if !all_finite(joints) {
+        return Err(SessionError::invalid("joints", "must be six finite joint angles in radians"));
     }
-    Ok((model, Joints::from(body.joints)))
+    Ok((found, Joints::from(*joints)))
+}
+
+/// The Jacobian at `q` and its singular values, largest first.
+pub fn jacobian_and_singular_values(model: &RobotModel, q: &Joints) -> (Matrix6<f64>, [f64; 6]) {
+    let (_, j) = forward_and_jacobian(model, q);
+    let mut sv: [f64; 6] = j.singular_values().into();
+    sv.sort_by(|a, b| b.total_cmp(a));
+    (j, sv)
+}
+
+fn parse(body: &KinematicsBody) -> Result<(RobotModel, Joints), AppError> {
+    Ok(resolve(&body.model, &body.joints)?)
 }
 
 /// Forward kinematics of the effector point O7.
@@ -44,9 +58,7 @@ pub async fn forward(ApiJson(body): ApiJson<KinematicsBody>) -> Result<Json<Forw
     ))]
 pub async fn jacobian(ApiJson(body): ApiJson<KinematicsBody>) -> Result<Json<JacobianView>, AppError> {
     let (model, q) = parse(&body)?;
-    let (_, j) = forward_and_jacobian(&model, &q);
-    let mut sv: [f64; 6] = j.singular_values().into();
-    sv.sort_by(|a, b| b.total_cmp(a));
+    let (j, sv) = jacobian_and_singular_values(&model, &q);
     Ok(Json(JacobianView {
         model: body.model,
         joints: body.joints,

@@ -7,6 +7,7 @@
 pub mod auth;
 pub mod error;
 pub mod extract;
+pub mod feed;
 pub mod grpc;
 pub mod kinematics;
 pub mod meta;

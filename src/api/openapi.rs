@@ -6,10 +6,6 @@ use utoipa::OpenApi;
 use super::error::Problem;
 use super::wire::*;
 use super::{kinematics, meta, moves, robots, streams};
-use crate::motion::Gains;
-use crate::motion::target::{PoseInput, QuaternionInput};
-use crate::session::prediction::PathPoint;
-use crate::session::{Mode, MoveKind, MovePhase, Tolerance};
 
 #[derive(OpenApi)]
 #[openapi(

@@ -22,7 +22,7 @@ pub async fn list_robots(State(state): State<AppState>) -> Json<Vec<RobotView>> 
                     model: session.info().model.to_owned(),
                     backend: session.info().backend.to_owned(),
                     rate_hz: session.info().rate_hz,
-                    mode: session.state().mode,
+                    mode: session.state().mode.into(),
                     speed_limits: limits.speed_max,
                     position_min: limits.position_min,
                     position_max: limits.position_max,

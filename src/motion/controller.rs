@@ -11,17 +11,13 @@ use crate::kinematics::{EffectorPose, Joints, forward_and_jacobian};
 use crate::model::RobotModel;
 
 /// Controller gains. Defaults are the seed's: `Kp = Ko = 1.5`, `k = 0.01`.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gains {
     /// Position gain `Kp` (1/s).
-    #[schema(exclusive_minimum = 0.0, maximum = 100.0)]
     pub kp: f64,
     /// Orientation gain `Ko` (1/s).
-    #[schema(exclusive_minimum = 0.0, maximum = 100.0)]
     pub ko: f64,
     /// Damping `k` of the least-squares inverse (dimensionless, scales with `J`).
-    #[schema(minimum = 0.0, maximum = 10.0)]
     pub damping: f64,
 }
 

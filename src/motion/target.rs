@@ -1,10 +1,10 @@
 //! Orientation inputs, checked: a rotation matrix, a unit quaternion or a rotation vector.
 //!
-//! Clients send orientations in three forms (design.md, "Conventions"); each becomes a proper
-//! rotation or a [`PoseError`] that says what is wrong with it.
+//! Clients send orientations in three forms (docs/control-law.md, "Conventions"); each becomes
+//! a proper rotation or a [`PoseError`] that says what is wrong with it. The JSON shapes that
+//! carry them are the faces' (`api::wire::PoseInput`).
 
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
-use serde::{Deserialize, Serialize};
 
 /// How far from orthonormal (max |RᵀR − I| entry) an input rotation matrix may be.
 pub const ROTATION_TOLERANCE: f64 = 1e-6;
@@ -96,82 +96,6 @@ impl FieldError {
     /// The error of `field`.
     pub fn new(field: impl Into<String>, problem: impl Into<String>) -> Self {
         Self { field: field.into(), problem: problem.into() }
-    }
-}
-
-/// A unit quaternion `{w, x, y, z}` as JSON writes it.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct QuaternionInput {
-    /// Scalar part.
-    pub w: f64,
-    /// `i` part.
-    pub x: f64,
-    /// `j` part.
-    pub y: f64,
-    /// `k` part.
-    pub z: f64,
-}
-
-/// A target pose as JSON writes it: `position` plus at most one orientation form.
-#[derive(Debug, Clone, PartialEq, Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(example = json!({"position": [-0.5, -0.3, 0.6], "rotation_vector": [2.2214, 2.2214, 0.0]}))]
-pub struct PoseInput {
-    /// `[x, y, z]` of the effector point, base frame (m).
-    #[schema(min_items = 3, max_items = 3)]
-    pub position: [f64; 3],
-    /// 3×3 rotation, row-major nested arrays.
-    pub rotation: Option<[[f64; 3]; 3]>,
-    /// Unit quaternion.
-    pub quaternion: Option<QuaternionInput>,
-    /// UR rotation vector `θ·u` (rad).
-    #[schema(min_items = 3, max_items = 3)]
-    pub rotation_vector: Option<[f64; 3]>,
-}
-
-impl PoseInput {
-    /// Checks the pose; `field` is its path for messages. `None` means no orientation given.
-    pub fn validate(&self, field: &str) -> Result<(Vector3<f64>, Option<Rotation3<f64>>), FieldError> {
-        if !self.position.iter().all(|x| x.is_finite()) {
-            return Err(FieldError::new(
-                format!("{field}.position"),
-                "must be three finite numbers [x, y, z] in metres",
-            ));
-        }
-        let given: Vec<&str> = [
-            self.rotation.map(|_| "rotation"),
-            self.quaternion.map(|_| "quaternion"),
-            self.rotation_vector.map(|_| "rotation_vector"),
-        ]
-        .into_iter()
-        .flatten()
-        .collect();
-        if given.len() > 1 {
-            return Err(FieldError::new(
-                field,
-                format!("gives {}; give one orientation form, not several", given.join(" and ")),
-            ));
-        }
-        let rotation = if let Some(rows) = self.rotation {
-            Some(
-                rotation_from_matrix(rows)
-                    .map_err(|e| FieldError::new(format!("{field}.rotation"), e.to_string()))?,
-            )
-        } else if let Some(q) = self.quaternion {
-            Some(
-                rotation_from_quaternion(q.w, q.x, q.y, q.z)
-                    .map_err(|e| FieldError::new(format!("{field}.quaternion"), e.to_string()))?,
-            )
-        } else if let Some(v) = self.rotation_vector {
-            Some(
-                rotation_from_vector(v)
-                    .map_err(|e| FieldError::new(format!("{field}.rotation_vector"), e.to_string()))?,
-            )
-        } else {
-            None
-        };
-        Ok((Vector3::from(self.position), rotation))
     }
 }
 

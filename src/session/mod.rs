@@ -30,7 +30,9 @@ use std::thread::JoinHandle;
 use tokio::sync::{broadcast, watch};
 
 pub use error::SessionError;
-pub use moves::{MoveEvent, MoveId, MoveKind, MovePhase, MoveRequest, MoveStatus, MoveTarget, Tolerance};
+pub use moves::{
+    MoveEvent, MoveId, MoveKind, MoveOptions, MovePhase, MoveRequest, MoveStatus, MoveTarget, Tolerance,
+};
 pub use prediction::Prediction;
 pub use sample::{Mode, StateSample};
 pub use validate::{validate_gains_for_step, validate_request};

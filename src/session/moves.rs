@@ -6,7 +6,6 @@
 use std::collections::BTreeMap;
 
 use nalgebra::{Rotation3, Vector3};
-use serde::Serialize;
 
 use crate::kinematics::Joints;
 use crate::motion::Gains;
@@ -15,8 +14,7 @@ use crate::motion::Gains;
 pub type MoveId = u64;
 
 /// Where a move is in its lifecycle.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MovePhase {
     /// Validated and queued for the control loop.
     Accepted,
@@ -72,17 +70,13 @@ pub enum MoveTarget {
 }
 
 /// When a move counts as arrived.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize, utoipa::ToSchema)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tolerance {
     /// Largest final position error (m).
-    #[schema(exclusive_minimum = 0.0, maximum = 1.0)]
     pub position: f64,
     /// Largest final orientation error (rad).
-    #[schema(exclusive_minimum = 0.0)]
     pub orientation: f64,
     /// Largest final joint error, joint moves (rad).
-    #[schema(exclusive_minimum = 0.0)]
     pub joint: f64,
 }
 
@@ -115,13 +109,64 @@ pub struct MoveRequest {
 }
 
 /// The kind of a move.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MoveKind {
-    /// Straight line of the effector, `POST …/moves`.
+    /// Straight line of the effector.
     Cartesian,
-    /// Quintic in joint space, `POST …/joint_moves`.
+    /// Quintic in joint space.
     Joint,
+}
+
+impl MoveKind {
+    /// The snake_case name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Cartesian => "cartesian",
+            Self::Joint => "joint",
+        }
+    }
+}
+
+/// What a client may leave out of a move: `None` takes the session's default. Both faces and
+/// `simulate` build their moves through [`MoveRequest::new`], so the defaults live here only.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct MoveOptions {
+    /// `Kp` (1/s), default 1.5.
+    pub kp: Option<f64>,
+    /// `Ko` (1/s), default 1.5.
+    pub ko: Option<f64>,
+    /// Damping of the least-squares inverse, default 0.01.
+    pub damping: Option<f64>,
+    /// Position tolerance (m), default 0.2 mm.
+    pub position_tolerance: Option<f64>,
+    /// Orientation tolerance (rad), default 2 mrad.
+    pub orientation_tolerance: Option<f64>,
+    /// Joint tolerance (rad), default 1 mrad.
+    pub joint_tolerance: Option<f64>,
+    /// Settle timeout (s), default [`DEFAULT_SETTLE_TIMEOUT`].
+    pub settle_timeout: Option<f64>,
+}
+
+impl MoveRequest {
+    /// A move to `target` in `duration` seconds, with `options` or the defaults.
+    pub fn new(target: MoveTarget, duration: f64, options: MoveOptions) -> Self {
+        let (g, t) = (Gains::default(), Tolerance::default());
+        Self {
+            target,
+            duration,
+            gains: Gains {
+                kp: options.kp.unwrap_or(g.kp),
+                ko: options.ko.unwrap_or(g.ko),
+                damping: options.damping.unwrap_or(g.damping),
+            },
+            tolerance: Tolerance {
+                position: options.position_tolerance.unwrap_or(t.position),
+                orientation: options.orientation_tolerance.unwrap_or(t.orientation),
+                joint: options.joint_tolerance.unwrap_or(t.joint),
+            },
+            settle_timeout: options.settle_timeout.unwrap_or(DEFAULT_SETTLE_TIMEOUT),
+        }
+    }
 }
 
 /// Everything known about one move.

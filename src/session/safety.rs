@@ -8,7 +8,7 @@ use crate::kinematics::Joints;
 use crate::model::JointLimits;
 
 /// Per-robot safety bounds.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SafetyConfig {
     /// A move aborts (and the arm stops) when `|e_p|` exceeds this (m).
     pub max_position_error: f64,

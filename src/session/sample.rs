@@ -2,14 +2,11 @@
 
 use std::sync::Arc;
 
-use serde::Serialize;
-
 use super::moves::{MoveId, MovePhase};
 use crate::kinematics::{EffectorPose, Joints};
 
 /// What the session is doing.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mode {
     /// At rest, holding its joints.
     Idle,
@@ -24,6 +21,20 @@ pub enum Mode {
     /// A client asked to clear the fault; the backend is recovering beside the loop, which
     /// commands nothing meanwhile.
     Recovering,
+}
+
+impl Mode {
+    /// The snake_case name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Idle => "idle",
+            Self::Moving => "moving",
+            Self::Stopping => "stopping",
+            Self::Servoing => "servoing",
+            Self::Fault => "fault",
+            Self::Recovering => "recovering",
+        }
+    }
 }
 
 /// One tick's state.

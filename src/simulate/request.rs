@@ -3,12 +3,13 @@
 use nalgebra::{Rotation3, Vector3};
 use serde::Deserialize;
 
+use crate::api::wire::{Gains as GainsInput, PoseInput, Tolerance as ToleranceInput, move_options};
 use crate::kinematics::Joints;
 use crate::model::{RobotModel, known_model_names};
 use crate::motion::Gains;
-use crate::motion::target::{FieldError, PoseInput};
+use crate::motion::target::FieldError;
 use crate::session::validate::validate_move;
-use crate::session::{MoveRequest, MoveTarget, SessionError, Tolerance};
+use crate::session::{MoveRequest, MoveTarget, SessionError};
 
 /// Most ticks one simulation may run (memory for the trace and the figures stays bounded).
 pub const MAX_TICKS: usize = 2_000_000;
@@ -53,9 +54,9 @@ pub struct SimulationInput {
     pub settle: f64,
     /// Integration step (s), default the model's controller cycle.
     pub dt: Option<f64>,
-    /// Controller gains, default the seed's.
+    /// Controller gains, default the seed's (the session's defaults).
     #[serde(default)]
-    pub gains: Gains,
+    pub gains: GainsInput,
 }
 
 /// A checked simulation request.
@@ -93,11 +94,12 @@ impl SimulationRequest {
     /// timeout and the session's default tolerance.
     pub fn move_request(&self) -> MoveRequest {
         MoveRequest {
-            target: MoveTarget::Pose { position: self.target.position, rotation: self.target.rotation },
-            duration: self.duration,
             gains: self.gains,
-            tolerance: Tolerance::default(),
-            settle_timeout: self.settle,
+            ..MoveRequest::new(
+                MoveTarget::Pose { position: self.target.position, rotation: self.target.rotation },
+                self.duration,
+                move_options(&GainsInput::default(), &ToleranceInput::default(), Some(self.settle)),
+            )
         }
     }
 
@@ -161,9 +163,16 @@ impl SimulationInput {
                 format!("{dt} s is too coarse for the control loop; use at most {MAX_DT} s"),
             ));
         }
-        non_negative("gains.kp", self.gains.kp, "position gain")?;
-        non_negative("gains.ko", self.gains.ko, "orientation gain")?;
-        non_negative("gains.damping", self.gains.damping, "least-squares damping")?;
+        // The session's defaults; the ranges are serve's validator's (`check`).
+        let gains = MoveRequest::new(
+            MoveTarget::Joints(Joints::zeros()),
+            duration,
+            move_options(&self.gains, &ToleranceInput::default(), None),
+        )
+        .gains;
+        non_negative("gains.kp", gains.kp, "position gain")?;
+        non_negative("gains.ko", gains.ko, "orientation gain")?;
+        non_negative("gains.damping", gains.damping, "least-squares damping")?;
         let ticks = (duration + settle) / dt;
         if ticks.round() < 1.0 || ticks.round() > MAX_TICKS as f64 {
             return Err(FieldError::new(
@@ -174,7 +183,7 @@ impl SimulationInput {
                 ),
             ));
         }
-        Ok(SimulationRequest { model, initial_joints, target, duration, settle, dt, gains: self.gains })
+        Ok(SimulationRequest { model, initial_joints, target, duration, settle, dt, gains })
     }
 }
 

@@ -1,24 +1,134 @@
-//! The JSON shapes of the HTTP API (and, field for field, of the gRPC messages).
-//!
-//! Requests are parsed here and converted to the session's domain types; responses are built
-//! from domain types. Poses in requests take one orientation form; responses give all three.
+//! What the HTTP API answers, built from the session's domain types. Poses in requests take
+//! one orientation form; responses give all three.
 
 use nalgebra::{Rotation3, UnitQuaternion};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use utoipa::ToSchema;
 
-use crate::kinematics::{EffectorPose, Joints};
-use crate::motion::Gains;
-use crate::motion::target::{FieldError, PoseInput, QuaternionInput};
-use crate::session::moves::DEFAULT_SETTLE_TIMEOUT;
-use crate::session::{
-    Mode, MoveKind, MovePhase, MoveRequest, MoveStatus, MoveTarget, Prediction, SessionError, StateSample,
-    Tolerance,
-};
+use super::requests::QuaternionInput;
+use crate::kinematics::EffectorPose;
+use crate::session::{self, MoveStatus, MoveTarget, Prediction, SessionError, StateSample};
 
-fn matrix_rows(r: &Rotation3<f64>) -> [[f64; 3]; 3] {
+/// A rotation as row-major nested arrays.
+pub fn matrix_rows(r: &Rotation3<f64>) -> [[f64; 3]; 3] {
     let m = r.matrix();
     [0, 1, 2].map(|i| [0, 1, 2].map(|j| m[(i, j)]))
+}
+
+/// Every form of a pose the faces give: position, row-major rotation, quaternion `(w, x, y, z)`
+/// and UR's rotation vector.
+pub fn pose_forms(pose: &EffectorPose) -> ([f64; 3], [[f64; 3]; 3], [f64; 4], [f64; 3]) {
+    let q = UnitQuaternion::from_rotation_matrix(&pose.rotation);
+    // Not nalgebra's `scaled_axis`, which returns zero for rotations of exactly π (the UR home
+    // pose is one); the seed-derived axis-angle handles them.
+    let rotation_vector = crate::motion::AxisAngle::of_rotation(pose.rotation.matrix()).rotation_vector();
+    (pose.position.into(), matrix_rows(&pose.rotation), [q.w, q.i, q.j, q.k], rotation_vector.into())
+}
+
+/// What the session is doing (`idle`, `moving`, `stopping`, `servoing`, `fault`, `recovering`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// At rest, holding its joints.
+    Idle,
+    /// Following a move (running or settling).
+    Moving,
+    /// Bringing the arm to rest after a stop.
+    Stopping,
+    /// Following velocity commands of a Servo stream.
+    Servoing,
+    /// The backend lost the arm or the arm faulted; nothing moves.
+    Fault,
+    /// A client asked to clear the fault; the backend is recovering, nothing moves.
+    Recovering,
+}
+
+impl From<session::Mode> for Mode {
+    fn from(m: session::Mode) -> Self {
+        match m {
+            session::Mode::Idle => Self::Idle,
+            session::Mode::Moving => Self::Moving,
+            session::Mode::Stopping => Self::Stopping,
+            session::Mode::Servoing => Self::Servoing,
+            session::Mode::Fault => Self::Fault,
+            session::Mode::Recovering => Self::Recovering,
+        }
+    }
+}
+
+/// Where a move is in its lifecycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum MovePhase {
+    /// Validated and queued for the control loop.
+    Accepted,
+    /// Following its trajectory (`t < t_f`).
+    Running,
+    /// Holding the target until the error is under tolerance (`t ≥ t_f`).
+    Settling,
+    /// A stop is bringing the arm to rest; ends `stopped`.
+    Stopping,
+    /// Ended on target.
+    Succeeded,
+    /// Ended off target (settle timeout, controller or backend failure).
+    Failed,
+    /// Ended by a stop; the arm is at rest.
+    Stopped,
+    /// Ended by a newer move that took over.
+    Preempted,
+}
+
+impl From<session::MovePhase> for MovePhase {
+    fn from(p: session::MovePhase) -> Self {
+        match p {
+            session::MovePhase::Accepted => Self::Accepted,
+            session::MovePhase::Running => Self::Running,
+            session::MovePhase::Settling => Self::Settling,
+            session::MovePhase::Stopping => Self::Stopping,
+            session::MovePhase::Succeeded => Self::Succeeded,
+            session::MovePhase::Failed => Self::Failed,
+            session::MovePhase::Stopped => Self::Stopped,
+            session::MovePhase::Preempted => Self::Preempted,
+        }
+    }
+}
+
+/// The kind of a move.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum MoveKind {
+    /// Straight line of the effector, `POST …/moves`.
+    Cartesian,
+    /// Quintic in joint space, `POST …/joint_moves`.
+    Joint,
+}
+
+impl From<session::MoveKind> for MoveKind {
+    fn from(k: session::MoveKind) -> Self {
+        match k {
+            session::MoveKind::Cartesian => Self::Cartesian,
+            session::MoveKind::Joint => Self::Joint,
+        }
+    }
+}
+
+/// One point of the predicted path.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, ToSchema)]
+pub struct PathPoint {
+    /// Time into the move (s).
+    pub t: f64,
+    /// Joints (rad).
+    pub joints: [f64; 6],
+    /// Joint velocities (rad/s).
+    pub joint_velocities: [f64; 6],
+    /// Effector position (m).
+    pub position: [f64; 3],
+}
+
+impl From<&session::prediction::PathPoint> for PathPoint {
+    fn from(p: &session::prediction::PathPoint) -> Self {
+        Self { t: p.t, joints: p.joints, joint_velocities: p.joint_velocities, position: p.position }
+    }
 }
 
 /// A pose in every form: position, rotation matrix, quaternion, rotation vector.
@@ -36,112 +146,8 @@ pub struct PoseView {
 
 impl From<&EffectorPose> for PoseView {
     fn from(pose: &EffectorPose) -> Self {
-        let q = UnitQuaternion::from_rotation_matrix(&pose.rotation);
-        Self {
-            position: pose.position.into(),
-            rotation: matrix_rows(&pose.rotation),
-            quaternion: QuaternionInput { w: q.w, x: q.i, y: q.j, z: q.k },
-            // Not nalgebra's `scaled_axis`, which returns zero for rotations of exactly π (the
-            // UR home pose is one); the seed-derived axis-angle handles them.
-            rotation_vector: crate::motion::AxisAngle::of_rotation(pose.rotation.matrix())
-                .rotation_vector()
-                .into(),
-        }
-    }
-}
-
-/// `settle_timeout` when a move body leaves it out (s).
-fn default_settle_timeout() -> f64 {
-    DEFAULT_SETTLE_TIMEOUT
-}
-
-/// `POST /v1/robots/{id}/moves`: a straight-line move of the effector.
-#[derive(Debug, Clone, PartialEq, Deserialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(example = json!({"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 3.0}))]
-pub struct MoveBody {
-    /// Where the effector goes; no orientation keeps the current one.
-    pub target: PoseInput,
-    /// `t_f` (s), in (0, 600].
-    #[schema(exclusive_minimum = 0.0, maximum = 600.0)]
-    pub duration: f64,
-    /// Controller gains (default the seed's `kp = ko = 1.5`, `damping = 0.01`).
-    #[serde(default)]
-    pub gains: Gains,
-    /// When the move counts as arrived (defaults 0.2 mm, 2 mrad, 1 mrad).
-    #[serde(default)]
-    pub tolerance: Tolerance,
-    /// How long it may hold the target after `t_f` before it fails (s, default 3).
-    #[serde(default = "default_settle_timeout")]
-    #[schema(minimum = 0.0, maximum = 60.0)]
-    pub settle_timeout: f64,
-    /// Replace a running move instead of getting 409.
-    #[serde(default)]
-    pub preempt: bool,
-    /// Only predict: return the dry run and move nothing.
-    #[serde(default)]
-    pub dry_run: bool,
-}
-
-/// `POST /v1/robots/{id}/joint_moves`: a quintic move in joint space.
-#[derive(Debug, Clone, PartialEq, Deserialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(example = json!({"joints": [0.3, -1.2, 1.3, -1.7, -1.5, 0.4], "duration": 3.0}))]
-pub struct JointMoveBody {
-    /// Target joints, base to wrist 3 (rad).
-    #[schema(schema_with = super::schema::joint_targets)]
-    pub joints: [f64; 6],
-    /// `t_f` (s), in (0, 600].
-    #[schema(exclusive_minimum = 0.0, maximum = 600.0)]
-    pub duration: f64,
-    /// Gains; `kp` is the joint-error feedback gain.
-    #[serde(default)]
-    pub gains: Gains,
-    /// When the move counts as arrived.
-    #[serde(default)]
-    pub tolerance: Tolerance,
-    /// How long it may hold the target after `t_f` (s, default 3).
-    #[serde(default = "default_settle_timeout")]
-    #[schema(minimum = 0.0, maximum = 60.0)]
-    pub settle_timeout: f64,
-    /// Replace a running move instead of getting 409.
-    #[serde(default)]
-    pub preempt: bool,
-    /// Only predict.
-    #[serde(default)]
-    pub dry_run: bool,
-}
-
-impl From<FieldError> for SessionError {
-    fn from(e: FieldError) -> Self {
-        SessionError::InvalidRequest { field: e.field, problem: e.problem }
-    }
-}
-
-impl MoveBody {
-    /// The domain request.
-    pub fn to_request(&self) -> Result<MoveRequest, SessionError> {
-        let (position, rotation) = self.target.validate("target")?;
-        Ok(MoveRequest {
-            target: MoveTarget::Pose { position, rotation },
-            duration: self.duration,
-            gains: self.gains,
-            tolerance: self.tolerance,
-            settle_timeout: self.settle_timeout,
-        })
-    }
-}
-
-impl JointMoveBody {
-    /// The domain request.
-    pub fn to_request(&self) -> MoveRequest {
-        MoveRequest {
-            target: MoveTarget::Joints(Joints::from(self.joints)),
-            duration: self.duration,
-            gains: self.gains,
-            tolerance: self.tolerance,
-            settle_timeout: self.settle_timeout,
-        }
+        let (position, rotation, [w, x, y, z], rotation_vector) = pose_forms(pose);
+        Self { position, rotation, quaternion: QuaternionInput { w, x, y, z }, rotation_vector }
     }
 }
 
@@ -168,7 +174,7 @@ pub struct MoveView {
     pub robot: String,
     /// `cartesian` or `joint`.
     pub kind: MoveKind,
-    /// `accepted`, `running`, `settling`, `succeeded`, `failed`, `stopped`, `preempted`.
+    /// `accepted`, `running`, `settling`, `stopping`, `succeeded`, `failed`, `stopped`, `preempted`.
     pub phase: MovePhase,
     /// Whether it has ended.
     pub ended: bool,
@@ -210,8 +216,8 @@ impl MoveView {
         Self {
             id: status.id,
             robot: robot.to_owned(),
-            kind: status.kind,
-            phase: status.phase,
+            kind: status.kind.into(),
+            phase: status.phase.into(),
             ended: status.phase.is_terminal(),
             target,
             duration: status.request.duration,
@@ -267,7 +273,7 @@ pub struct StateView {
     pub time: f64,
     /// Tick number.
     pub tick: u64,
-    /// `idle`, `moving`, `stopping`, `fault`.
+    /// `idle`, `moving`, `stopping`, `servoing`, `fault`, `recovering`.
     pub mode: Mode,
     /// Joints.
     pub joints: JointsView,
@@ -297,7 +303,7 @@ impl StateView {
             robot: robot.to_owned(),
             time: s.time,
             tick: s.tick,
-            mode: s.mode,
+            mode: s.mode.into(),
             joints: JointsView {
                 position: s.joints.into(),
                 velocity: s.joint_velocities.into(),
@@ -307,7 +313,7 @@ impl StateView {
             pose: PoseView::from(&s.pose),
             desired: s.desired.as_ref().map(PoseView::from),
             errors: ErrorsView { position: s.position_error, orientation: s.orientation_error },
-            current_move: s.current_move.map(|(id, phase)| CurrentMoveView { id, phase }),
+            current_move: s.current_move.map(|(id, phase)| CurrentMoveView { id, phase: phase.into() }),
             loop_period: s.loop_period,
             fault: s.fault.as_deref().map(str::to_owned),
             clamped: s.clamped,
@@ -374,7 +380,7 @@ pub struct PredictionView {
     /// Whether the move would be accepted.
     pub ok: bool,
     /// Why not, when it would be refused (the problem a real submission would get).
-    pub problem: Option<super::error::Problem>,
+    pub problem: Option<crate::api::error::Problem>,
     /// `t_f` (s).
     pub duration: f64,
     /// Step (s).
@@ -382,7 +388,7 @@ pub struct PredictionView {
     /// Ticks rolled out.
     pub ticks: usize,
     /// Decimated path (at most 200 points).
-    pub path: Vec<crate::session::prediction::PathPoint>,
+    pub path: Vec<PathPoint>,
     /// Peak `|q̇|` per joint (rad/s).
     pub peak_joint_speed: [f64; 6],
     /// Speed limits (rad/s).
@@ -408,11 +414,11 @@ impl PredictionView {
     pub fn new(p: &Prediction, verdict: Result<(), SessionError>, model: &crate::model::RobotModel) -> Self {
         Self {
             ok: verdict.is_ok(),
-            problem: verdict.err().map(|e| super::error::Problem::from_session(&e)),
+            problem: verdict.err().map(|e| crate::api::error::Problem::from_session(&e)),
             duration: p.duration,
             dt: p.dt,
             ticks: p.ticks,
-            path: p.path.clone(),
+            path: p.path.iter().map(PathPoint::from).collect(),
             peak_joint_speed: p.peak_joint_speed,
             speed_limit: p.speed_limit,
             speed_margin: p.speed_margin(),
@@ -424,24 +430,6 @@ impl PredictionView {
             final_joint_error: p.final_joint_error,
         }
     }
-}
-
-/// `POST /v1/kinematics/forward` and `/jacobian`.
-#[derive(Debug, Clone, PartialEq, Deserialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(example = json!({"model": "ur10", "joints": [0.0, -1.2, 1.4, -1.8, -1.5, 0.3]}))]
-pub struct KinematicsBody {
-    /// Model name (default `ur10`).
-    #[serde(default = "default_model")]
-    #[schema(schema_with = super::schema::model_name)]
-    pub model: String,
-    /// Joints (rad).
-    #[schema(min_items = 6, max_items = 6)]
-    pub joints: [f64; 6],
-}
-
-fn default_model() -> String {
-    "ur10".to_owned()
 }
 
 /// Forward kinematics of the effector point.
@@ -490,29 +478,6 @@ pub struct HealthView {
     pub robots: Vec<String>,
 }
 
-/// Query of move submission.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, utoipa::IntoParams)]
-#[into_params(parameter_in = Query)]
-pub struct WaitQuery {
-    /// Answer when the move has ended (200 with the ended move) instead of at once (202).
-    #[serde(default)]
-    pub wait: bool,
-}
-
-/// Query of the streams.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, utoipa::IntoParams)]
-#[into_params(parameter_in = Query)]
-pub struct RateQuery {
-    /// State samples per second (default 25, at most the loop rate); lifecycle events always come.
-    #[param(value_type = f64, required = false, exclusive_minimum = 0.0)]
-    pub rate: Option<f64>,
-}
-
-/// `true` when nothing in `values` is NaN or infinite.
-pub fn all_finite(values: &[f64]) -> bool {
-    values.iter().all(|v| v.is_finite())
-}
-
 /// The `200` answer of a move submission: the ended move (`?wait=true`) or the dry run
 /// (`"dry_run": true`).
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
@@ -527,7 +492,7 @@ pub enum MoveOrPrediction {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::forward;
+    use crate::kinematics::{Joints, forward};
     use crate::model::RobotModel;
 
     #[test]

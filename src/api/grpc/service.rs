@@ -1,0 +1,328 @@
+//! The `urmotion.v1.Motion` service over the shared sessions: every call converts its message
+//! to domain types ([`super::convert`]), calls the session, and converts the answer back. Same
+//! validation, defaults and error table as HTTP; a move started here shows on the HTTP streams
+//! and the reverse.
+//!
+//! Cancellation: cancelling a `Move`/`JointMove` call ends its feedback stream only; the move
+//! goes on (call `Stop` to stop it). Ending a `Servo` stream, or going quiet on it for the
+//! deadman time, brings the arm to rest.
+
+use std::pin::Pin;
+use std::time::Duration;
+
+use futures_util::Stream;
+use tokio::sync::mpsc;
+use tokio_stream::wrappers::ReceiverStream;
+use tonic::{Request, Response, Status, Streaming};
+
+use super::convert::{self, invalid, session_status};
+use super::pb;
+use super::pb::motion_server::Motion;
+use crate::api::error::AppError;
+use crate::api::feed::{Feed, checked_rate, spawn_producer};
+use crate::api::kinematics::{jacobian_and_singular_values, resolve};
+use crate::api::wire::{DEFAULT_KINEMATICS_MODEL, RateQuery};
+use crate::api::{AppState, StreamPermit};
+use crate::kinematics::forward;
+use crate::session::servo::{DEFAULT_DEADMAN, MAX_DEADMAN};
+use crate::session::{MoveRequest, Session};
+
+impl From<AppError> for Status {
+    fn from(e: AppError) -> Self {
+        convert::status_of(&e.problem())
+    }
+}
+
+type BoxStream<T> = Pin<Box<dyn Stream<Item = Result<T, Status>> + Send + 'static>>;
+
+/// The `Motion` service over the shared sessions.
+#[derive(Debug, Clone)]
+pub struct MotionService {
+    state: AppState,
+}
+
+impl MotionService {
+    /// The service over `state`'s sessions.
+    pub fn new(state: AppState) -> Self {
+        Self { state }
+    }
+
+    fn robot(&self, id: &str) -> Result<Session, Status> {
+        self.state.robot(id).map_err(Status::from)
+    }
+
+    /// The bearer token check of a call that changes state (`writes`) or only reads.
+    fn authorize<T>(&self, request: &Request<T>, writes: bool) -> Result<(), Status> {
+        let header = request.metadata().get("authorization").and_then(|v| v.to_str().ok());
+        self.state.auth().check(header, writes).map_err(|e| Status::from(AppError::from(e)))
+    }
+
+    /// Runs a move and streams its feedback to its end.
+    async fn run_move(
+        &self,
+        robot: String,
+        request: MoveRequest,
+        preempt: bool,
+        dry_run: bool,
+        rate: Option<f64>,
+    ) -> Result<Response<BoxStream<pb::MoveFeedback>>, Status> {
+        let session = self.robot(&robot)?;
+        let rate = checked_rate(&RateQuery { rate }, &session).map_err(Status::from)?;
+        if dry_run {
+            let (p, verdict) = session.preview(request).await.map_err(session_status)?;
+            let prediction = convert::prediction(&p, &verdict, session.model());
+            let item = pb::MoveFeedback { kind: Some(pb::move_feedback::Kind::Prediction(prediction)) };
+            return Ok(Response::new(Box::pin(tokio_stream::once(Ok(item)))));
+        }
+        // Subscribe before the move starts, so no event of it is missed.
+        let mut items = spawn_producer(&self.state, &robot, session.clone(), rate, StreamPermit::uncounted());
+        let status = session.submit(request, preempt).await.map_err(session_status)?;
+        let id = status.id;
+        let (tx, rx) = mpsc::channel(64);
+        tokio::spawn(async move {
+            let accepted = convert::move_status(&robot, &status);
+            let first = pb::MoveFeedback { kind: Some(pb::move_feedback::Kind::Accepted(accepted)) };
+            if tx.send(Ok(first)).await.is_err() {
+                return;
+            }
+            while let Some(item) = items.recv().await {
+                let feedback = match item {
+                    Feed::State(s) => match s.current_move {
+                        Some((move_id, phase)) if move_id == id => {
+                            pb::move_feedback::Kind::Progress(convert::progress(&s, phase))
+                        }
+                        _ => continue,
+                    },
+                    Feed::Move(m) if m.id == id && m.phase.is_terminal() => {
+                        pb::move_feedback::Kind::Ended(convert::move_status(&robot, &m))
+                    }
+                    Feed::Move(_) | Feed::Lagged { .. } => continue,
+                };
+                let ended = matches!(feedback, pb::move_feedback::Kind::Ended(_));
+                // The client left: its stream ends, the move goes on.
+                if tx.send(Ok(pb::MoveFeedback { kind: Some(feedback) })).await.is_err() || ended {
+                    return;
+                }
+            }
+            let _ = tx.send(Err(Status::unavailable("the server is shutting down"))).await;
+        });
+        Ok(Response::new(Box::pin(ReceiverStream::new(rx))))
+    }
+}
+
+/// The model and joints of a kinematics call (`model` defaults as over HTTP).
+fn kinematics_input(
+    r: &pb::KinematicsRequest,
+) -> Result<(String, crate::model::RobotModel, crate::kinematics::Joints), Status> {
+    let name = if r.model.is_empty() { DEFAULT_KINEMATICS_MODEL.to_owned() } else { r.model.clone() };
+    let joints = convert::fixed::<6>("joints", &r.joints)?;
+    let (model, q) = resolve(&name, &joints).map_err(session_status)?;
+    Ok((name, model, q))
+}
+
+#[tonic::async_trait]
+impl Motion for MotionService {
+    async fn list_robots(
+        &self,
+        request: Request<pb::ListRobotsRequest>,
+    ) -> Result<Response<pb::ListRobotsResponse>, Status> {
+        self.authorize(&request, false)?;
+        let robots = self
+            .state
+            .robots()
+            .map(|(id, s)| {
+                let limits = s.model().limits();
+                pb::Robot {
+                    id: id.clone(),
+                    model: s.info().model.to_owned(),
+                    backend: s.info().backend.to_owned(),
+                    rate_hz: s.info().rate_hz,
+                    mode: s.state().mode.as_str().to_owned(),
+                    speed_limits: limits.speed_max.to_vec(),
+                    position_min: limits.position_min.to_vec(),
+                    position_max: limits.position_max.to_vec(),
+                }
+            })
+            .collect();
+        Ok(Response::new(pb::ListRobotsResponse { robots }))
+    }
+
+    async fn get_state(&self, request: Request<pb::GetStateRequest>) -> Result<Response<pb::State>, Status> {
+        self.authorize(&request, false)?;
+        let id = request.into_inner().robot_id;
+        let session = self.robot(&id)?;
+        Ok(Response::new(convert::state(&id, &session.state())))
+    }
+
+    type StreamStateStream = BoxStream<pb::State>;
+
+    async fn stream_state(
+        &self,
+        request: Request<pb::StreamStateRequest>,
+    ) -> Result<Response<Self::StreamStateStream>, Status> {
+        self.authorize(&request, false)?;
+        let permit = self.state.stream_permit(request.remote_addr().map(|a| a.ip()))?;
+        let request = request.into_inner();
+        let session = self.robot(&request.robot_id)?;
+        let rate = checked_rate(&RateQuery { rate: request.rate }, &session).map_err(Status::from)?;
+        let robot = request.robot_id;
+        let items = ReceiverStream::new(spawn_producer(&self.state, &robot, session, rate, permit));
+        let states = tokio_stream::StreamExt::filter_map(items, move |item| match item {
+            Feed::State(s) => Some(Ok(convert::state(&robot, &s))),
+            _ => None,
+        });
+        Ok(Response::new(Box::pin(states)))
+    }
+
+    type MoveStream = BoxStream<pb::MoveFeedback>;
+
+    async fn r#move(&self, request: Request<pb::MoveRequest>) -> Result<Response<Self::MoveStream>, Status> {
+        self.authorize(&request, true)?;
+        let r = request.into_inner();
+        // An unknown robot is NOT_FOUND whatever the target says.
+        self.robot(&r.robot_id)?;
+        let request = convert::cartesian_move(&r)?;
+        self.run_move(r.robot_id, request, r.preempt, r.dry_run, r.rate).await
+    }
+
+    type JointMoveStream = BoxStream<pb::MoveFeedback>;
+
+    async fn joint_move(
+        &self,
+        request: Request<pb::JointMoveRequest>,
+    ) -> Result<Response<Self::JointMoveStream>, Status> {
+        self.authorize(&request, true)?;
+        let r = request.into_inner();
+        self.robot(&r.robot_id)?;
+        let request = convert::joint_move(&r)?;
+        self.run_move(r.robot_id, request, r.preempt, r.dry_run, r.rate).await
+    }
+
+    async fn stop(&self, request: Request<pb::StopRequest>) -> Result<Response<pb::StopResponse>, Status> {
+        self.authorize(&request, true)?;
+        let id = request.into_inner().robot_id;
+        let session = self.robot(&id)?;
+        let stopped_move = session.stop().map_err(session_status)?;
+        Ok(Response::new(pb::StopResponse {
+            robot: id,
+            stopped_move,
+            rest_within: crate::session::control_loop::STOP_TIME,
+        }))
+    }
+
+    async fn clear_fault(
+        &self,
+        request: Request<pb::ClearFaultRequest>,
+    ) -> Result<Response<pb::State>, Status> {
+        self.authorize(&request, true)?;
+        let id = request.into_inner().robot_id;
+        let session = self.robot(&id)?;
+        session.clear_fault().await.map_err(session_status)?;
+        Ok(Response::new(convert::state(&id, &session.state())))
+    }
+
+    async fn forward_kinematics(
+        &self,
+        request: Request<pb::KinematicsRequest>,
+    ) -> Result<Response<pb::ForwardKinematicsResponse>, Status> {
+        self.authorize(&request, false)?;
+        let (name, model, q) = kinematics_input(request.get_ref())?;
+        Ok(Response::new(pb::ForwardKinematicsResponse {
+            model: name,
+            joints: q.as_slice().to_vec(),
+            pose: Some(convert::pose(&forward(&model, &q))),
+        }))
+    }
+
+    async fn jacobian(
+        &self,
+        request: Request<pb::KinematicsRequest>,
+    ) -> Result<Response<pb::JacobianResponse>, Status> {
+        self.authorize(&request, false)?;
+        let (name, model, q) = kinematics_input(request.get_ref())?;
+        let (j, singular_values) = jacobian_and_singular_values(&model, &q);
+        Ok(Response::new(pb::JacobianResponse {
+            model: name,
+            joints: q.as_slice().to_vec(),
+            // Row-major.
+            jacobian: (0..6).flat_map(|r| (0..6).map(move |c| j[(r, c)])).collect(),
+            singular_values: singular_values.to_vec(),
+        }))
+    }
+
+    type ServoStream = BoxStream<pb::ServoFeedback>;
+
+    async fn servo(
+        &self,
+        request: Request<Streaming<pb::ServoCommand>>,
+    ) -> Result<Response<Self::ServoStream>, Status> {
+        self.authorize(&request, true)?;
+        let mut inbound = request.into_inner();
+        let first = inbound
+            .message()
+            .await?
+            .ok_or_else(|| invalid("robot_id", "the stream ended before its first message"))?;
+        let robot = first.robot_id.clone();
+        let session = self.robot(&robot)?;
+        let deadman = match first.deadman_ms {
+            Some(ms) => {
+                let d = Duration::from_millis(u64::from(ms));
+                if d.is_zero() || d > MAX_DEADMAN {
+                    return Err(invalid(
+                        "deadman_ms",
+                        format!("must be in 1..={} ms", MAX_DEADMAN.as_millis()),
+                    ));
+                }
+                d
+            }
+            None => DEFAULT_DEADMAN,
+        };
+        let target = convert::servo_target(&first)?;
+        let token = session.begin_servo().map_err(session_status)?;
+        if let Err(e) = session.servo(token, target, deadman) {
+            session.end_servo(token);
+            return Err(session_status(e));
+        }
+        let (tx, rx) = mpsc::channel::<Result<pb::ServoFeedback, Status>>(64);
+        // Inbound: every message sets the target; the end of the stream, an error or a bad
+        // message brings the arm to rest.
+        let inbound_session = session.clone();
+        let error_tx = tx.clone();
+        let inbound_done = tokio_util::sync::CancellationToken::new();
+        let done = inbound_done.clone();
+        tokio::spawn(async move {
+            while let Ok(Some(command)) = inbound.message().await {
+                let applied = convert::servo_target(&command)
+                    .and_then(|t| inbound_session.servo(token, t, deadman).map_err(session_status));
+                if let Err(status) = applied {
+                    let _ = error_tx.send(Err(status)).await;
+                    break;
+                }
+            }
+            inbound_session.end_servo(token);
+            done.cancel();
+        });
+        // Outbound: state at 50 Hz with the clamp flag, until the inbound side is done.
+        let rate = checked_rate(&RateQuery { rate: Some(50.0) }, &session).map_err(Status::from)?;
+        let mut items = spawn_producer(&self.state, &robot, session, rate, StreamPermit::uncounted());
+        tokio::spawn(async move {
+            loop {
+                tokio::select! {
+                    _ = inbound_done.cancelled() => break,
+                    item = items.recv() => match item {
+                        Some(Feed::State(s)) => {
+                            let feedback =
+                                pb::ServoFeedback { clamped: s.clamped, state: Some(convert::state(&robot, &s)) };
+                            if tx.send(Ok(feedback)).await.is_err() {
+                                break;
+                            }
+                        }
+                        Some(_) => {}
+                        None => break,
+                    },
+                }
+            }
+        });
+        Ok(Response::new(Box::pin(ReceiverStream::new(rx))))
+    }
+}

@@ -1,0 +1,9 @@
+//! The JSON shapes of the HTTP API: what clients send ([`requests`]) and what they get back
+//! ([`views`]). Both convert from and to the session's domain types; nothing here is used by
+//! the domain.
+
+pub mod requests;
+pub mod views;
+
+pub use requests::*;
+pub use views::*;
