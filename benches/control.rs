@@ -105,7 +105,7 @@ fn preflight(c: &mut Criterion) {
         });
         // The same rollout at the loop's own step, for comparison.
         group.bench_function(format!("full_rate_{duration}s_500hz"), |b| {
-            b.iter(|| prediction::roll_out(black_box(&model), black_box(&request), &q0, dt))
+            b.iter(|| prediction::roll_out(black_box(&model), black_box(&request), &q0, dt, dt))
         });
     }
     group.finish();

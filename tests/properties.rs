@@ -170,7 +170,7 @@ proptest! {
 mod preflight_step {
     use super::*;
     use urmotion::session::prediction::{
-        BOUNDED_RATIO, POSITION_BOUND, SPEED_BOUND, WILD_POSITION_BOUND, check, roll_out,
+        ARRIVAL_BOUND, BOUNDED_RATIO, POSITION_BOUND, SPEED_BOUND, WILD_POSITION_BOUND, check, roll_out,
     };
     use urmotion::session::{MoveRequest, MoveTarget, Tolerance};
 
@@ -205,13 +205,13 @@ mod preflight_step {
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(24))]
 
-        /// The coarse preflight step (4 ms for a 2 ms loop) stays within the stated bounds of
+        /// The coarse preflight step (8 ms for a 2 ms loop, until the settling time before t_f) stays within the stated bounds of
         /// the full-rate rollout, and the verdict a client gets is the full-rate one.
         #[test]
         fn the_coarse_preflight_is_within_its_bounds_of_the_full_rate_one((q0, request) in moves()) {
             let model = RobotModel::named("ur10e").unwrap();
-            let fine = roll_out(&model, &request, &q0, 0.002).unwrap();
-            let coarse = roll_out(&model, &request, &q0, 0.004).unwrap();
+            let fine = roll_out(&model, &request, &q0, 0.002, 0.002).unwrap();
+            let coarse = roll_out(&model, &request, &q0, 0.008, 0.002).unwrap();
             let bounded = (0..6).all(|j| {
                 coarse.peak_joint_speed[j].max(fine.peak_joint_speed[j]) <= BOUNDED_RATIO * fine.speed_limit[j]
             });
@@ -222,6 +222,9 @@ mod preflight_step {
                 let position = (lo.0 - hi.0).abs().max((lo.1 - hi.1).abs());
                 let bound = if bounded { POSITION_BOUND } else { WILD_POSITION_BOUND };
                 prop_assert!(position <= bound, "joint {j}: ranges differ by {position} rad");
+            }
+            if let (true, Some(a), Some(b)) = (bounded, coarse.arrival_time, fine.arrival_time) {
+                prop_assert!((a - b).abs() <= ARRIVAL_BOUND, "arrivals {a} s and {b} s");
             }
             let full_rate = urmotion::session::prediction::verdict(&model, &request, &q0, 0.002, &fine);
             let served = check(&model, &request, &q0, 0.002).map(|_| ());

@@ -6,15 +6,20 @@
 //! margins, how close the path comes to a singularity (a cheap running estimate of the
 //! smallest singular value, [`SmallestSingularValue`]) and the predicted final error.
 //!
-//! **Step.** On loops faster than [`MAX_PREDICTION_STEP`] the rollout takes a whole multiple
-//! of the loop's step (2 ms → 4 ms), halving the cost of a long move. The difference from the
-//! full-rate rollout is bounded and tested (`tests/properties.rs`, 24 random moves a run; measured
-//! over 392 more: 0.42 % and 2.9 mrad at most): for moves whose peaks stay within
-//! [`BOUNDED_RATIO`] of the speed limits, peak joint speeds within [`SPEED_BOUND`] of the limit
-//! and the joints' ranges within [`POSITION_BOUND`] rad; beyond that (moves refused for speed
-//! anyway), ranges within [`WILD_POSITION_BOUND`]. A coarse verdict that comes within those
-//! bounds of a limit, or near the settle timeout, is decided again at the loop's own step, so
-//! the verdict is always the full-rate one.
+//! **Step** (docs/control-law.md, "The preflight"). On loops faster than
+//! [`MAX_PREDICTION_STEP`] the rollout takes a whole multiple of the loop's step (2 ms → 8 ms)
+//! until [`settling_time`] before `t_f`, then the loop's own step to the end: the tracking lag
+//! of Euler integration grows with the step, and would make the coarse rollout arrive later
+//! than the loop does; by `t_f` the feedback has wiped out all but e⁻³ (5 %) of it. The difference
+//! from the full-rate rollout is bounded and tested (`tests/properties.rs`; over 392 random
+//! moves on a UR10e: 1.06 % of the limit, 0.76 mrad, 2 ms at most; the worst proptest has found
+//! is 2.6 %): for moves whose
+//! peaks stay within [`BOUNDED_RATIO`] of the speed limits, peak joint speeds within
+//! [`SPEED_BOUND`] of the limit, the joints' ranges within [`POSITION_BOUND`] rad and the
+//! arrival within [`ARRIVAL_BOUND`]; beyond that (moves refused for speed anyway), ranges
+//! within [`WILD_POSITION_BOUND`]. A coarse verdict that comes within those bounds of a limit,
+//! or of the settle timeout, is decided again at the loop's own step throughout, so the verdict
+//! is always the full-rate one.
 
 use super::error::SessionError;
 use super::moves::{MAX_DURATION, MoveRequest, MoveTarget};
@@ -24,8 +29,9 @@ use crate::kinematics::Joints;
 use crate::model::RobotModel;
 use crate::motion::SmallestSingularValue;
 
-/// Longest step the preflight takes when the loop's is shorter (s).
-pub const MAX_PREDICTION_STEP: f64 = 0.004;
+/// Longest step the preflight takes when the loop's is shorter (s): the CB3 cycle, the
+/// seed's own step.
+pub const MAX_PREDICTION_STEP: f64 = 0.008;
 /// Largest `k·step` (k the larger of `kp`, `ko`) at which a coarser step is taken: the
 /// feedback's discretisation error grows with it.
 const MAX_COARSE_GAIN_STEP: f64 = 0.05;
@@ -33,12 +39,20 @@ const MAX_COARSE_GAIN_STEP: f64 = 0.05;
 pub const BOUNDED_RATIO: f64 = 1.2;
 /// Bound on the difference of peak joint speeds between the coarse and the full-rate rollout,
 /// as a fraction of the joint's limit.
-pub const SPEED_BOUND: f64 = 0.01;
+pub const SPEED_BOUND: f64 = 0.05;
 /// Bound on the difference of each joint's range (lowest, highest) between the coarse and the
 /// full-rate rollout (rad).
 pub const POSITION_BOUND: f64 = 5e-3;
 /// [`POSITION_BOUND`] for moves whose peaks go beyond [`BOUNDED_RATIO`] of a limit (rad).
-pub const WILD_POSITION_BOUND: f64 = 5e-2;
+pub const WILD_POSITION_BOUND: f64 = 0.05;
+/// Bound on the difference of arrival times between the coarse and the full-rate rollout (s).
+pub const ARRIVAL_BOUND: f64 = 0.05;
+
+/// How long before `t_f` the preflight goes to the loop's own step: three time constants of the
+/// slower feedback gain, so the coarse step's extra lag is down to e⁻³ of itself by `t_f`.
+pub fn settling_time(request: &MoveRequest) -> f64 {
+    3.0 / request.gains.kp.min(request.gains.ko)
+}
 
 /// Most points the decimated path carries.
 pub const PATH_POINTS: usize = 200;
@@ -111,7 +125,7 @@ impl Prediction {
             (0..6).any(|j| (self.peak_joint_speed[j] / self.speed_limit[j] - 1.0).abs() <= SPEED_BOUND);
         let position = self.position_margin(model).iter().any(|m| m.abs() <= POSITION_BOUND);
         let deadline = request.duration + request.settle_timeout;
-        let arrival = self.arrival_time.is_none_or(|t| t >= deadline - 4.0 * self.dt);
+        let arrival = self.arrival_time.is_none_or(|t| t >= deadline - ARRIVAL_BOUND);
         speed || position || arrival
     }
 
@@ -141,25 +155,32 @@ pub fn predict(
     dt: f64,
 ) -> Result<Prediction, SessionError> {
     let stride = prediction_stride(request, dt);
-    let prediction = roll_out(model, request, q0, dt * stride as f64)?;
+    let prediction = roll_out(model, request, q0, dt * stride as f64, dt)?;
     if stride == 1 || !prediction.too_close_to_call(model, request) {
         return Ok(prediction);
     }
-    roll_out(model, request, q0, dt)
+    roll_out(model, request, q0, dt, dt)
 }
 
-/// Rolls `request` out from joints `q0` with step `step` (s).
+/// Rolls `request` out from joints `q0`: with step `coarse` (s) until [`settling_time`] before
+/// `t_f`, then with step `fine` (s), the loop's.
 pub fn roll_out(
     model: &RobotModel,
     request: &MoveRequest,
     q0: &Joints,
-    step: f64,
+    coarse: f64,
+    fine: f64,
 ) -> Result<Prediction, SessionError> {
-    let dt = step;
-    let mut rollout = Rollout::new(*model, Plan::new(model, request, q0), *q0, dt);
+    let mut rollout = Rollout::new(*model, Plan::new(model, request, q0), *q0, coarse);
     let limits = model.limits();
     let t_f = request.duration;
-    let max_ticks = ((t_f + request.settle_timeout) / dt).ceil() as usize + 1;
+    let switch = (t_f - settling_time(request)).max(0.0);
+    let coarse_ticks = if coarse == fine { 0 } else { (switch / coarse).ceil() as usize };
+    let fine_ticks = ((t_f + request.settle_timeout - coarse_ticks as f64 * coarse) / fine).ceil() as usize;
+    let max_ticks = coarse_ticks + fine_ticks + 1;
+    if coarse_ticks == 0 {
+        rollout.set_step(fine);
+    }
     let stride = max_ticks.div_ceil(PATH_POINTS - 1).max(1);
     let mut path = Vec::with_capacity(PATH_POINTS + 1);
     let mut peak = [0.0f64; 6];
@@ -213,12 +234,15 @@ pub fn roll_out(
             break;
         }
         rollout.advance(&now);
+        if tick + 1 == coarse_ticks {
+            rollout.set_step(fine);
+        }
     }
     let (final_position_error, final_orientation_error, final_joint_error) =
         rollout.plan().final_errors(model, rollout.joints());
     Ok(Prediction {
         duration: t_f,
-        dt,
+        dt: fine,
         ticks,
         path,
         peak_joint_speed: peak,

@@ -16,6 +16,9 @@ pub struct Rollout {
     q: Joints,
     dt: f64,
     tick: usize,
+    /// When the current step began (s), and the ticks taken at it since.
+    since: f64,
+    ticks_since: usize,
 }
 
 /// What one tick of a rollout computed.
@@ -34,7 +37,19 @@ pub struct RolloutTick {
 impl Rollout {
     /// `plan` from joints `q0`, with step `dt` (s).
     pub fn new(model: RobotModel, plan: Plan, q0: Joints, dt: f64) -> Self {
-        Self { model, plan, q: q0, dt, tick: 0 }
+        Self { model, plan, q: q0, dt, tick: 0, since: 0.0, ticks_since: 0 }
+    }
+
+    /// The time of the current tick (s): `n·dt` while the step has not changed.
+    pub fn time(&self) -> f64 {
+        self.since + self.ticks_since as f64 * self.dt
+    }
+
+    /// Takes steps of `dt` (s) from the current tick on.
+    pub fn set_step(&mut self, dt: f64) {
+        self.since = self.time();
+        self.ticks_since = 0;
+        self.dt = dt;
     }
 
     /// The plan.
@@ -54,7 +69,7 @@ impl Rollout {
 
     /// This tick's step, at the current joints.
     pub fn step(&self) -> Result<RolloutTick, ControlError> {
-        let t = self.tick as f64 * self.dt;
+        let t = self.time();
         let step = self.plan.step(&self.model, &self.q, t)?;
         Ok(RolloutTick { tick: self.tick, t, q: self.q, step })
     }
@@ -63,6 +78,7 @@ impl Rollout {
     pub fn advance_to(&mut self, q: Joints) {
         self.q = q;
         self.tick += 1;
+        self.ticks_since += 1;
     }
 
     /// On to the next tick by the seed's integration of `tick`'s command.

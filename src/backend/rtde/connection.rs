@@ -7,7 +7,7 @@
 
 use std::io::{Read, Write};
 use std::net::{Shutdown, SocketAddr, TcpStream};
-use std::sync::{Arc, Condvar, Mutex};
+use std::sync::{Arc, OnceLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -75,20 +75,21 @@ pub struct InputRecipe {
     pub types: Vec<DataType>,
 }
 
-/// The newest output package and whether the stream still lives.
-#[derive(Debug, Default)]
-struct Inbox {
-    values: Vec<Value>,
-    /// Output packages received so far.
+/// One output package, numbered, as the reader thread hands it over.
+#[derive(Debug, Clone, Default)]
+struct Package {
+    /// Output packages received so far, this one included.
     count: u64,
-    closed: Option<String>,
+    values: Vec<Value>,
 }
 
-#[derive(Debug, Default)]
-struct Mailbox {
-    inbox: Mutex<Inbox>,
-    arrived: Condvar,
-}
+/// How long before a package is due the consumer stops sleeping and polls (the OS wakes a
+/// sleeper up to a few hundred microseconds late).
+const POLL_MARGIN: Duration = Duration::from_micros(300);
+/// How long past its due time the consumer keeps polling without sleeping.
+const LATE_POLL: Duration = Duration::from_micros(500);
+/// The sleep between polls of a late package.
+const LATE_STEP: Duration = Duration::from_micros(100);
 
 /// One RTDE connection, set up and (after [`start`](Self::start)) streaming.
 #[derive(Debug)]
@@ -97,7 +98,15 @@ pub struct RtdeConnection {
     stream: TcpStream,
     version: ControllerVersion,
     output_types: Vec<DataType>,
-    mailbox: Arc<Mailbox>,
+    /// The newest package, handed over wait-free by the reader thread: neither side ever
+    /// waits for the other (the control loop may run under SCHED_FIFO; the reader does not).
+    packages: Option<triple_buffer::Output<Package>>,
+    /// Why the stream ended, once it has.
+    ended: Arc<OnceLock<String>>,
+    /// The output recipe's period.
+    period: Duration,
+    /// When the consumer last took a new package.
+    last_taken: Option<Instant>,
     reader: Option<JoinHandle<()>>,
     buffer: Vec<u8>,
 }
@@ -136,7 +145,10 @@ impl RtdeConnection {
             stream,
             version: ControllerVersion { major: 0, minor: 0, bugfix: 0, build: 0 },
             output_types: Vec::new(),
-            mailbox: Arc::default(),
+            packages: None,
+            ended: Arc::default(),
+            period: Duration::from_millis(8),
+            last_taken: None,
             reader: None,
             buffer: Vec::with_capacity(256),
         };
@@ -243,6 +255,7 @@ impl RtdeConnection {
         match self.request(&package)? {
             ServerPackage::OutputsSetUp { types, .. } => {
                 self.output_types = self.check_types("output recipe", names, &types)?;
+                self.period = Duration::from_secs_f64(1.0 / frequency);
                 Ok(self.output_types.clone())
             }
             other => Err(self.unexpected("an output-setup reply", &other)),
@@ -272,14 +285,16 @@ impl RtdeConnection {
         }
         let mut stream = self.stream.try_clone().map_err(io("cannot clone the socket to", self.addr))?;
         stream.set_read_timeout(None).map_err(io("cannot configure the socket to", self.addr))?;
-        let mailbox = self.mailbox.clone();
+        let (mut input, output) = triple_buffer::TripleBuffer::new(&Package::default()).split();
+        let ended = self.ended.clone();
         let types = self.output_types.clone();
         let addr = self.addr;
         let reader = std::thread::Builder::new()
             .name(format!("rtde-{addr}"))
-            .spawn(move || read_stream(&mut stream, &types, &mailbox))
+            .spawn(move || read_stream(&mut stream, &types, &mut input, &ended))
             .map_err(io("cannot start the reader thread for", addr))?;
         self.reader = Some(reader);
+        self.packages = Some(output);
         Ok(())
     }
 
@@ -291,28 +306,46 @@ impl RtdeConnection {
     }
 
     /// Waits up to `timeout` for an output package newer than the `seen`-th; returns its
-    /// number and what `decode` makes of its values (read in place, not copied).
+    /// number and what `decode` makes of its values (read in place, not copied). It takes no
+    /// lock: it sleeps until shortly before the next package is due (the controller's clock
+    /// paces the caller) and polls the reader's hand-over from there.
     pub fn next_output<T>(
-        &self,
+        &mut self,
         seen: u64,
         timeout: Duration,
         decode: impl FnOnce(&[Value]) -> T,
     ) -> Result<(u64, T), RtdeError> {
         let deadline = Instant::now() + timeout;
-        let mut inbox = self.mailbox.inbox.lock().unwrap_or_else(|p| p.into_inner());
+        let Some(packages) = &mut self.packages else {
+            return Err(RtdeError::Closed {
+                addr: self.addr,
+                reason: "the output stream was not started".into(),
+            });
+        };
         loop {
-            if inbox.count > seen {
-                return Ok((inbox.count, decode(&inbox.values)));
+            packages.update();
+            let package = packages.peek_output_buffer();
+            let now = Instant::now();
+            if package.count > seen {
+                self.last_taken = Some(now);
+                return Ok((package.count, decode(&package.values)));
             }
-            if let Some(reason) = &inbox.closed {
+            if let Some(reason) = self.ended.get() {
                 return Err(RtdeError::Closed { addr: self.addr, reason: reason.clone() });
             }
-            let now = Instant::now();
             if now >= deadline {
                 return Err(RtdeError::Silent { addr: self.addr, waited_ms: timeout.as_millis() as u64 });
             }
-            inbox =
-                self.mailbox.arrived.wait_timeout(inbox, deadline - now).unwrap_or_else(|p| p.into_inner()).0;
+            let due = self.last_taken.map_or(now, |t| t + self.period);
+            let pause = if due > now + POLL_MARGIN {
+                due - POLL_MARGIN - now
+            } else if now < due + LATE_POLL {
+                std::hint::spin_loop();
+                continue;
+            } else {
+                LATE_STEP
+            };
+            std::thread::sleep(pause.min(deadline - now));
         }
     }
 }
@@ -327,8 +360,14 @@ impl Drop for RtdeConnection {
     }
 }
 
-/// The reader thread: decode every output package, keep the newest.
-fn read_stream(stream: &mut TcpStream, types: &[DataType], mailbox: &Mailbox) {
+/// The reader thread: decode every output package, hand the newest over.
+fn read_stream(
+    stream: &mut TcpStream,
+    types: &[DataType],
+    packages: &mut triple_buffer::Input<Package>,
+    ended: &OnceLock<String>,
+) {
+    let mut count = 0;
     let reason = loop {
         let (kind, payload) = match read_package(stream) {
             Ok(package) => package,
@@ -340,10 +379,8 @@ fn read_stream(stream: &mut TcpStream, types: &[DataType], mailbox: &Mailbox) {
         match ServerPackage::decode(kind, &payload, 2) {
             Ok(ServerPackage::Data { body, .. }) => match decode_values(types, &body) {
                 Ok(values) => {
-                    let mut inbox = mailbox.inbox.lock().unwrap_or_else(|p| p.into_inner());
-                    inbox.values = values;
-                    inbox.count += 1;
-                    mailbox.arrived.notify_all();
+                    count += 1;
+                    packages.write(Package { count, values });
                 }
                 Err(e) => break format!("an output package does not match the recipe: {e}"),
             },
@@ -354,7 +391,5 @@ fn read_stream(stream: &mut TcpStream, types: &[DataType], mailbox: &Mailbox) {
             Err(e) => break format!("undecodable package: {e}"),
         }
     };
-    let mut inbox = mailbox.inbox.lock().unwrap_or_else(|p| p.into_inner());
-    inbox.closed = Some(reason);
-    mailbox.arrived.notify_all();
+    let _ = ended.set(reason);
 }
