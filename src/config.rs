@@ -16,13 +16,7 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
-use crate::backend::coppeliasim::CoppeliaSimBackend;
-use crate::backend::coppeliasim::address::CoppeliaSimAddress;
-use crate::backend::rtde::RtdeBackend;
-use crate::backend::rtde::address::RtdeAddress;
-use crate::backend::sim::SimulatedArm;
-use crate::backend::{Backend, CommandMode};
-use crate::kinematics::Joints;
+pub use crate::backend::BackendSpec;
 use crate::metrics::Metrics;
 use crate::model::RobotModel;
 use crate::session::safety::SafetyConfig;
@@ -32,44 +26,6 @@ use crate::session::{Session, SessionConfig};
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{0}")]
 pub struct ConfigError(pub String);
-
-/// Where a robot's arm is.
-#[derive(Debug, Clone, PartialEq)]
-pub enum BackendSpec {
-    /// The built-in simulated arm.
-    Sim,
-    /// A UR controller over RTDE.
-    Rtde(RtdeAddress),
-    /// CoppeliaSim's UR10 over the ZeroMQ remote API.
-    CoppeliaSim(CoppeliaSimAddress),
-}
-
-impl BackendSpec {
-    /// The model a robot on this backend gets when none is named: CoppeliaSim's UR10 scene
-    /// needs the seed's CoppeliaSim table.
-    pub fn default_model(&self) -> &'static str {
-        match self {
-            Self::CoppeliaSim(_) => crate::backend::coppeliasim::MODEL,
-            Self::Sim | Self::Rtde(_) => "ur10",
-        }
-    }
-
-    /// Parses `sim`, `coppeliasim://HOST:PORT` or `rtde://HOST`.
-    pub fn parse(text: &str) -> Result<Self, ConfigError> {
-        match text {
-            "sim" => Ok(Self::Sim),
-            t if t.starts_with("rtde://") => {
-                RtdeAddress::parse(t).map(Self::Rtde).map_err(|e| ConfigError(format!("backend {e}")))
-            }
-            t if t.starts_with("coppeliasim://") => CoppeliaSimAddress::parse(t)
-                .map(Self::CoppeliaSim)
-                .map_err(|e| ConfigError(format!("backend {e}"))),
-            t => Err(ConfigError(format!(
-                "backend `{t}`: expected `sim`, `coppeliasim://HOST:PORT` or `rtde://HOST`"
-            ))),
-        }
-    }
-}
 
 fn default_backend() -> String {
     "sim".into()
@@ -185,44 +141,8 @@ pub fn start_sessions(
                 )));
             }
         }
-        let spec = BackendSpec::parse(&robot.backend)
+        let (backend, rate) = crate::backend::connect(&spec, &model, robot.rate, robot.initial_joints)
             .map_err(|e| ConfigError(format!("robot `{}`: {e}", robot.id)))?;
-        if robot.initial_joints.is_some() && spec != BackendSpec::Sim {
-            return Err(ConfigError(format!(
-                "robot `{}`: initial_joints only applies to the simulated arm; a real arm starts where it is",
-                robot.id
-            )));
-        }
-        let (backend, rate): (Box<dyn Backend>, f64) = match spec {
-            BackendSpec::Sim => {
-                let rate = robot.rate.unwrap_or(model.cycle().rate_hz());
-                let q0 = robot.initial_joints.unwrap_or(model.home());
-                if !q0.iter().all(|q| q.is_finite()) {
-                    return Err(ConfigError(format!("robot `{}`: initial_joints must be finite", robot.id)));
-                }
-                (Box::new(SimulatedArm::new(Joints::from(q0), 1.0 / rate, CommandMode::Velocity)), rate)
-            }
-            BackendSpec::Rtde(address) => {
-                let backend = RtdeBackend::connect(address, &model, robot.rate)
-                    .map_err(|e| ConfigError(format!("robot `{}`: {e}", robot.id)))?;
-                let rate = backend.cycle().map_or(model.cycle().rate_hz(), |c| 1.0 / c.as_secs_f64());
-                (Box::new(backend), rate)
-            }
-            BackendSpec::CoppeliaSim(address) => {
-                let backend = CoppeliaSimBackend::connect(address, &model)
-                    .map_err(|e| ConfigError(format!("robot `{}`: {e}", robot.id)))?;
-                // Lockstep: the session's dt is the simulation's time step.
-                let rate = 1.0 / backend.dt();
-                if robot.rate.is_some_and(|r| (r - rate).abs() > 1e-9) {
-                    return Err(ConfigError(format!(
-                        "robot `{}`: the simulation steps every {} s, so the loop runs at {rate} Hz; leave --rate out (or change the scene's time step)",
-                        robot.id,
-                        backend.dt()
-                    )));
-                }
-                (Box::new(backend), rate)
-            }
-        };
         let config = SessionConfig {
             id: robot.id.clone(),
             model,
@@ -262,7 +182,7 @@ mod tests {
         assert!(
             matches!(BackendSpec::parse("rtde://10.0.0.2"), Ok(BackendSpec::Rtde(a)) if a.rtde_port == 30004)
         );
-        assert!(BackendSpec::parse("rtde://10.0.0.2?nope=1").unwrap_err().0.contains("unknown setting"));
+        assert!(BackendSpec::parse("rtde://10.0.0.2?nope=1").unwrap_err().contains("unknown setting"));
         assert_eq!(BackendSpec::parse("sim"), Ok(BackendSpec::Sim));
     }
 }

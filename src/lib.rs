@@ -1,6 +1,6 @@
 //! urmotion: a motion service for Universal Robots arms.
 //!
-//! The crate is layered as `../shared/docs/design.md` draws it; arrows only point down.
+//! The crate is layered as `docs/architecture.md` draws it; arrows only point down.
 //!
 //! - [`model`]: robot geometry as data (modified-DH tables of the UR family), joint limits and
 //!   the controller cycle.
@@ -10,11 +10,14 @@
 //! - [`backend`]: the arm behind a small trait; [`backend::sim`] is the built-in integrator,
 //!   [`backend::rtde`] a real UR controller over RTDE with a URScript `speedj` program.
 //! - [`emulate`]: protocol-faithful peers for the real backends (`urmotion emulate ur`).
-//! - [`session`]: one robot session per arm: the control-loop thread, the move lifecycle, the
-//!   dry run that validates a move before anything moves, and the state fan-out.
+//! - [`session`]: one robot session per arm: who holds the arm, the one validator, the
+//!   preflight (dry run) on a bounded pool, the control-loop thread, the move lifecycle and the
+//!   state fan-out.
 //! - [`api`]: the faces of the sessions: HTTP (axum: routes, problem+json errors, SSE and
 //!   WebSocket streams, the OpenAPI document, the embedded dashboard) and gRPC ([`api::grpc`],
 //!   tonic, with health and reflection). Thin adapters, no robotics logic.
+//! - [`server`]: the composition: sessions, HTTP and gRPC on their listeners, the shutdown
+//!   order (`urmotion serve` calls [`server::run`]; tests can too).
 //! - [`metrics`]: the Prometheus registry the sessions and the API share.
 //! - [`config`]: the robots to serve, from flags or a TOML file.
 //! - [`simulate`]: one move run offline on the simulated arm, with its trace, summary and
@@ -30,5 +33,6 @@ pub mod kinematics;
 pub mod metrics;
 pub mod model;
 pub mod motion;
+pub mod server;
 pub mod session;
 pub mod simulate;

@@ -565,3 +565,54 @@ async fn an_array_longer_than_its_field_is_a_named_422_not_malformed_json() {
     let (status, _, problem, _) = call(&state, "POST", "/v1/robots/ur10/moves", Some("{\"target\": ")).await;
     assert_eq!(status.as_u16(), 400, "truly malformed JSON stays 400: {problem}");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_server_runs_in_process_and_rests_the_arms_before_closing_the_streams() {
+    use urmotion::server::{Faces, Listeners};
+    let metrics = Arc::new(Metrics::new());
+    let robots = [RobotConfig {
+        id: "ur10".into(),
+        model: None,
+        backend: "sim".into(),
+        rate: None,
+        initial_joints: None,
+        max_position_error: None,
+        max_orientation_error: None,
+        max_moves_per_second: None,
+        rt_priority: None,
+    }];
+    let sessions = start_sessions(&robots, &metrics, 4.0).unwrap();
+    let http = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let grpc = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let base = format!("http://{}", http.local_addr().unwrap());
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    let server = tokio::spawn(urmotion::server::run(
+        sessions,
+        metrics,
+        Listeners { http, grpc },
+        Faces::default(),
+        async move {
+            let _ = stopped.await;
+        },
+    ));
+    let client = reqwest::Client::new();
+    let sse = client.get(format!("{base}/v1/robots/ur10/events?rate=5")).send().await.unwrap();
+    let moving: Value = client
+        .post(format!("{base}/v1/robots/ur10/moves"))
+        .json(&json!({"target": {"position": [-0.6, -0.2, 0.5]}, "duration": 20}))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(moving["phase"], "accepted", "{moving}");
+    let id = moving["id"].clone();
+    let events = tokio::spawn(common::robot_http::read_sse(sse, |_, _| false));
+    stop.send(()).unwrap();
+    // The stream carried the move to its end before it closed, and the server returned.
+    let events = events.await.unwrap();
+    let ended = events.iter().find(|(name, v)| name == "move" && v["id"] == id && v["ended"] == true);
+    assert_eq!(ended.map(|(_, v)| v["phase"].clone()), Some(json!("stopped")), "{events:?}");
+    server.await.unwrap().unwrap();
+}

@@ -10,6 +10,9 @@ pub mod coppeliasim;
 pub mod guard;
 pub mod rtde;
 pub mod sim;
+pub mod spec;
+
+pub use spec::{BackendSpec, connect};
 
 use crate::kinematics::Joints;
 

@@ -4,13 +4,12 @@ use std::net::SocketAddr;
 use std::sync::Arc;
 
 use tokio::net::TcpListener;
-use tokio_util::sync::CancellationToken;
 
 use urmotion::api::auth::AuthConfig;
 use urmotion::api::tls::TlsIdentity;
-use urmotion::api::{AppState, serve, serve_tls};
 use urmotion::config::{BackendSpec, ConfigError, FileConfig, RobotConfig, start_sessions};
 use urmotion::metrics::Metrics;
+use urmotion::server::{Faces, Listeners};
 
 /// What `serve` was asked for (its command-line flags).
 #[derive(Debug, clap::Args)]
@@ -129,37 +128,12 @@ pub(crate) fn run(options: ServeOptions) -> Result<(), String> {
             println!("urmotion listening on {scheme}://{local}");
             println!("urmotion grpc listening on {grpc_local}");
         }
-        let state = AppState::new(sessions.clone(), metrics, CancellationToken::new())
-            .with_auth(auth)
-            .with_cors(cors)
-            .with_stream_limit(options.max_streams_per_client);
-        // On a signal: first bring every arm to rest (the streams still carry the moves ending
-        // `stopped`), then end the streams and both servers.
-        let arms_at_rest = CancellationToken::new();
-        let stopping: Vec<_> = sessions.into_values().collect();
-        let done = arms_at_rest.clone();
-        tokio::spawn(async move {
-            shutdown_signal().await;
-            tracing::info!("shutting down: stopping the arms");
-            let _ = tokio::task::spawn_blocking(move || stopping.iter().for_each(|s| s.shutdown())).await;
-            done.cancel();
-        });
-        let http_shutdown = arms_at_rest.clone().cancelled_owned();
-        let http = async {
-            match &tls {
-                Some(identity) => serve_tls(listener, state.clone(), http_shutdown, identity).await,
-                None => serve(listener, state.clone(), http_shutdown).await,
-            }
-        };
-        let grpc = urmotion::api::grpc::serve_grpc_tls(
-            grpc_listener,
-            state.clone(),
-            arms_at_rest.cancelled_owned(),
-            tls.as_ref(),
-        );
-        let (http, grpc) = tokio::join!(http, grpc);
-        http.map_err(|e| format!("HTTP server error: {e}"))?;
-        grpc.map_err(|e| format!("gRPC server error: {e}"))
+        let faces =
+            Faces { auth, cors_origins: cors, max_streams_per_client: options.max_streams_per_client, tls };
+        let listeners = Listeners { http: listener, grpc: grpc_listener };
+        urmotion::server::run(sessions, metrics, listeners, faces, shutdown_signal())
+            .await
+            .map_err(|e| e.to_string())
     })
 }
 

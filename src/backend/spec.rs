@@ -1,0 +1,87 @@
+//! Where a robot's arm is, and the factory that connects to it: every backend is built here.
+
+use super::coppeliasim::CoppeliaSimBackend;
+use super::coppeliasim::address::CoppeliaSimAddress;
+use super::rtde::RtdeBackend;
+use super::rtde::address::RtdeAddress;
+use super::sim::SimulatedArm;
+use super::{Backend, CommandMode};
+use crate::kinematics::Joints;
+use crate::model::RobotModel;
+
+/// Where a robot's arm is.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BackendSpec {
+    /// The built-in simulated arm.
+    Sim,
+    /// A UR controller over RTDE.
+    Rtde(RtdeAddress),
+    /// CoppeliaSim's UR10 over the ZeroMQ remote API.
+    CoppeliaSim(CoppeliaSimAddress),
+}
+
+impl BackendSpec {
+    /// The model a robot on this backend gets when none is named: CoppeliaSim's UR10 scene
+    /// needs the seed's CoppeliaSim table.
+    pub fn default_model(&self) -> &'static str {
+        match self {
+            Self::CoppeliaSim(_) => crate::backend::coppeliasim::MODEL,
+            Self::Sim | Self::Rtde(_) => "ur10",
+        }
+    }
+
+    /// Parses `sim`, `coppeliasim://HOST:PORT` or `rtde://HOST`.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        match text {
+            "sim" => Ok(Self::Sim),
+            t if t.starts_with("rtde://") => {
+                RtdeAddress::parse(t).map(Self::Rtde).map_err(|e| format!("backend {e}"))
+            }
+            t if t.starts_with("coppeliasim://") => {
+                CoppeliaSimAddress::parse(t).map(Self::CoppeliaSim).map_err(|e| format!("backend {e}"))
+            }
+            t => Err(format!("backend `{t}`: expected `sim`, `coppeliasim://HOST:PORT` or `rtde://HOST`")),
+        }
+    }
+}
+
+/// Connects to the arm `spec` names, for `model`, at `rate` Hz if given; returns the backend and
+/// the rate its loop must run at (a controller's cycle, a simulation's step). `initial_joints`
+/// places the simulated arm (rad); a real arm starts where it is.
+pub fn connect(
+    spec: &BackendSpec,
+    model: &RobotModel,
+    rate: Option<f64>,
+    initial_joints: Option<[f64; 6]>,
+) -> Result<(Box<dyn Backend>, f64), String> {
+    if initial_joints.is_some() && *spec != BackendSpec::Sim {
+        return Err("initial_joints only applies to the simulated arm; a real arm starts where it is".into());
+    }
+    match spec {
+        BackendSpec::Sim => {
+            let rate = rate.unwrap_or(model.cycle().rate_hz());
+            let q0 = initial_joints.unwrap_or(model.home());
+            if !q0.iter().all(|q| q.is_finite()) {
+                return Err("initial_joints must be finite".into());
+            }
+            Ok((Box::new(SimulatedArm::new(Joints::from(q0), 1.0 / rate, CommandMode::Velocity)), rate))
+        }
+        BackendSpec::Rtde(address) => {
+            let backend = RtdeBackend::connect(address.clone(), model, rate).map_err(|e| e.to_string())?;
+            let rate = backend.cycle().map_or(model.cycle().rate_hz(), |c| 1.0 / c.as_secs_f64());
+            Ok((Box::new(backend), rate))
+        }
+        BackendSpec::CoppeliaSim(address) => {
+            let backend = CoppeliaSimBackend::connect(address.clone(), model).map_err(|e| e.to_string())?;
+            // Lockstep: the session's dt is the simulation's time step.
+            let step_rate = 1.0 / backend.dt();
+            if rate.is_some_and(|r| (r - step_rate).abs() > 1e-9) {
+                return Err(format!(
+                    "the simulation steps every {} s, so the loop runs at {step_rate} Hz; leave --rate out (or change the scene's time step)",
+                    backend.dt()
+                ));
+            }
+            Ok((Box::new(backend), step_rate))
+        }
+    }
+}
