@@ -90,3 +90,20 @@ pub fn raise_priority(priority: u8) {
         }
     }
 }
+
+/// Puts the calling thread (a preflight worker) at the lowest priority the OS gives without
+/// privileges, SCHED_IDLE on Linux: it runs on what the control loops and the servers leave,
+/// and never delays a loop's wake-up. Elsewhere, or if refused, it stays at normal priority.
+pub fn lower_priority() {
+    #[cfg(target_os = "linux")]
+    {
+        use thread_priority::{
+            NormalThreadSchedulePolicy, ThreadPriority, ThreadSchedulePolicy, set_thread_priority_and_policy,
+            thread_native_id,
+        };
+        let policy = ThreadSchedulePolicy::Normal(NormalThreadSchedulePolicy::Idle);
+        if let Err(e) = set_thread_priority_and_policy(thread_native_id(), ThreadPriority::Min, policy) {
+            tracing::warn!(error = ?e, "preflight worker at normal priority (SCHED_IDLE refused)");
+        }
+    }
+}

@@ -1,45 +1,54 @@
 //! The bounded pool that preflights (dry runs) run on, so that a flood of them cannot take the
 //! CPU the control loops need (docs/architecture.md, "Threads").
 //!
-//! A preflight is CPU work (tens of milliseconds for the longest move). At most `workers` run
-//! at once, on tokio's blocking threads, and at most `queue` more wait for a place; beyond that
-//! a submission is refused at once with [`SessionError::PreflightBusy`], which tells the client
-//! when to try again. The default leaves one core to the control loops.
+//! A preflight is CPU work (tens of milliseconds for the longest move). It runs on one of the
+//! pool's own threads, one for every core but one, at the lowest priority (SCHED_IDLE on
+//! Linux: they get what the control loops and the servers leave, and never delay a loop's
+//! wake-up). At most `queue` more wait for a thread; beyond that a submission is refused at
+//! once with [`SessionError::PreflightBusy`], which tells the client when to try again. A
+//! preflight whose client has left before it started is skipped.
 
 use std::sync::Arc;
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::time::Duration;
-
-use tokio::sync::Semaphore;
 
 use super::error::SessionError;
 
-/// Preflights that may wait for a place, per worker, before more are refused.
+/// Preflights that may wait for a worker, per worker, before more are refused.
 pub const QUEUE_PER_WORKER: usize = 8;
 /// What a refused client is told to wait before it tries again.
 pub const RETRY_AFTER: Duration = Duration::from_secs(1);
 
+type Job = Box<dyn FnOnce() + Send>;
+
 /// A bounded pool of preflight workers, shared by every session of a server.
 #[derive(Debug)]
 pub struct PreflightPool {
-    places: Semaphore,
+    jobs: SyncSender<Job>,
     workers: usize,
     /// Waiting or running.
-    admitted: AtomicUsize,
-    /// Most waiting or running at once.
-    capacity: usize,
+    admitted: Arc<AtomicUsize>,
 }
 
 impl PreflightPool {
-    /// A pool of `workers` (at least 1) places and `queue` more waiting.
+    /// A pool of `workers` threads (at least 1) and `queue` places to wait (at least 1).
     pub fn new(workers: usize, queue: usize) -> Self {
         let workers = workers.max(1);
-        Self {
-            places: Semaphore::new(workers),
-            workers,
-            admitted: AtomicUsize::new(0),
-            capacity: workers + queue,
+        let (jobs, inbox) = sync_channel::<Job>(queue.max(1));
+        let inbox = Arc::new(Mutex::new(inbox));
+        for n in 0..workers {
+            let inbox = inbox.clone();
+            let spawned = std::thread::Builder::new().name(format!("preflight-{n}")).spawn(move || {
+                super::clock::lower_priority();
+                work(&inbox);
+            });
+            if let Err(e) = spawned {
+                tracing::error!(error = %e, "cannot start a preflight worker");
+            }
         }
+        Self { jobs, workers, admitted: Arc::default() }
     }
 
     /// One worker for every core but one (at least one), each with [`QUEUE_PER_WORKER`] waiting.
@@ -54,34 +63,45 @@ impl PreflightPool {
         self.workers
     }
 
-    /// Preflights running or waiting now.
+    /// Preflights waiting or running now.
     pub fn admitted(&self) -> usize {
         self.admitted.load(Ordering::Acquire)
     }
 
-    /// Runs `work` on a blocking thread once a place is free, or refuses at once when the
-    /// queue is full.
+    /// Runs `work` on a worker once one is free, or refuses at once when the queue is full.
     pub async fn run<T: Send + 'static>(
         &self,
         work: impl FnOnce() -> Result<T, SessionError> + Send + 'static,
     ) -> Result<T, SessionError> {
-        let admitted = self.admitted.fetch_add(1, Ordering::AcqRel);
-        let _slot = Slot(&self.admitted);
-        if admitted >= self.capacity {
-            return Err(SessionError::PreflightBusy { retry_after: RETRY_AFTER, running: self.workers });
+        let (answer, answered) = tokio::sync::oneshot::channel();
+        let admitted = self.admitted.clone();
+        admitted.fetch_add(1, Ordering::AcqRel);
+        let job: Job = Box::new(move || {
+            // The client left while it waited: nobody wants the answer.
+            if !answer.is_closed() {
+                let _ = answer.send(work());
+            }
+            admitted.fetch_sub(1, Ordering::AcqRel);
+        });
+        match self.jobs.try_send(job) {
+            Ok(()) => answered.await.map_err(|_| SessionError::ShutDown)?,
+            Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => {
+                self.admitted.fetch_sub(1, Ordering::AcqRel);
+                Err(SessionError::PreflightBusy { retry_after: RETRY_AFTER, running: self.workers })
+            }
         }
-        let _place = self.places.acquire().await.map_err(|_| SessionError::ShutDown)?;
-        tokio::task::spawn_blocking(work).await.map_err(|_| SessionError::ShutDown)?
     }
 }
 
-/// Gives the admission back however the future ends (done, refused, or dropped by a client
-/// that left while waiting).
-struct Slot<'a>(&'a AtomicUsize);
-
-impl Drop for Slot<'_> {
-    fn drop(&mut self) {
-        self.0.fetch_sub(1, Ordering::AcqRel);
+/// A worker: takes jobs until the pool is dropped.
+fn work(inbox: &Mutex<Receiver<Job>>) {
+    loop {
+        // Held only while waiting for the next job, never while running one.
+        let job = inbox.lock().unwrap_or_else(|p| p.into_inner()).recv();
+        match job {
+            Ok(job) => job(),
+            Err(_) => return,
+        }
     }
 }
 
@@ -111,8 +131,7 @@ mod tests {
             let pool = pool.clone();
             async move { pool.run(|| Ok(2)).await }
         });
-        tokio::task::yield_now().await;
-        while pool.admitted.load(Ordering::Acquire) < 2 {
+        while pool.admitted() < 2 {
             tokio::task::yield_now().await;
         }
         let refused = pool.run(|| Ok(3)).await;
@@ -120,7 +139,9 @@ mod tests {
         release.send(()).unwrap();
         assert_eq!(running.await.unwrap(), Ok(1));
         assert_eq!(waiting.await.unwrap(), Ok(2));
-        assert_eq!(pool.admitted.load(Ordering::Acquire), 0);
+        while pool.admitted() > 0 {
+            tokio::task::yield_now().await;
+        }
         assert_eq!(pool.run(|| Ok(4)).await, Ok(4));
     }
 }
