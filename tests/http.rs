@@ -54,6 +54,21 @@ async fn call(
     (status, content_type, value, location)
 }
 
+/// Waits for the move `view` (as the API answered it) to end: the session's lifecycle events,
+/// not a timed sleep.
+async fn ended(state: &AppState, view: &Value) {
+    let session = state.robot("ur10").unwrap();
+    session.wait_for_end(view["id"].as_u64().unwrap()).await.unwrap();
+}
+
+/// Waits until the loop has run `n` more ticks.
+async fn ticks_later(state: &AppState, n: u64) {
+    let session = state.robot("ur10").unwrap();
+    let mut samples = session.watch_state();
+    let from = samples.borrow().tick;
+    samples.wait_for(|s| s.tick >= from + n).await.unwrap();
+}
+
 async fn joints(state: &AppState) -> Vec<f64> {
     let (_, _, s, _) = call(state, "GET", "/v1/robots/ur10/state", None).await;
     s["joints"]["position"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect()
@@ -140,14 +155,14 @@ async fn busy_preempt_and_stop() {
     )
     .await;
     assert_eq!(status, StatusCode::ACCEPTED, "{second}");
-    tokio::time::sleep(std::time::Duration::from_millis(60)).await;
+    ended(&state, &first).await;
     let (_, _, old, _) = call(&state, "GET", &format!("/v1/robots/ur10/moves/{}", first["id"]), None).await;
     assert_eq!(old["phase"], "preempted", "{old}");
     let (status, _, stop, _) = call(&state, "POST", "/v1/robots/ur10/stop", None).await;
     assert_eq!(status, StatusCode::ACCEPTED);
     assert_eq!(stop["stopped_move"], second["id"]);
     assert_eq!(stop["rest_within"], 0.2);
-    tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+    ended(&state, &second).await;
     let (_, _, stopped, _) =
         call(&state, "GET", &format!("/v1/robots/ur10/moves/{}", second["id"]), None).await;
     assert_eq!(stopped["phase"], "stopped", "{stopped}");
@@ -418,7 +433,7 @@ async fn with_a_token_state_changing_calls_need_it_and_nothing_runs_without() {
             assert_eq!(challenge.as_deref(), Some("Bearer realm=\"urmotion\""));
         }
     }
-    tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+    ticks_later(&state, 25).await;
     assert_eq!(joints(&state).await, before, "nothing moved");
     // Reads and the kinematics stay open; the right tokens work.
     assert_eq!(call_with_token(&state, "GET", "/v1/robots/ur10/state", None, None).await.0, StatusCode::OK);

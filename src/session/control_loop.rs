@@ -365,9 +365,15 @@ impl ControlLoop {
     fn clear_fault(&mut self, reply: tokio::sync::oneshot::Sender<Result<(), BackendError>>) {
         let activity = std::mem::replace(&mut self.activity, Activity::Idle);
         let Activity::Fault { reason, link } = activity else {
-            // Not in fault (or already recovering): nothing to do here.
+            let answer = match activity {
+                Activity::Recovering { .. } => Err(BackendError::NotReady {
+                    reason: "a recovery is already under way; wait for it to end".into(),
+                }),
+                // Not in fault: nothing to do.
+                _ => Ok(()),
+            };
             self.activity = activity;
-            let _ = reply.send(Ok(()));
+            let _ = reply.send(answer);
             return;
         };
         if let Link::Reconnecting { .. } = link {

@@ -424,17 +424,23 @@ impl Session {
         if !recovering {
             return Ok(());
         }
-        // However this future ends (answered, or dropped by a client that left), the arm
-        // is no longer marked recovering once the loop has answered.
-        let _done = RecoveryDone(self.clone());
-        match answer.await {
-            Ok(Ok(())) => {
-                // Answer once the published state has left fault, so the caller sees it.
-                let mut state = self.watch_state();
-                let left = state.wait_for(|s| !matches!(s.mode, Mode::Fault | Mode::Recovering));
-                let _ = tokio::time::timeout(std::time::Duration::from_secs(1), left).await;
-                Ok(())
-            }
+        // The arm stays marked recovering until the loop has answered, even if the caller
+        // goes away meanwhile (a client that hung up), so no second recovery starts beside it.
+        let session = self.clone();
+        let outcome = tokio::spawn(async move {
+            let outcome = answer.await;
+            session.arm().recovered();
+            outcome
+        });
+        let outcome = outcome.await.map_err(|_| SessionError::ShutDown)?;
+        // Answer once the published state says how it ended, so the caller sees it.
+        let mut state = self.watch_state();
+        let cleared = matches!(outcome, Ok(Ok(())));
+        let published =
+            state.wait_for(move |s| s.mode != Mode::Recovering && (!cleared || s.mode != Mode::Fault));
+        let _ = tokio::time::timeout(std::time::Duration::from_secs(1), published).await;
+        match outcome {
+            Ok(Ok(())) => Ok(()),
             Ok(Err(e)) => Err(SessionError::FaultNotCleared { reason: e.to_string() }),
             Err(_) => Err(SessionError::ShutDown),
         }
@@ -495,14 +501,5 @@ impl Session {
     /// Checks every number of a request against the model and this robot's loop step.
     pub fn validate(&self, request: &MoveRequest) -> Result<(), SessionError> {
         validate::validate_move(&self.inner.model, request, self.inner.info.dt)
-    }
-}
-
-/// Marks the end of a recovery when dropped.
-struct RecoveryDone(Session);
-
-impl Drop for RecoveryDone {
-    fn drop(&mut self) {
-        self.0.arm().recovered();
     }
 }

@@ -72,7 +72,7 @@ pub struct Arm {
 impl Arm {
     /// Who holds the arm, given the mode of the loop's latest sample.
     pub fn holder(&self, loop_mode: Mode) -> Holder {
-        if self.recovering || loop_mode == Mode::Recovering {
+        if self.recovering {
             Holder::Recovering
         } else if loop_mode == Mode::Fault {
             Holder::Fault

@@ -99,3 +99,16 @@ def client(server):
 
     with Client(server.grpc) as c:
         yield c
+
+
+def wait_for_state(client, done, within: float = 10.0):
+    """Follows the robot's state stream until `done(state)` holds (a state change, not a
+    timed sleep); fails after `within` seconds of no such state."""
+    import time
+
+    deadline = time.monotonic() + within
+    for state in client.stream_state(rate=50):
+        if done(state):
+            return state
+        assert time.monotonic() < deadline, f"no such state within {within} s; last: {state.mode}"
+    raise AssertionError("the state stream ended")

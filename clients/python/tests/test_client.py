@@ -80,7 +80,8 @@ def test_busy_and_stop(client):
     with pytest.raises(UrmotionError) as refusal:
         list(client.move([-0.6, -0.3, 0.6], duration=2))
     assert refusal.value.code == "busy"
-    time.sleep(0.5)
+    # Under way: its progress is streaming.
+    assert next(f for f in running if f.kind == "progress").progress is not None
     stopped = client.stop()
     assert stopped is not None
     ended = [f for f in running if f.kind == "ended"]
@@ -91,8 +92,8 @@ def test_busy_and_stop(client):
 def test_leaving_a_move_stream_does_not_stop_the_move(server, client):
     stream = client.move(client.state().pose.position + [0.1, 0, 0], duration=1.0)
     accepted = next(stream).move
+    next(f for f in stream if f.kind == "progress")  # the loop has started it
     stream.close()  # the client goes away
-    time.sleep(0.3)
     assert client.state().mode == "moving"
     deadline = time.time() + 10
     while time.time() < deadline:

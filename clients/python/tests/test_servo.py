@@ -2,6 +2,7 @@
 import time
 
 import numpy as np
+from conftest import wait_for_state
 
 from urmotion import JointVelocities, Twist
 
@@ -17,9 +18,7 @@ def test_servo_clamps_and_the_stream_ending_rests_the_arm(client):
     assert servoing, "the arm followed the commands"
     assert any(r.clamped for r in servoing)
     assert all(r.state.commanded_velocities[0] <= 2.0944 + 1e-9 for r in servoing)
-    time.sleep(0.4)
-    state = client.state()
-    assert state.mode == "idle"
+    state = wait_for_state(client, lambda s: s.mode == "idle")
     assert np.all(state.commanded_velocities == 0)
     assert state.joints[0] > 0.5  # it did turn: about 2.09 rad/s for ~0.5 s
 

@@ -110,8 +110,8 @@ def _optional(message, field: str) -> Optional[float]:
 
 @dataclass(frozen=True)
 class MoveStatus:
-    """A move and where it is: `phase` is accepted, running, settling, succeeded, failed,
-    stopped or preempted."""
+    """A move and where it is: `phase` is accepted, running, settling, stopping (a stop is
+    bringing the arm to rest), succeeded, failed, stopped or preempted."""
 
     id: int
     robot: str
