@@ -9,7 +9,7 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::processes::{CoppeliaSimEmulator, Server, post_json};
-use common::robot_http::{clear_fault, get, target, wait_for};
+use common::robot_http::{clear_fault, get, target, under_way, wait_for, waiting_move};
 use serde_json::Value;
 use urmotion::backend::coppeliasim::SIMULATION_ADVANCING;
 use urmotion::backend::coppeliasim::message::{as_f64, as_i64, field};
@@ -110,7 +110,7 @@ async fn a_simulation_stopped_or_paused_from_coppeliasim_faults_and_clearing_res
     let client = reqwest::Client::new();
     let running =
         post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.5, -0.3, 0.4], 6.0)).await;
-    tokio::time::sleep(Duration::from_millis(400)).await;
+    under_way(&client, &server, 0.4).await;
     control(&emulator.endpoint, "emulator.stopFromGui", vec![]).await;
     let failed = wait_for(
         &client,
@@ -179,11 +179,7 @@ async fn a_stalled_simulator_is_a_timeout_and_a_killed_one_a_clean_fault() {
     let (status, state) = clear_fault(&client, &server).await;
     assert_eq!(status, 200, "{state}");
 
-    let waiter = {
-        let (client, url) = (client.clone(), server.url("/v1/robots/ur10/moves?wait=true"));
-        tokio::spawn(async move { post_json(&client, &url, &target([-0.5, -0.3, 0.4], 6.0)).await })
-    };
-    tokio::time::sleep(Duration::from_millis(400)).await;
+    let waiter = waiting_move(&client, &server, target([-0.5, -0.3, 0.4], 6.0), 0.4).await;
     emulator.kill();
     let failed = tokio::time::timeout(Duration::from_secs(5), waiter).await.unwrap().unwrap();
     assert_eq!(failed["phase"], "failed", "{failed}");

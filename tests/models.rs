@@ -35,7 +35,7 @@ fn every_real_robot_model_is_published() {
 
 #[test]
 fn rtde_md_sanity_values_for_the_ur10() {
-    // ../shared/docs/rtde.md §11: tool flange at q = 0 and at the home pose.
+    // docs/protocols.md, RTDE §11: tool flange at q = 0 and at the home pose.
     let model = RobotModel::ur10();
     let at_zero = forward(&model, &Joints::zeros());
     assert!((at_zero.position - nalgebra::Vector3::new(-1.1843, -0.256141, 0.0116)).norm() < 1e-12);

@@ -1,4 +1,4 @@
-//! The independent reference vectors of `../shared/reference/` (copied into `tests/reference/`),
+//! The independent reference vectors in `tests/reference/` (computed independently in numpy),
 //! to the tolerances its README gives.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 

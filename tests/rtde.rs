@@ -8,7 +8,9 @@ mod common;
 use std::time::Duration;
 
 use common::processes::{Server, UrEmulator, post_json};
-use common::robot_http::{clear_fault, fault_state, get, post, read_sse, target, wait_for};
+use common::robot_http::{
+    clear_fault, fault_state, get, post, read_sse, target, under_way, wait_for, waiting_move,
+};
 use serde_json::{Value, json};
 
 fn serve(emulator: &UrEmulator, extra: &[&str]) -> Server {
@@ -81,7 +83,7 @@ async fn stop_and_preemption_over_rtde() {
     let client = reqwest::Client::new();
     let first =
         post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.5, -0.3, 0.4], 3.0)).await;
-    tokio::time::sleep(Duration::from_millis(800)).await;
+    under_way(&client, &server, 0.8).await;
     assert!(norm(&emulator.state()["qd"]) > 1e-3, "the emulated arm moves");
     let (status, _) = post(&client, &server.url("/v1/robots/ur10/stop")).await;
     assert_eq!(status, 202);
@@ -96,7 +98,7 @@ async fn stop_and_preemption_over_rtde() {
     assert!(norm(&emulator.state()["qd"]) < 1e-9, "at rest: {}", emulator.state());
 
     let a = post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.6, -0.2, 0.5], 3.0)).await;
-    tokio::time::sleep(Duration::from_millis(500)).await;
+    under_way(&client, &server, 0.5).await;
     let mut body = target([-0.7, -0.2, 0.6], 2.0);
     body["preempt"] = json!(true);
     let b = post_json(&client, &server.url("/v1/robots/ur10/moves?wait=true"), &body).await;
@@ -112,7 +114,7 @@ async fn a_protective_stop_mid_move_faults_and_clearing_waits_for_the_unlock() {
     let client = reqwest::Client::new();
     let running =
         post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.5, -0.3, 0.4], 3.0)).await;
-    tokio::time::sleep(Duration::from_millis(600)).await;
+    under_way(&client, &server, 0.6).await;
     assert_eq!(emulator.dashboard("emulator protective_stop"), "ok: protective stop");
     let failed = wait_for(
         &client,
@@ -184,7 +186,7 @@ async fn a_stopped_program_and_a_speed_scaling_change_fault_the_session() {
 
     let running =
         post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.5, -0.3, 0.4], 3.0)).await;
-    tokio::time::sleep(Duration::from_millis(500)).await;
+    under_way(&client, &server, 0.5).await;
     emulator.dashboard("emulator speed_scaling 0.5");
     let failed = wait_for(
         &client,
@@ -213,11 +215,7 @@ async fn killing_the_emulator_mid_move_faults_and_the_service_reconnects_after_a
     let server = serve(&emulator, &[]);
     let client = reqwest::Client::new();
     // A client waiting on the move (`?wait=true`) hears why it ended.
-    let waiter = {
-        let (client, url) = (client.clone(), server.url("/v1/robots/ur10/moves?wait=true"));
-        tokio::spawn(async move { post_json(&client, &url, &target([-0.5, -0.3, 0.4], 3.0)).await })
-    };
-    tokio::time::sleep(Duration::from_millis(600)).await;
+    let waiter = waiting_move(&client, &server, target([-0.5, -0.3, 0.4], 3.0), 0.6).await;
     emulator.kill();
     let failed = tokio::time::timeout(Duration::from_secs(3), waiter).await.unwrap().unwrap();
     assert_eq!(failed["phase"], "failed", "{failed}");

@@ -179,7 +179,7 @@ impl AppState {
     }
 }
 
-/// The router with every route of `design.md`.
+/// The router with every route of the API (docs/architecture.md, "How to add… a route").
 pub fn app(state: AppState) -> Router {
     let cors = (!state.inner.cors_origins.is_empty()).then(|| {
         tower_http::cors::CorsLayer::new()

@@ -47,7 +47,7 @@ pub fn forward_frames(model: &RobotModel, q: &Joints) -> Frames {
     for (j, joint) in table.joints.iter().enumerate() {
         let (s_theta, c_theta) = (q[j] + joint.theta_offset).sin_cos();
         let (c_alpha, s_alpha) = model.alpha_trig(j);
-        // Craig's T_j = Rx(α)·Tx(a)·Rz(θ)·Tz(r) (control-law.md §1; not the seed's printed matrix).
+        // Craig's T_j = Rx(α)·Tx(a)·Rz(θ)·Tz(r) (docs/control-law.md, "Geometry"; not the seed's printed matrix).
         let local_rotation = Matrix3::new(
             c_theta,
             -s_theta,

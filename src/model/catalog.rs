@@ -46,7 +46,7 @@ const UR3_GEOMETRY: UrGeometry =
     UrGeometry { d1: 0.1519, a2: -0.24365, a3: -0.21325, d4: 0.11235, d5: 0.08535, d6: 0.0819 };
 const UR5_GEOMETRY: UrGeometry =
     UrGeometry { d1: 0.089159, a2: -0.425, a3: -0.39225, d4: 0.10915, d5: 0.09465, d6: 0.0823 };
-/// The seed's UR10 (CB3): r1, a2, a3, r2, r5, r7 of `../shared/reference/README.md`.
+/// The seed's UR10 (CB3): r1, a2, a3, r2, r5, r7 of `tests/reference/README.md`.
 const UR10_GEOMETRY: UrGeometry =
     UrGeometry { d1: 0.1273, a2: -0.612, a3: -0.5723, d4: 0.163941, d5: 0.1157, d6: 0.0922 };
 const UR3E_GEOMETRY: UrGeometry =

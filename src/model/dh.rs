@@ -2,7 +2,7 @@
 //!
 //! Frame `j` is reached from frame `j−1` by `Rx(α_{j−1})·Tx(a_{j−1})·Rz(θ_j)·Tz(r_j)`, with
 //! `θ_j = q_j + θ_offset_j`. The seed's printed matrix mixes the standard-DH rotation block with
-//! the modified-DH translation; `kinematics` uses the correct matrix (control-law.md §1).
+//! the modified-DH translation; `kinematics` uses the correct matrix (docs/control-law.md, "Geometry").
 
 /// One row of a modified-DH table. Lengths in metres, angles in radians.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -704,8 +704,12 @@ impl ControlLoop {
 
     fn publish_fault(&mut self, measured_period: f64) -> bool {
         let previous = self.last_sample.clone();
-        let mode =
-            if matches!(self.activity, Activity::Recovering { .. }) { Mode::Recovering } else { Mode::Fault };
+        // A recovery that has just succeeded publishes its first sample as idle.
+        let mode = match self.activity {
+            Activity::Recovering { .. } => Mode::Recovering,
+            Activity::Fault { .. } => Mode::Fault,
+            _ => Mode::Idle,
+        };
         let sample = StateSample {
             time: self.now(),
             tick: self.tick,

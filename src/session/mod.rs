@@ -433,12 +433,11 @@ impl Session {
             outcome
         });
         let outcome = outcome.await.map_err(|_| SessionError::ShutDown)?;
-        // Answer once the published state says how it ended, so the caller sees it.
+        // Answer once the published state says how it ended (the first sample out of
+        // `recovering`), so the caller sees it.
         let mut state = self.watch_state();
-        let cleared = matches!(outcome, Ok(Ok(())));
-        let published =
-            state.wait_for(move |s| s.mode != Mode::Recovering && (!cleared || s.mode != Mode::Fault));
-        let _ = tokio::time::timeout(std::time::Duration::from_secs(1), published).await;
+        let published = state.wait_for(|s| s.mode != Mode::Recovering);
+        let _ = tokio::time::timeout(std::time::Duration::from_secs(5), published).await;
         match outcome {
             Ok(Ok(())) => Ok(()),
             Ok(Err(e)) => Err(SessionError::FaultNotCleared { reason: e.to_string() }),

@@ -11,7 +11,7 @@ use nalgebra::Matrix4;
 use serde_json::Value;
 use urmotion::model::dh::UR_STANDARD_ALPHA;
 
-/// The folder that holds the reference vectors (copied from `../shared/reference/`).
+/// The folder that holds the reference vectors (`tests/reference/`).
 pub fn reference_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/reference")
 }

@@ -34,6 +34,34 @@ pub async fn wait_for(
     }
 }
 
+/// Waits until a move runs on the arm and has run `into` seconds of session time (the robot's
+/// state says so), then returns that state: the backend tests break things "mid-move" from
+/// there, not after a timed sleep.
+pub async fn under_way(client: &reqwest::Client, server: &Server, into: f64) -> Value {
+    let url = server.url("/v1/robots/ur10/state");
+    let running = |s: &Value| s["mode"] == "moving" && s["current_move"]["phase"] == "running";
+    let start = wait_for(client, &url, Duration::from_secs(5), running).await;
+    let from = start["time"].as_f64().unwrap();
+    wait_for(client, &url, Duration::from_secs(5), |s| {
+        running(s) && s["time"].as_f64().unwrap() >= from + into
+    })
+    .await
+}
+
+/// Posts a move with `?wait=true` on a task of its own (it answers when the move has ended)
+/// and returns once the move is `into` seconds under way.
+pub async fn waiting_move(
+    client: &reqwest::Client,
+    server: &Server,
+    body: Value,
+    into: f64,
+) -> tokio::task::JoinHandle<Value> {
+    let (c, url) = (client.clone(), server.url("/v1/robots/ur10/moves?wait=true"));
+    let waiter = tokio::spawn(async move { super::processes::post_json(&c, &url, &body).await });
+    under_way(client, server, into).await;
+    waiter
+}
+
 /// Waits (up to 2 s) for the robot to be in fault; returns that state.
 pub async fn fault_state(client: &reqwest::Client, server: &Server) -> Value {
     wait_for(client, &server.url("/v1/robots/ur10/state"), Duration::from_secs(2), |s| s["mode"] == "fault")

@@ -2,7 +2,7 @@
 //!
 //! Requests are `{func, args, argsL, uuid}` (plus `ver`, `lang`, `timeout` on a client's first
 //! message); replies are exactly one of `{ret: […]}`, `{err: "…"}` or `{func, args}` (a wait,
-//! a resend or a callback), coppeliasim.md §2. Pure: bytes in, values out.
+//! a resend or a callback), docs/protocols.md, CoppeliaSim §2. Pure: bytes in, values out.
 
 use ciborium::Value;
 
@@ -214,7 +214,7 @@ mod tests {
 
     const UUID: &str = "5b2f7e0a-1c3d-4e5f-8a9b-0c1d2e3f4a5b";
 
-    // coppeliasim.md §10's worked examples.
+    // docs/protocols.md, CoppeliaSim §10's worked examples.
     #[test]
     fn the_worked_examples_decode_as_documented() {
         assert_eq!(decode_reply(&hex("a1 63 726574 a0")).unwrap(), Reply::Ret(vec![]));

@@ -133,7 +133,7 @@ impl CoppeliaSimBackend {
     }
 
     /// The six joints in kinematic order: `/UR10/joint` by index (current scenes), else
-    /// `/UR10_joint1..6` (scenes saved by V-REP or CoppeliaSim ≤ 4.2), coppeliasim.md §9.
+    /// `/UR10_joint1..6` (scenes saved by V-REP or CoppeliaSim ≤ 4.2), docs/protocols.md, CoppeliaSim §9.
     fn find_joints(&mut self) -> Result<[i64; 6], CoppeliaSimSetupError> {
         let base = self.address.base.clone();
         let mut joints = [-1; 6];

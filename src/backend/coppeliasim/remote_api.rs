@@ -3,7 +3,7 @@
 //! The `zeromq` crate is async; the control loop is a plain OS thread, so the client owns a
 //! small current-thread tokio runtime and blocks on each round trip. A REQ socket that timed out
 //! cannot send again, so after any failure the socket is dropped and the next call starts a new
-//! one with a new uuid and `zmqRemoteApi.require('sim')` (coppeliasim.md §7).
+//! one with a new uuid and `zmqRemoteApi.require('sim')` (docs/protocols.md, CoppeliaSim §7).
 
 use std::time::Duration;
 
@@ -225,7 +225,7 @@ impl Drop for RemoteApi {
     /// Says goodbye with `_*end*_`, as CoppeliaSim's C++ client does on shutdown: the server
     /// forgets this client and its stepping level at once, so the simulation runs on by itself
     /// instead of waiting for steps from a client that left until its `timeout`
-    /// (coppeliasim.md §2 and §7).
+    /// (docs/protocols.md, CoppeliaSim §2 and §7).
     fn drop(&mut self) {
         if self.socket.is_some() && self.sent > 0 {
             let _ = self.round_trip(END, &[]);

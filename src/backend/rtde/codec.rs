@@ -730,7 +730,7 @@ mod tests {
         (raw.kind, raw.payload)
     }
 
-    // The worked example of rtde.md §5, byte for byte (its joints are ±1.5708, not ±π/2).
+    // The worked example of docs/protocols.md, RTDE §5, byte for byte (its joints are ±1.5708, not ±π/2).
     #[test]
     #[allow(clippy::approx_constant)]
     fn the_worked_example_encodes_and_decodes_byte_for_byte() {

@@ -3,7 +3,7 @@
 //! The control loop owns the connection on its own OS thread, so plain `std::net` sockets are
 //! the right tool: the writer sends one input package per tick, a reader thread decodes output
 //! packages as they arrive and keeps only the newest (the controller itself skips packages
-//! when a client is slow, rtde.md §6).
+//! when a client is slow, docs/protocols.md, RTDE §6).
 
 use std::io::{Read, Write};
 use std::net::{Shutdown, SocketAddr, TcpStream};

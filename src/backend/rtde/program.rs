@@ -2,7 +2,7 @@
 //!
 //! It reads the velocity command from input registers each control step and calls `speedj`;
 //! its own watchdog stops the arm when the sequence number stops advancing, and
-//! `rtde_set_watchdog` stops the program when the RTDE input stream dies (rtde.md §10).
+//! `rtde_set_watchdog` stops the program when the RTDE input stream dies (docs/protocols.md, RTDE §10).
 
 use std::time::Duration;
 

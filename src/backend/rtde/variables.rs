@@ -1,4 +1,4 @@
-//! RTDE variable names and their official types (rtde.md §7).
+//! RTDE variable names and their official types (docs/protocols.md, RTDE §7).
 //!
 //! Clients such as ur_rtde decode data packages with their own built-in type table, so a
 //! controller (or an emulator) must pack every variable with exactly these types.

@@ -1,5 +1,5 @@
 //! The emulated scene: a UR10 as CoppeliaSim models it (`/UR10`, six `joint`/`link` pairs,
-//! `connection`), and `sim.getObject`'s path rules (coppeliasim.md §9.2).
+//! `connection`), and `sim.getObject`'s path rules (docs/protocols.md, CoppeliaSim §9.2).
 
 /// What an object is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

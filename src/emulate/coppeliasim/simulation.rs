@@ -1,5 +1,5 @@
 //! The emulated simulator: clock, joints following their targets, per-client stepping, and
-//! the remote API's calls with CoppeliaSim's reply shapes (coppeliasim.md §5, §8, §11).
+//! the remote API's calls with CoppeliaSim's reply shapes (docs/protocols.md, CoppeliaSim §5, §8, §11).
 //!
 //! No I/O and no wall clock inside: the server hands each request in with the time it came,
 //! a ticker calls [`Simulation::free_run`] when no client steps.

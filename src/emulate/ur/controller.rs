@@ -15,7 +15,7 @@ use crate::kinematics::{Joints, forward_and_jacobian};
 use crate::model::RobotModel;
 use crate::motion::AxisAngle;
 
-/// Registers on a controller (rtde.md §7).
+/// Registers on a controller (docs/protocols.md, RTDE §7).
 pub const REGISTERS: usize = 48;
 /// Deceleration when the program is gone or stopped (rad/s², leading joint).
 pub const PROGRAM_STOP_DECELERATION: f64 = 10.0;
@@ -187,7 +187,7 @@ impl Controller {
         self.safety_mode
     }
 
-    /// An input package arrived: apply its values (in the cycle they arrive, rtde.md §3).
+    /// An input package arrived: apply its values (in the cycle they arrive, docs/protocols.md, RTDE §3).
     pub fn write_inputs(&mut self, names: &[String], values: &[Value]) {
         for (name, value) in names.iter().zip(values) {
             self.input_updates.insert(name.clone(), self.step);
@@ -248,7 +248,7 @@ impl Controller {
         if base + register::ACCELERATION >= REGISTERS {
             return Err(format!("register_base {base} leaves the register file"));
         }
-        // A new program replaces a running one (rtde.md §10).
+        // A new program replaces a running one (docs/protocols.md, RTDE §10).
         self.output_int[base + register::MODE] = state::HELD;
         self.program = Some(RunningProgram {
             params,
@@ -568,7 +568,7 @@ mod tests {
             c.step();
         }
         assert!((c.snapshot().qd[0] - 0.2).abs() < 1e-12);
-        // rtde.md §11's sanity value at q = 0.
+        // docs/protocols.md, RTDE §11's sanity value at q = 0.
         let s = Controller::new(RobotModel::ur10(), Joints::zeros()).snapshot();
         let expected = [-1.1843, -0.256141, 0.0116, std::f64::consts::FRAC_PI_2, 0.0, 0.0];
         for (a, b) in s.tcp_pose.iter().zip(expected) {

@@ -100,7 +100,7 @@ mod tests {
     use crate::kinematics::Joints;
     use crate::model::RobotModel;
 
-    /// ur_rtde 1.6.5's default receive recipe for a 3.15 controller (rtde.md §8), 57 names.
+    /// ur_rtde 1.6.5's default receive recipe for a 3.15 controller (docs/protocols.md, RTDE §8), 57 names.
     pub(crate) const UR_RTDE_DEFAULT_RECIPE: [&str; 57] = [
         "timestamp",
         "target_q",
@@ -170,7 +170,7 @@ mod tests {
             assert_eq!(Some(v.data_type()), crate::backend::rtde::variables::output_type(name), "{name}");
             v.encode(&mut body);
         }
-        // rtde.md §8: 1132-byte packages = 3 header + 1 recipe id + 1128 of values.
+        // docs/protocols.md, RTDE §8: 1132-byte packages = 3 header + 1 recipe id + 1128 of values.
         assert_eq!(body.len(), 1128);
         assert_eq!(s.value("runtime_state"), Some(crate::backend::rtde::codec::Value::Uint32(1)));
         assert_eq!(s.value("robot_status_bits"), Some(crate::backend::rtde::codec::Value::Uint32(1)));

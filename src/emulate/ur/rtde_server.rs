@@ -1,4 +1,4 @@
-//! The emulator's RTDE server (port 30004), as rtde.md §9 asks of one: nothing unsolicited
+//! The emulator's RTDE server (port 30004), as docs/protocols.md, RTDE §9 asks of one: nothing unsolicited
 //! before `S`, every request answered once, `NOT_FOUND` / `IN_USE` per name, input recipes
 //! numbered 1, 2, 3…, outputs streamed every `floor(max / f)` steps until `P`, start / pause /
 //! start supported, a client that leaves without `P` handled.

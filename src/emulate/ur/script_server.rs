@@ -1,7 +1,7 @@
 //! The secondary interface (port 30002) as far as programs go: URScript text in, lines ending
 //! with `\n`. A `def name():` … `end` block is a program and replaces the running one; a bare
 //! `stopj(…)` or `halt` line stops it. Nothing is sent back (the real port's state messages
-//! are optional for a client that only uploads, rtde.md §10).
+//! are optional for a client that only uploads, docs/protocols.md, RTDE §10).
 
 use std::sync::Arc;
 
