@@ -105,7 +105,7 @@ fn models() -> ExitCode {
         let line = serde_json::json!({
             "name": spec.name,
             "description": spec.description,
-            "controller": model.cycle(),
+            "controller": model.cycle().name(),
             "rate_hz": model.cycle().rate_hz(),
             "position_min": limits.position_min,
             "position_max": limits.position_max,

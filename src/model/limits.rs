@@ -33,8 +33,7 @@ impl JointLimits {
 }
 
 /// The controller generation, which fixes the control cycle.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ControllerCycle {
     /// CB3 controllers: 125 Hz (8 ms).
     Cb3,
@@ -48,6 +47,14 @@ impl ControllerCycle {
         match self {
             Self::Cb3 => 125.0,
             Self::ESeries => 500.0,
+        }
+    }
+
+    /// The generation's name: `cb3`, `e-series`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Cb3 => "cb3",
+            Self::ESeries => "e-series",
         }
     }
 
