@@ -8,7 +8,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use common::processes::{Server, post_json};
-use common::robot_http::read_sse;
+use common::robot_http::{read_sse, under_way, wait_for};
 
 use futures_util::StreamExt;
 use serde_json::{Value, json};
@@ -19,8 +19,8 @@ async fn sse_shows_the_arm_going_there_and_the_move_succeeding() {
     let client = reqwest::Client::new();
     let sse = client.get(server.url("/v1/robots/ur10/events?rate=50")).send().await.unwrap();
     assert_eq!(sse.headers()["content-type"], "text/event-stream");
+    // The stream subscribed before its headers came back: no event of the move is missed.
     let reader = tokio::spawn(read_sse(sse, |name, v| name == "move" && v["ended"] == true));
-    tokio::time::sleep(Duration::from_millis(100)).await;
     let accepted: Value = post_json(
         &client,
         &server.url("/v1/robots/ur10/moves"),
@@ -130,11 +130,11 @@ async fn a_client_that_does_not_read_is_told_what_it_missed() {
     let server = Server::start(&["--time-scale", "50"]);
     let client = reqwest::Client::new();
     let sse = client.get(server.url("/v1/robots/ur10/events?rate=125")).send().await.unwrap();
-    tokio::time::sleep(Duration::from_secs(3)).await;
-    // The loop and the server went on meanwhile.
-    let state: Value =
-        client.get(server.url("/v1/robots/ur10/state")).send().await.unwrap().json().await.unwrap();
-    assert!(state["tick"].as_u64().unwrap() > 10_000, "{}", state["tick"]);
+    // The loop and the server go on meanwhile, far past the stream's buffers.
+    wait_for(&client, &server.url("/v1/robots/ur10/state"), Duration::from_secs(20), |s| {
+        s["tick"].as_u64().unwrap() > 10_000
+    })
+    .await;
     let events = tokio::time::timeout(Duration::from_secs(30), read_sse(sse, |name, _| name == "lagged"))
         .await
         .unwrap();
@@ -155,7 +155,7 @@ async fn sigterm_mid_move_stops_the_arm_closes_streams_and_exits_zero() {
         &json!({"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 6.0}),
     )
     .await;
-    tokio::time::sleep(Duration::from_millis(500)).await;
+    under_way(&client, &server, 0.5).await;
     let status = tokio::task::spawn_blocking(move || server.terminate()).await.unwrap();
     assert_eq!(status.code(), Some(0));
     // The stream ended (the reader returned), and its last word on the move was `stopped`.
@@ -430,7 +430,6 @@ mod grpc {
 
     #[tokio::test]
     async fn one_holder_across_faces_an_http_move_and_a_grpc_servo_stream() {
-        use common::robot_http::wait_for;
         let server = Server::start(&[]);
         let http = reqwest::Client::new();
         let mut motion = client(&server).await;
@@ -521,20 +520,23 @@ mod grpc {
             }
         }
         assert!(clamped_seen, "the replies say the command was clamped");
-        // Go quiet: past the 100 ms deadman the arm is brought to rest.
-        tokio::time::sleep(Duration::from_millis(450)).await;
+        // Go quiet: past the 100 ms deadman the arm is brought to rest (the stop ramp takes
+        // 0.2 s), while the stream stays open.
+        let http = reqwest::Client::new();
+        let state_url = server.url("/v1/robots/ur10/state");
+        common::robot_http::wait_for(&http, &state_url, Duration::from_secs(2), |s| s["mode"] == "idle")
+            .await;
         let state =
             motion.get_state(pb::GetStateRequest { robot_id: "ur10".into() }).await.unwrap().into_inner();
         assert_eq!(state.mode, "idle", "deadman");
         assert!(state.commanded_velocities.iter().all(|v| *v == 0.0));
         // A new command resumes; ending the stream rests the arm again.
         tx.send(command("", [0.0, 0.0, 0.0, 0.0, 0.0, 0.3])).await.unwrap();
-        tokio::time::sleep(Duration::from_millis(50)).await;
-        let state =
-            motion.get_state(pb::GetStateRequest { robot_id: "ur10".into() }).await.unwrap().into_inner();
-        assert_eq!(state.mode, "servoing");
+        common::robot_http::wait_for(&http, &state_url, Duration::from_secs(2), |s| s["mode"] == "servoing")
+            .await;
         drop(tx);
-        tokio::time::sleep(Duration::from_millis(400)).await;
+        common::robot_http::wait_for(&http, &state_url, Duration::from_secs(2), |s| s["mode"] == "idle")
+            .await;
         let state =
             motion.get_state(pb::GetStateRequest { robot_id: "ur10".into() }).await.unwrap().into_inner();
         assert_eq!(state.mode, "idle", "the stream ending rests the arm");

@@ -91,9 +91,11 @@ pub fn raise_priority(priority: u8) {
     }
 }
 
-/// Puts the calling thread (a preflight worker) at the lowest priority the OS gives without
-/// privileges, SCHED_IDLE on Linux: it runs on what the control loops and the servers leave,
-/// and never delays a loop's wake-up. Elsewhere, or if refused, it stays at normal priority.
+/// Puts the calling thread (a preflight worker) under SCHED_IDLE on Linux: it runs on the CPU
+/// the control loops and the servers leave, and a loop waking up preempts it at once. Under
+/// full load it still gets a small share (CFS gives SCHED_IDLE a weight of 3 against 1024 for
+/// a normal thread), so preflights slow down there rather than slowing the loops. Elsewhere,
+/// or if refused, it stays at normal priority.
 pub fn lower_priority() {
     #[cfg(target_os = "linux")]
     {
@@ -105,5 +107,19 @@ pub fn lower_priority() {
         if let Err(e) = set_thread_priority_and_policy(thread_native_id(), ThreadPriority::Min, policy) {
             tracing::warn!(error = ?e, "preflight worker at normal priority (SCHED_IDLE refused)");
         }
+    }
+}
+
+/// The cores of this machine, when it can tell.
+fn cores() -> Vec<core_affinity::CoreId> {
+    core_affinity::get_core_ids().unwrap_or_default()
+}
+
+/// Keeps preflight worker `n` off the first core, so a control loop always finds a core no
+/// preflight runs on: on core `1 + n mod (cores − 1)`.
+pub fn pin_preflight_worker(n: usize) {
+    let cores = cores();
+    if cores.len() >= 2 && !core_affinity::set_for_current(cores[1 + n % (cores.len() - 1)]) {
+        tracing::warn!(worker = n, "preflight worker not pinned off the first core");
     }
 }

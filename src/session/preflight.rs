@@ -2,9 +2,11 @@
 //! CPU the control loops need (docs/architecture.md, "Threads").
 //!
 //! A preflight is CPU work (tens of milliseconds for the longest move). It runs on one of the
-//! pool's own threads, one for every core but one, at the lowest priority (SCHED_IDLE on
-//! Linux: they get what the control loops and the servers leave, and never delay a loop's
-//! wake-up). At most `queue` more wait for a thread; beyond that a submission is refused at
+//! pool's own threads, one for every core but one, each kept off the first core (so a control
+//! loop always finds a core no preflight runs on), at the lowest priority (SCHED_IDLE on
+//! Linux: a loop waking up preempts them; on a saturated machine they slow down, and the queue
+//! bound and `Retry-After` keep clients from piling up).
+//! At most `queue` more wait for a thread; beyond that a submission is refused at
 //! once with [`SessionError::PreflightBusy`], which tells the client when to try again. A
 //! preflight whose client has left before it started is skipped.
 
@@ -41,6 +43,7 @@ impl PreflightPool {
         for n in 0..workers {
             let inbox = inbox.clone();
             let spawned = std::thread::Builder::new().name(format!("preflight-{n}")).spawn(move || {
+                super::clock::pin_preflight_worker(n);
                 super::clock::lower_priority();
                 work(&inbox);
             });
