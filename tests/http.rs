@@ -16,9 +16,9 @@ use urmotion::metrics::Metrics;
 
 mod common;
 
-fn state(time_scale: f64) -> AppState {
-    let metrics = Arc::new(Metrics::new());
-    let robots = [RobotConfig {
+/// One `ur10` on the simulated arm.
+fn ur10() -> RobotConfig {
+    RobotConfig {
         id: "ur10".into(),
         model: Some("ur10".into()),
         backend: "sim".into(),
@@ -28,8 +28,12 @@ fn state(time_scale: f64) -> AppState {
         max_orientation_error: None,
         max_moves_per_second: None,
         rt_priority: None,
-    }];
-    let sessions: BTreeMap<_, _> = start_sessions(&robots, &metrics, time_scale).unwrap();
+    }
+}
+
+fn state(time_scale: f64) -> AppState {
+    let metrics = Arc::new(Metrics::new());
+    let sessions: BTreeMap<_, _> = start_sessions(&[ur10()], &metrics, time_scale).unwrap();
     AppState::new(sessions, metrics, CancellationToken::new())
 }
 
@@ -585,18 +589,7 @@ async fn an_array_longer_than_its_field_is_a_named_422_not_malformed_json() {
 async fn the_server_runs_in_process_and_rests_the_arms_before_closing_the_streams() {
     use urmotion::server::{Faces, Listeners};
     let metrics = Arc::new(Metrics::new());
-    let robots = [RobotConfig {
-        id: "ur10".into(),
-        model: None,
-        backend: "sim".into(),
-        rate: None,
-        initial_joints: None,
-        max_position_error: None,
-        max_orientation_error: None,
-        max_moves_per_second: None,
-        rt_priority: None,
-    }];
-    let sessions = start_sessions(&robots, &metrics, 4.0).unwrap();
+    let sessions = start_sessions(&[ur10()], &metrics, 4.0).unwrap();
     let http = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let grpc = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let base = format!("http://{}", http.local_addr().unwrap());

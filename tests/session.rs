@@ -403,6 +403,13 @@ async fn whoever_hears_a_move_ended_already_sees_the_state_it_ended_in() {
 /// A session whose every preflight waits at the hook until the test lets it go: the test can
 /// then interleave another client between a move's preflight and its admission.
 fn gated_session() -> (Session, std::sync::mpsc::Receiver<()>, std::sync::mpsc::Sender<()>) {
+    gated_session_on(urmotion::session::preflight::PreflightPool::for_this_machine())
+}
+
+/// [`gated_session`] with its preflights on `pool`.
+fn gated_session_on(
+    pool: Arc<urmotion::session::preflight::PreflightPool>,
+) -> (Session, std::sync::mpsc::Receiver<()>, std::sync::mpsc::Sender<()>) {
     let (reached_tx, reached) = std::sync::mpsc::channel();
     let (go, go_rx) = std::sync::mpsc::channel::<()>();
     let go_rx = std::sync::Mutex::new(go_rx);
@@ -414,6 +421,7 @@ fn gated_session() -> (Session, std::sync::mpsc::Receiver<()>, std::sync::mpsc::
     let arm = SimulatedArm::new(Joints::from(HOME), 1.0 / rate, CommandMode::Velocity);
     let config = urmotion::session::SessionConfig {
         time_scale: 10.0,
+        preflight: pool,
         preflight_hook: Some(hook),
         ..urmotion::session::SessionConfig::new("ur10", RobotModel::ur10(), rate)
     };
@@ -466,24 +474,9 @@ async fn two_moves_whose_preflights_overlap_get_one_holder() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn preflights_beyond_the_pool_are_refused_with_when_to_retry() {
-    let (reached_tx, reached) = std::sync::mpsc::channel();
-    let (go, go_rx) = std::sync::mpsc::channel::<()>();
-    let go_rx = std::sync::Mutex::new(go_rx);
-    let hook = urmotion::session::PreflightHook(Arc::new(move || {
-        let _ = reached_tx.send(());
-        let _ = go_rx.lock().unwrap().recv();
-    }));
-    let rate = RobotModel::ur10().cycle().rate_hz();
-    let arm = SimulatedArm::new(Joints::from(HOME), 1.0 / rate, CommandMode::Velocity);
     // One worker, one place in the queue.
     let pool = Arc::new(urmotion::session::preflight::PreflightPool::new(1, 1));
-    let config = urmotion::session::SessionConfig {
-        time_scale: 10.0,
-        preflight: pool.clone(),
-        preflight_hook: Some(hook),
-        ..urmotion::session::SessionConfig::new("ur10", RobotModel::ur10(), rate)
-    };
-    let s = Session::spawn(config, Box::new(arm), Arc::new(Metrics::new())).unwrap();
+    let (s, reached, go) = gated_session_on(pool.clone());
     let running = tokio::spawn({
         let s = s.clone();
         async move { s.submit(pose_move(0.2, 3.0), false).await }
