@@ -9,7 +9,7 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::processes::{CoppeliaSimEmulator, Server, post_json};
-use common::robot_http::{clear_fault, get, target, under_way, wait_for, waiting_move};
+use common::robot_http::{clear_fault, get, reconnected, target, under_way, wait_for, waiting_move};
 use serde_json::Value;
 use urmotion::backend::coppeliasim::SIMULATION_ADVANCING;
 use urmotion::backend::coppeliasim::message::{as_f64, as_i64, field};
@@ -175,7 +175,7 @@ async fn a_stalled_simulator_is_a_timeout_and_a_killed_one_a_clean_fault() {
     assert!(state["fault"].as_str().unwrap().contains("did not answer within 300 ms"), "{state}");
     // The timed-out REQ socket is dropped; the loop reconnects with a new one once the
     // simulator answers again, and a clear resumes.
-    tokio::time::sleep(Duration::from_millis(1500)).await;
+    reconnected(&client, &server, &state).await;
     let (status, state) = clear_fault(&client, &server).await;
     assert_eq!(status, 200, "{state}");
 
@@ -214,7 +214,7 @@ async fn sigterm_mid_move_rests_the_arm_and_leaves_the_simulation_running_free()
     let reader = tokio::spawn(common::robot_http::read_sse(sse, |_, _| false));
     let accepted =
         post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.4, -0.4, 0.3], 4.0)).await;
-    tokio::time::sleep(Duration::from_millis(1000)).await;
+    under_way(&client, &server, 1.0).await;
     let status = tokio::task::spawn_blocking(move || server.terminate()).await.unwrap();
     assert_eq!(status.code(), Some(0));
     let events = tokio::time::timeout(Duration::from_secs(5), reader).await.unwrap().unwrap();

@@ -9,7 +9,8 @@ use std::time::Duration;
 
 use common::processes::{Server, UrEmulator, post_json};
 use common::robot_http::{
-    clear_fault, fault_state, get, post, read_sse, target, under_way, wait_for, waiting_move,
+    clear_fault, fault_state, get, post, read_sse, reconnected, target, ticks_later, under_way, wait_for,
+    waiting_move,
 };
 use serde_json::{Value, json};
 
@@ -40,7 +41,7 @@ async fn a_curl_move_over_rtde_reaches_its_target_at_the_controller_rate() {
     assert_eq!(done["phase"], "succeeded", "{done}");
     assert!(done["final_position_error"].as_f64().unwrap() < 2e-4);
     // The service's joints are the controller's joints, read over RTDE.
-    tokio::time::sleep(Duration::from_millis(100)).await;
+    ticks_later(&client, &server, 5).await;
     let state = get(&client, &server.url("/v1/robots/ur10/state")).await;
     let arm = emulator.state();
     for i in 0..6 {
@@ -94,7 +95,7 @@ async fn stop_and_preemption_over_rtde() {
         })
         .await;
     assert_eq!(stopped["phase"], "stopped");
-    tokio::time::sleep(Duration::from_millis(100)).await;
+    ticks_later(&client, &server, 5).await;
     assert!(norm(&emulator.state()["qd"]) < 1e-9, "at rest: {}", emulator.state());
 
     let a = post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.6, -0.2, 0.5], 3.0)).await;
@@ -229,8 +230,8 @@ async fn killing_the_emulator_mid_move_faults_and_the_service_reconnects_after_a
 
     let emulator = UrEmulator::start_on(rtde, script, dashboard, &[]);
     // The loop reconnects by itself (with backoff) but stays in fault until a client clears.
-    tokio::time::sleep(Duration::from_millis(2500)).await;
-    assert_eq!(get(&client, &server.url("/v1/robots/ur10/state")).await["mode"], "fault");
+    let reading = reconnected(&client, &server, &state).await;
+    assert_eq!(reading["mode"], "fault", "{reading}");
     assert!(!emulator.state()["program_running"].as_bool().unwrap(), "nothing restarted without a client");
     let (status, state) = clear_fault(&client, &server).await;
     assert_eq!(status, 200, "{state}");
@@ -266,7 +267,7 @@ async fn killing_the_service_mid_move_leaves_the_arm_stopped_by_the_watchdog() {
     let mut server = serve(&emulator, &[]);
     let client = reqwest::Client::new();
     post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.4, -0.4, 0.3], 3.0)).await;
-    tokio::time::sleep(Duration::from_millis(1200)).await;
+    under_way(&client, &server, 1.2).await;
     let before = emulator.state();
     let speed =
         before["qd"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap().abs()).fold(0.0, f64::max);
@@ -301,7 +302,7 @@ async fn dropped_connections_fault_and_the_service_reconnects_by_itself() {
     assert!(state["fault"].as_str().unwrap().contains("lost the connection"), "{state}");
     // The program kept running on the controller; once the loop has reconnected (first
     // attempt after 100 ms) a clear is all it takes.
-    tokio::time::sleep(Duration::from_millis(500)).await;
+    reconnected(&client, &server, &state).await;
     let (status, state) = clear_fault(&client, &server).await;
     assert_eq!(status, 200, "{state}");
     let done = move_and_wait(&client, &server, [-0.6, -0.3, 0.5]).await;
@@ -338,7 +339,7 @@ async fn sigterm_mid_move_stops_the_arm_ends_the_program_and_exits_zero() {
     let reader = tokio::spawn(read_sse(sse, |_, _| false));
     let accepted =
         post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.4, -0.4, 0.3], 3.0)).await;
-    tokio::time::sleep(Duration::from_millis(1200)).await;
+    under_way(&client, &server, 1.2).await;
     assert!(norm(&emulator.state()["qd"]) > 0.05, "moving before the SIGTERM");
     let status = tokio::task::spawn_blocking(move || server.terminate()).await.unwrap();
     assert_eq!(status.code(), Some(0));

@@ -62,6 +62,23 @@ pub async fn waiting_move(
     waiter
 }
 
+/// Waits until the loop reads the arm again after losing it: the state's `backend_time` (the
+/// arm's clock, frozen at `in_fault`'s while the link is down) moves. Returns that state.
+pub async fn reconnected(client: &reqwest::Client, server: &Server, in_fault: &Value) -> Value {
+    let frozen = in_fault["backend_time"].clone();
+    wait_for(client, &server.url("/v1/robots/ur10/state"), Duration::from_secs(10), |s| {
+        !s["backend_time"].is_null() && s["backend_time"] != frozen
+    })
+    .await
+}
+
+/// Waits until the loop has run `n` more ticks than the state shows now.
+pub async fn ticks_later(client: &reqwest::Client, server: &Server, n: u64) {
+    let url = server.url("/v1/robots/ur10/state");
+    let from = get(client, &url).await["tick"].as_u64().unwrap();
+    wait_for(client, &url, Duration::from_secs(10), |s| s["tick"].as_u64().unwrap() >= from + n).await;
+}
+
 /// Waits (up to 2 s) for the robot to be in fault; returns that state.
 pub async fn fault_state(client: &reqwest::Client, server: &Server) -> Value {
     wait_for(client, &server.url("/v1/robots/ur10/state"), Duration::from_secs(2), |s| s["mode"] == "fault")
