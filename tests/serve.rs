@@ -699,10 +699,15 @@ async fn clients_leaving_mid_stream_change_nothing_and_free_their_place() {
     let server = Server::start(&["--time-scale", "2", "--max-streams-per-client", "1"]);
     let client = reqwest::Client::new();
     let body = json!({"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 6.0});
-    // A client that asked to wait for a move and hung up 300 ms in: the move is the robot's, not
-    // the connection's, and goes on (Stop stops it).
-    let waiting = client.post(server.url("/v1/robots/ur10/moves?wait=true")).json(&body).send();
-    assert!(tokio::time::timeout(Duration::from_millis(300), waiting).await.is_err());
+    // A client that asked to wait for a move and hung up once it ran: the move is the robot's,
+    // not the connection's, and goes on (Stop stops it).
+    let waiting = {
+        let request = client.post(server.url("/v1/robots/ur10/moves?wait=true")).json(&body).send();
+        tokio::spawn(request)
+    };
+    under_way(&client, &server, 0.1).await;
+    waiting.abort();
+    assert!(waiting.await.unwrap_err().is_cancelled(), "the client hung up before the move ended");
     let state: Value =
         client.get(server.url("/v1/robots/ur10/state")).send().await.unwrap().json().await.unwrap();
     assert_eq!(state["mode"], "moving", "{state}");
