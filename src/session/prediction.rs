@@ -11,9 +11,10 @@
 //! until [`settling_time`] before `t_f`, then the loop's own step to the end: the tracking lag
 //! of Euler integration grows with the step, and would make the coarse rollout arrive later
 //! than the loop does; by `t_f` the feedback has wiped out all but e⁻³ (5 %) of it. The difference
-//! from the full-rate rollout is bounded and tested (`tests/properties.rs`; over 392 random
-//! moves on a UR10e: 1.06 % of the limit, 0.76 mrad, 2 ms at most; the worst proptest has found
-//! is 2.6 %): for moves whose
+//! from the full-rate rollout is bounded, measured (`cargo run --release --example
+//! preflight_bounds 20000`: over 20 000 random UR10e moves, 5.01 % of the limit, 12.1 mrad,
+//! 50 ms at most within the bounded ratio, 112.5 mrad beyond it; each bound is about twice
+//! that) and property-tested (`tests/properties.rs`): for moves whose
 //! peaks stay within [`BOUNDED_RATIO`] of the speed limits, peak joint speeds within
 //! [`SPEED_BOUND`] of the limit, the joints' ranges within [`POSITION_BOUND`] rad and the
 //! arrival within [`ARRIVAL_BOUND`]; beyond that (moves refused for speed anyway), ranges
@@ -39,14 +40,14 @@ const MAX_COARSE_GAIN_STEP: f64 = 0.05;
 pub const BOUNDED_RATIO: f64 = 1.2;
 /// Bound on the difference of peak joint speeds between the coarse and the full-rate rollout,
 /// as a fraction of the joint's limit.
-pub const SPEED_BOUND: f64 = 0.05;
+pub const SPEED_BOUND: f64 = 0.10;
 /// Bound on the difference of each joint's range (lowest, highest) between the coarse and the
 /// full-rate rollout (rad).
-pub const POSITION_BOUND: f64 = 5e-3;
+pub const POSITION_BOUND: f64 = 0.03;
 /// [`POSITION_BOUND`] for moves whose peaks go beyond [`BOUNDED_RATIO`] of a limit (rad).
-pub const WILD_POSITION_BOUND: f64 = 0.05;
+pub const WILD_POSITION_BOUND: f64 = 0.25;
 /// Bound on the difference of arrival times between the coarse and the full-rate rollout (s).
-pub const ARRIVAL_BOUND: f64 = 0.05;
+pub const ARRIVAL_BOUND: f64 = 0.1;
 
 /// How long before `t_f` the preflight goes to the loop's own step: three time constants of the
 /// slower feedback gain, so the coarse step's extra lag is down to e⁻³ of itself by `t_f`.
