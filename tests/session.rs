@@ -543,7 +543,6 @@ async fn the_loop_keeps_publishing_while_the_backend_recovers() {
     // The session reads the arm once at its start; the loop's first read faults.
     let first = urmotion::backend::Backend::read(&mut arm).unwrap();
     let backend = SlowToRecover { arm, ready: false, release: release_rx };
-    let _ = first;
     let config = urmotion::session::SessionConfig {
         time_scale: 10.0,
         ..urmotion::session::SessionConfig::new("ur10", RobotModel::ur10(), rate)

@@ -32,10 +32,6 @@ pub fn jacobian_and_singular_values(model: &RobotModel, q: &Joints) -> (Matrix6<
     (j, sv)
 }
 
-fn parse(body: &KinematicsBody) -> Result<(RobotModel, Joints), AppError> {
-    Ok(resolve(&body.model, &body.joints)?)
-}
-
 /// Forward kinematics of the effector point O7.
 #[utoipa::path(post, path = "/v1/kinematics/forward", tag = "kinematics",
     request_body = KinematicsBody,
@@ -44,7 +40,7 @@ fn parse(body: &KinematicsBody) -> Result<(RobotModel, Joints), AppError> {
         (status = 422, description = "Unknown model or bad joints", body = Problem, content_type = "application/problem+json"),
     ))]
 pub async fn forward(ApiJson(body): ApiJson<KinematicsBody>) -> Result<Json<ForwardView>, AppError> {
-    let (model, q) = parse(&body)?;
+    let (model, q) = resolve(&body.model, &body.joints)?;
     let (pose, _) = forward_and_jacobian(&model, &q);
     Ok(Json(ForwardView { model: body.model, joints: body.joints, pose: PoseView::from(&pose) }))
 }
@@ -57,7 +53,7 @@ pub async fn forward(ApiJson(body): ApiJson<KinematicsBody>) -> Result<Json<Forw
         (status = 422, description = "Unknown model or bad joints", body = Problem, content_type = "application/problem+json"),
     ))]
 pub async fn jacobian(ApiJson(body): ApiJson<KinematicsBody>) -> Result<Json<JacobianView>, AppError> {
-    let (model, q) = parse(&body)?;
+    let (model, q) = resolve(&body.model, &body.joints)?;
     let (j, sv) = jacobian_and_singular_values(&model, &q);
     Ok(Json(JacobianView {
         model: body.model,

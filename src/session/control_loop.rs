@@ -70,7 +70,7 @@ enum Activity {
     Recovering {
         reason: Arc<str>,
         worker: Worker,
-        reply: Option<tokio::sync::oneshot::Sender<Result<(), BackendError>>>,
+        reply: tokio::sync::oneshot::Sender<Result<(), BackendError>>,
     },
 }
 
@@ -133,7 +133,6 @@ pub(crate) struct ControlLoop {
     pub(crate) backend: Box<dyn Backend>,
     pub(crate) dt: f64,
     pub(crate) pacer: Pacer,
-    inbox: Option<Inbox>,
     pub(crate) metrics: Arc<Metrics>,
     pub(crate) robot: RobotLabel,
     pub(crate) tick: u64,
@@ -185,7 +184,6 @@ impl ControlLoop {
         backend: Box<dyn Backend>,
         dt: f64,
         pacer: Pacer,
-        inbox: Inbox,
         shared: &Shared,
         metrics: Arc<Metrics>,
         robot: String,
@@ -198,7 +196,6 @@ impl ControlLoop {
             backend,
             dt,
             pacer,
-            inbox: Some(inbox),
             metrics,
             robot: RobotLabel { robot },
             tick: 0,
@@ -213,14 +210,14 @@ impl ControlLoop {
     }
 
     /// Runs until shut down (or until every API handle is gone).
-    pub(crate) fn run(mut self) {
+    pub(crate) fn run(mut self, mut inbox: Inbox) {
         let misses = self.metrics.deadline_misses.get_or_create(&self.robot).clone();
         loop {
             let tick = self.pacer.wait();
             if tick.missed_deadline {
                 misses.inc();
             }
-            if !self.take_commands() {
+            if !self.take_commands(&mut inbox) {
                 break;
             }
             if self.step(tick.period) {
@@ -240,20 +237,16 @@ impl ControlLoop {
 
     /// Applies the commands waiting, in admission order; `false` when the loop must end now
     /// (a shutdown while in fault: the arm cannot be commanded, so there is no stop to wait for).
-    fn take_commands(&mut self) -> bool {
-        let Some(mut inbox) = self.inbox.take() else { return false };
+    fn take_commands(&mut self, inbox: &mut Inbox) -> bool {
         let signal = inbox.take(|command| match command {
             Command::Loop(LoopCommand::Start { id, request }) => self.start(id, request),
             Command::Loop(LoopCommand::ClearFault { reply }) => self.clear_fault(reply),
             Command::Stop => self.begin_stop(),
             Command::Servo(command) => self.servo(command),
         });
-        self.inbox = Some(inbox);
         if signal == Signal::Shutdown && !self.shutting_down {
             self.shutting_down = true;
-            if matches!(self.activity, Activity::Fault { .. } | Activity::Recovering { .. }) {
-                return false;
-            }
+            // In fault or recovering there is nothing to ramp down; the check below ends the loop.
             self.begin_stop();
         }
         !(self.shutting_down && matches!(self.activity, Activity::Fault { .. } | Activity::Recovering { .. }))
@@ -392,7 +385,7 @@ impl ControlLoop {
             backend.recover()
         };
         match self.spawn_worker("recover", work) {
-            Ok(worker) => self.activity = Activity::Recovering { reason, worker, reply: Some(reply) },
+            Ok(worker) => self.activity = Activity::Recovering { reason, worker, reply },
             Err(e) => {
                 let _ = reply.send(Err(e));
                 self.activity = Activity::Fault { reason, link };
@@ -423,10 +416,8 @@ impl ControlLoop {
                             Activity::Fault { reason: e.to_string().into(), link: Link::after(e) };
                     }
                 }
-                if let Some(reply) = reply {
-                    // The client may have given up waiting; the outcome is in the state anyway.
-                    let _ = reply.send(result);
-                }
+                // The client may have given up waiting; the outcome is in the state anyway.
+                let _ = reply.send(result);
             }
         }
         self.rest_while_away();

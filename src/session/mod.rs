@@ -195,7 +195,6 @@ impl Session {
             backend,
             dt,
             pacer,
-            inbox,
             &shared,
             metrics,
             config.id.clone(),
@@ -209,7 +208,7 @@ impl Session {
                 if let Some(priority) = rt_priority {
                     clock::raise_priority(priority);
                 }
-                control.run()
+                control.run(inbox)
             })
             .map_err(|e| SessionError::BackendFault {
                 reason: format!("cannot start the control thread: {e}"),

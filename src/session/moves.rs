@@ -147,23 +147,36 @@ pub struct MoveOptions {
     pub settle_timeout: Option<f64>,
 }
 
+impl MoveOptions {
+    /// The gains, defaults filled in.
+    pub fn gains(&self) -> Gains {
+        let g = Gains::default();
+        Gains {
+            kp: self.kp.unwrap_or(g.kp),
+            ko: self.ko.unwrap_or(g.ko),
+            damping: self.damping.unwrap_or(g.damping),
+        }
+    }
+
+    /// The tolerance, defaults filled in.
+    pub fn tolerance(&self) -> Tolerance {
+        let t = Tolerance::default();
+        Tolerance {
+            position: self.position_tolerance.unwrap_or(t.position),
+            orientation: self.orientation_tolerance.unwrap_or(t.orientation),
+            joint: self.joint_tolerance.unwrap_or(t.joint),
+        }
+    }
+}
+
 impl MoveRequest {
     /// A move to `target` in `duration` seconds, with `options` or the defaults.
     pub fn new(target: MoveTarget, duration: f64, options: MoveOptions) -> Self {
-        let (g, t) = (Gains::default(), Tolerance::default());
         Self {
             target,
             duration,
-            gains: Gains {
-                kp: options.kp.unwrap_or(g.kp),
-                ko: options.ko.unwrap_or(g.ko),
-                damping: options.damping.unwrap_or(g.damping),
-            },
-            tolerance: Tolerance {
-                position: options.position_tolerance.unwrap_or(t.position),
-                orientation: options.orientation_tolerance.unwrap_or(t.orientation),
-                joint: options.joint_tolerance.unwrap_or(t.joint),
-            },
+            gains: options.gains(),
+            tolerance: options.tolerance(),
             settle_timeout: options.settle_timeout.unwrap_or(DEFAULT_SETTLE_TIMEOUT),
         }
     }

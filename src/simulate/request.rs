@@ -9,7 +9,7 @@ use crate::model::{RobotModel, known_model_names};
 use crate::motion::Gains;
 use crate::motion::target::FieldError;
 use crate::session::validate::validate_move;
-use crate::session::{MoveRequest, MoveTarget, SessionError};
+use crate::session::{MoveRequest, MoveTarget, SessionError, Tolerance};
 
 /// Most ticks one simulation may run (memory for the trace and the figures stays bounded).
 pub const MAX_TICKS: usize = 2_000_000;
@@ -94,12 +94,11 @@ impl SimulationRequest {
     /// timeout and the session's default tolerance.
     pub fn move_request(&self) -> MoveRequest {
         MoveRequest {
+            target: MoveTarget::Pose { position: self.target.position, rotation: self.target.rotation },
+            duration: self.duration,
             gains: self.gains,
-            ..MoveRequest::new(
-                MoveTarget::Pose { position: self.target.position, rotation: self.target.rotation },
-                self.duration,
-                move_options(&GainsInput::default(), &ToleranceInput::default(), Some(self.settle)),
-            )
+            tolerance: Tolerance::default(),
+            settle_timeout: self.settle,
         }
     }
 
@@ -164,12 +163,7 @@ impl SimulationInput {
             ));
         }
         // The session's defaults; the ranges are serve's validator's (`check`).
-        let gains = MoveRequest::new(
-            MoveTarget::Joints(Joints::zeros()),
-            duration,
-            move_options(&self.gains, &ToleranceInput::default(), None),
-        )
-        .gains;
+        let gains = move_options(&self.gains, &ToleranceInput::default(), None).gains();
         non_negative("gains.kp", gains.kp, "position gain")?;
         non_negative("gains.ko", gains.ko, "orientation gain")?;
         non_negative("gains.damping", gains.damping, "least-squares damping")?;

@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 use tonic::Status;
 
 use super::pb;
-use crate::api::error::{ErrorCode, Problem};
+use crate::api::error::Problem;
 use crate::api::wire::{PoseInput, QuaternionInput, pose_forms};
 use crate::kinematics::{EffectorPose, Joints};
 use crate::model::RobotModel;
@@ -199,7 +199,7 @@ pub fn prediction(p: &Prediction, verdict: &Result<(), SessionError>, model: &Ro
     let problem = verdict.as_ref().err().map(Problem::from_session);
     pb::Prediction {
         ok: verdict.is_ok(),
-        code: problem.as_ref().map(|x| ErrorCode::as_str(x.code).to_owned()),
+        code: problem.as_ref().map(|x| x.code.as_str().to_owned()),
         detail: problem.as_ref().map(|x| x.detail.clone()),
         duration: p.duration,
         dt: p.dt,
