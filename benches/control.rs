@@ -8,7 +8,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Rotation3, Vector3};
 use urmotion::backend::sim::SimulatedArm;
 use urmotion::backend::{Backend, CommandMode};
-use urmotion::kinematics::{EffectorPose, Joints, forward, forward_and_jacobian, jacobian};
+use urmotion::kinematics::{EffectorPose, Joints, forward, forward_and_jacobian, inverse, jacobian};
 use urmotion::model::RobotModel;
 use urmotion::motion::{CartesianController, CartesianTrajectory, Gains};
 use urmotion::session::{MoveRequest, MoveTarget, Tolerance, prediction};
@@ -36,6 +36,38 @@ fn kinematics(c: &mut Criterion) {
     c.bench_function("jacobian", |b| b.iter(|| jacobian(black_box(&model), black_box(&q))));
     c.bench_function("fk_and_jacobian", |b| {
         b.iter(|| forward_and_jacobian(black_box(&model), black_box(&q)))
+    });
+}
+
+/// Every IK solution of one pose: a generic one (eight solutions), with the TCP at the flange
+/// and with a tool, and on a calibrated model (closed form, then Newton on each).
+fn inverse_kinematics(c: &mut Criterion) {
+    let model = RobotModel::ur10();
+    let pose = forward(&model, &Joints::from(Q0));
+    let near = Joints::from(Q0);
+    c.bench_function("ik_all_solutions", |b| b.iter(|| inverse(black_box(&model), black_box(&pose), None)));
+    c.bench_function("ik_all_solutions_sorted_near", |b| {
+        b.iter(|| inverse(black_box(&model), black_box(&pose), Some(black_box(&near))))
+    });
+    let tool = urmotion::model::Tool { pose: [0.0, 0.02, 0.15, 0.0, 0.3, 0.0] };
+    let tooled = model.with_tool(tool);
+    let tooled_pose = forward(&tooled, &Joints::from(Q0));
+    c.bench_function("ik_all_solutions_with_tcp", |b| {
+        b.iter(|| inverse(black_box(&tooled), black_box(&tooled_pose), None))
+    });
+    let mut dh = urmotion::model::StandardDh::nominal(model.spec().geometry);
+    dh.theta = [1e-4, -2e-4, 3e-4, 1e-4, -1e-4, 2e-4];
+    dh.a[1] += 3e-4;
+    dh.alpha[2] -= 2e-4;
+    let calibration = urmotion::model::Calibration {
+        source: urmotion::model::CalibrationSource::File,
+        dh,
+        checksum: dh.checksums(),
+    };
+    let calibrated = model.with_calibration(calibration);
+    let calibrated_pose = forward(&calibrated, &Joints::from(Q0));
+    c.bench_function("ik_all_solutions_calibrated", |b| {
+        b.iter(|| inverse(black_box(&calibrated), black_box(&calibrated_pose), None))
     });
 }
 
@@ -111,5 +143,5 @@ fn preflight(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, kinematics, control_step, whole_move, preflight);
+criterion_group!(benches, kinematics, inverse_kinematics, control_step, whole_move, preflight);
 criterion_main!(benches);

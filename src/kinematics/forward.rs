@@ -1,11 +1,12 @@
-//! Forward kinematics along the modified-DH chain: `T06 = T1·T2·…·T6`, `O7 = T06·O67`.
+//! Forward kinematics along the modified-DH chain: `T06 = T1·T2·…·T6`, then the TCP
+//! `T0T = T06·T6T` (the seed's `O7 = T06·O67` when no tool is set).
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use super::Joints;
 use crate::model::RobotModel;
 
-/// Pose of the effector point `O7` in the base frame.
+/// Pose of the TCP (the seed's effector point `O7` without a tool) in the base frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EffectorPose {
     /// `O7` (m).
@@ -23,16 +24,18 @@ pub struct Frames {
     pub axes: [Vector3<f64>; 6],
     /// `R06`, the rotation of frame 6.
     pub flange_rotation: Matrix3<f64>,
-    /// `p = R06·O67`: the effector point relative to `P_6` (m).
+    /// `p = R06·O6T`: the TCP relative to `P_6` (m); the seed's `R06·O67` without a tool.
     pub effector_offset: Vector3<f64>,
+    /// `R0T = R06·R6T`: the TCP's axes in the base frame.
+    pub effector_rotation: Matrix3<f64>,
 }
 
 impl Frames {
-    /// The effector pose `O7 = P6 + R06·O67`, `R07 = R06`.
+    /// The TCP pose `P6 + R06·O6T`, `R06·R6T` (the seed's `O7`, `R06` without a tool).
     pub fn effector_pose(&self) -> EffectorPose {
         EffectorPose {
             position: self.origins[5] + self.effector_offset,
-            rotation: Rotation3::from_matrix_unchecked(self.flange_rotation),
+            rotation: Rotation3::from_matrix_unchecked(self.effector_rotation),
         }
     }
 }
@@ -65,10 +68,17 @@ pub fn forward_frames(model: &RobotModel, q: &Joints) -> Frames {
         origins[j] = position;
         axes[j] = rotation.column(2).into_owned();
     }
-    Frames { origins, axes, flange_rotation: rotation, effector_offset: axes[5] * table.effector_offset }
+    let (tcp_position, tcp_rotation) = model.effector_in_frame6();
+    Frames {
+        origins,
+        axes,
+        flange_rotation: rotation,
+        effector_offset: rotation * tcp_position,
+        effector_rotation: rotation * tcp_rotation,
+    }
 }
 
-/// Pose of the effector point `O7` at joints `q`.
+/// Pose of the TCP at joints `q`.
 pub fn forward(model: &RobotModel, q: &Joints) -> EffectorPose {
     forward_frames(model, q).effector_pose()
 }

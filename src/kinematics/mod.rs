@@ -1,12 +1,15 @@
-//! Forward kinematics and the Jacobian of the effector point `O7` (the seed's §3.2).
+//! Forward and inverse kinematics and the Jacobian at the TCP (the seed's effector point `O7`
+//! when no tool is set, §3.2).
 //!
 //! Pure functions on nalgebra fixed-size types: no allocation, no I/O.
 
 pub mod forward;
+pub mod inverse;
 pub mod jacobian;
 pub mod skew;
 
 pub use forward::{EffectorPose, Frames, forward, forward_frames};
+pub use inverse::{IkError, IkSolution, IkSolutions, inverse};
 pub use jacobian::{effector_jacobian, flange_jacobian, forward_and_jacobian, jacobian};
 pub use skew::skew;
 

@@ -23,6 +23,8 @@ pub struct ModelSpec {
     pub cycle: ControllerCycle,
     /// A comfortable start pose, in this variant's joint coordinates (rad).
     pub home: [f64; 6],
+    /// Rated payload (kg), from the data sheet (UR10e: 12.5 kg since 2021, 10 kg before).
+    pub rated_payload_kg: f64,
 }
 
 impl ModelSpec {
@@ -75,6 +77,7 @@ pub const MODELS: &[ModelSpec] = &[
         speed_max_deg_s: SPEED_LARGE,
         cycle: ControllerCycle::Cb3,
         home: UR_HOME,
+        rated_payload_kg: 10.0,
     },
     ModelSpec {
         name: "ur10-coppeliasim",
@@ -85,6 +88,7 @@ pub const MODELS: &[ModelSpec] = &[
         cycle: ControllerCycle::Cb3,
         // The real home pose in simulator coordinates: q_sim = q_real − offset.
         home: [0.0, 0.0, FRAC_PI_2, -FRAC_PI_2, 0.0, 0.0],
+        rated_payload_kg: 10.0,
     },
     ModelSpec {
         name: "ur3",
@@ -94,6 +98,7 @@ pub const MODELS: &[ModelSpec] = &[
         speed_max_deg_s: SPEED_SMALL,
         cycle: ControllerCycle::Cb3,
         home: UR_HOME,
+        rated_payload_kg: 3.0,
     },
     ModelSpec {
         name: "ur5",
@@ -103,6 +108,7 @@ pub const MODELS: &[ModelSpec] = &[
         speed_max_deg_s: SPEED_MEDIUM,
         cycle: ControllerCycle::Cb3,
         home: UR_HOME,
+        rated_payload_kg: 5.0,
     },
     ModelSpec {
         name: "ur3e",
@@ -112,6 +118,7 @@ pub const MODELS: &[ModelSpec] = &[
         speed_max_deg_s: SPEED_SMALL,
         cycle: ControllerCycle::ESeries,
         home: UR_HOME,
+        rated_payload_kg: 3.0,
     },
     ModelSpec {
         name: "ur5e",
@@ -121,6 +128,7 @@ pub const MODELS: &[ModelSpec] = &[
         speed_max_deg_s: SPEED_MEDIUM,
         cycle: ControllerCycle::ESeries,
         home: UR_HOME,
+        rated_payload_kg: 5.0,
     },
     ModelSpec {
         name: "ur10e",
@@ -130,6 +138,7 @@ pub const MODELS: &[ModelSpec] = &[
         speed_max_deg_s: SPEED_LARGE,
         cycle: ControllerCycle::ESeries,
         home: UR_HOME,
+        rated_payload_kg: 12.5,
     },
     ModelSpec {
         name: "ur16e",
@@ -139,5 +148,6 @@ pub const MODELS: &[ModelSpec] = &[
         speed_max_deg_s: SPEED_LARGE,
         cycle: ControllerCycle::ESeries,
         home: UR_HOME,
+        rated_payload_kg: 16.0,
     },
 ];

@@ -17,13 +17,18 @@ pub struct MdhJoint {
     pub theta_offset: f64,
 }
 
-/// A six-joint modified-DH chain plus the effector offset `r7` along `z6` (the seed's `O67`).
+/// A six-joint modified-DH chain plus the flange: `r7` along `z6` (the seed's `O67`), then a
+/// calibrated arm's last `Tx(a6)·Rx(α6)` (zero on a nominal one).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MdhTable {
     /// Joints base to wrist 3.
     pub joints: [MdhJoint; 6],
-    /// `r7`: the effector point `O7` sits at `(0, 0, r7)` in frame 6 (m).
+    /// `r7`: the flange point `O7` sits at `(0, 0, r7)` in frame 6 (m).
     pub effector_offset: f64,
+    /// `a6` of the standard table: the flange frame is `Tz(r7)·Tx(a6)·Rx(α6)` from frame 6 (m).
+    pub flange_a: f64,
+    /// `α6` of the standard table (rad).
+    pub flange_alpha: f64,
 }
 
 /// The published (standard-DH) geometry of a UR arm, as UR lists it: `d1, a2, a3, d4, d5, d6`
@@ -70,7 +75,25 @@ impl MdhTable {
                 row(-FRAC_PI_2, 0.0, 0.0, theta_offset[5]),
             ],
             effector_offset: geometry.d6,
+            flange_a: 0.0,
+            flange_alpha: 0.0,
         }
+    }
+
+    /// The exact modified-DH form of a standard-DH table (a calibrated arm's). The standard
+    /// chain `Π Rz(θ_i)·Tz(d_i)·Tx(a_i)·Rx(α_i)` regroups as `Rz(θ1)·Tz(d1) · Π_{j≥2}
+    /// [Rx(α_{j−1})·Tx(a_{j−1})·Rz(θ_j)·Tz(d_j)] · Tx(a6)·Rx(α6)` because `Tx` and `Rx`
+    /// commute, so row `j` takes `α_{j−1}, a_{j−1}, d_j`; `d6` becomes `r7` and `a6, α6`
+    /// the flange's (docs/control-law.md, "Calibration"). `theta_offset` is the variant's
+    /// joint offset, added to the calibration's `θ_i`.
+    pub fn from_standard_dh(dh: &super::calibration::StandardDh, theta_offset: [f64; 6]) -> Self {
+        let joints = std::array::from_fn(|j| MdhJoint {
+            alpha_prev: if j == 0 { 0.0 } else { dh.alpha[j - 1] },
+            a_prev: if j == 0 { 0.0 } else { dh.a[j - 1] },
+            r: if j == 5 { 0.0 } else { dh.d[j] },
+            theta_offset: dh.theta[j] + theta_offset[j],
+        });
+        Self { joints, effector_offset: dh.d[5], flange_a: dh.a[5], flange_alpha: dh.alpha[5] }
     }
 }
 

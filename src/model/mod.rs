@@ -3,13 +3,19 @@
 //! A [`RobotModel`] is built once from a [`ModelSpec`] of the [`catalog`] and then shared by the
 //! kinematics and the controller; it precomputes what every tick would otherwise recompute.
 
+pub mod calibration;
 pub mod catalog;
 pub mod dh;
 pub mod limits;
+pub mod tool;
 
+pub use calibration::{Calibration, CalibrationSource, StandardDh};
 pub use catalog::{MODELS, ModelSpec};
 pub use dh::{MdhJoint, MdhTable, UrGeometry};
 pub use limits::{ControllerCycle, JointLimits};
+pub use tool::{Payload, Tool, ToolError, Tooling};
+
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
 /// A model is unknown: the error lists the ones that exist.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -24,22 +30,82 @@ pub fn known_model_names() -> Vec<&'static str> {
     MODELS.iter().map(|spec| spec.name).collect()
 }
 
-/// A robot model ready for kinematics: the spec plus per-joint `cos α`, `sin α`.
+/// A robot model ready for kinematics: the spec, its geometry (nominal or calibrated), the
+/// tool, and what a tick would otherwise recompute (per-joint `cos α`, `sin α`; the frame 6 →
+/// TCP transform).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobotModel {
     spec: ModelSpec,
     table: MdhTable,
     limits: JointLimits,
+    calibration: Calibration,
+    tool: Tool,
     /// `(cos α_{j−1}, sin α_{j−1})` per joint, so a tick computes only the joint's own trig.
     alpha_trig: [(f64, f64); 6],
+    /// The TCP in frame 6: `Tz(r7)·Tx(a6)·Rx(α6)·tool` (position, m).
+    effector_position: Vector3<f64>,
+    /// Its rotation.
+    effector_rotation: Matrix3<f64>,
 }
 
 impl RobotModel {
-    /// Builds the model of a spec.
+    /// Builds the nominal model of a spec, TCP at the flange.
     pub fn new(spec: ModelSpec) -> Self {
-        let table = spec.table();
+        Self::build(spec, spec.table(), Calibration::nominal(spec.geometry), Tool::FLANGE)
+    }
+
+    fn build(spec: ModelSpec, table: MdhTable, calibration: Calibration, tool: Tool) -> Self {
         let alpha_trig = table.joints.map(|joint| (joint.alpha_prev.cos(), joint.alpha_prev.sin()));
-        Self { spec, table, limits: spec.limits(), alpha_trig }
+        let flange = Isometry3::from_parts(
+            Translation3::new(table.flange_a, 0.0, table.effector_offset),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), table.flange_alpha),
+        );
+        let effector = flange * tool.isometry();
+        Self {
+            spec,
+            table,
+            limits: spec.limits(),
+            calibration,
+            tool,
+            alpha_trig,
+            effector_position: effector.translation.vector,
+            effector_rotation: effector.rotation.to_rotation_matrix().into_inner(),
+        }
+    }
+
+    /// This model with `tool` as its TCP: every pose, Jacobian and move is the TCP's from then on.
+    pub fn with_tool(&self, tool: Tool) -> Self {
+        Self::build(self.spec, self.table, self.calibration, tool)
+    }
+
+    /// This model with a calibrated geometry (the controller's or a file's standard-DH table).
+    pub fn with_calibration(&self, calibration: Calibration) -> Self {
+        let table = if calibration.source == CalibrationSource::Nominal {
+            self.spec.table()
+        } else {
+            MdhTable::from_standard_dh(&calibration.dh, self.spec.theta_offset)
+        };
+        Self::build(self.spec, table, calibration, self.tool)
+    }
+
+    /// The TCP relative to the flange.
+    pub fn tool(&self) -> &Tool {
+        &self.tool
+    }
+
+    /// The geometry this model runs with.
+    pub fn calibration(&self) -> &Calibration {
+        &self.calibration
+    }
+
+    /// Whether the geometry is the published one (the closed-form IK is then exact).
+    pub fn is_nominal(&self) -> bool {
+        self.calibration.source == CalibrationSource::Nominal
+    }
+
+    /// The TCP in frame 6: position (m) and rotation.
+    pub(crate) fn effector_in_frame6(&self) -> (&Vector3<f64>, &Matrix3<f64>) {
+        (&self.effector_position, &self.effector_rotation)
     }
 
     /// The catalog model of that name (`ur10`, `ur10-coppeliasim`, `ur5e`, …).
