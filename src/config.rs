@@ -9,6 +9,9 @@
 //! model = "ur10"
 //! backend = "sim"
 //! rate = 125.0
+//! tcp = [0.0, 0.0, 0.15, 0.0, 0.0, 0.0]     # UR pose vector from the flange (m, rad)
+//! payload = { mass = 1.2, cog = [0.0, 0.0, 0.05] }
+//! calibration = "ur10-calibration.json"     # simulated arm only; a controller sends its own
 //! ```
 
 use std::collections::BTreeMap;
@@ -18,7 +21,7 @@ use serde::Deserialize;
 
 pub use crate::backend::BackendSpec;
 use crate::metrics::Metrics;
-use crate::model::RobotModel;
+use crate::model::{Calibration, CalibrationSource, Payload, RobotModel, StandardDh, Tool};
 use crate::session::safety::SafetyConfig;
 use crate::session::{Session, SessionConfig};
 
@@ -54,9 +57,82 @@ pub struct RobotConfig {
     pub max_moves_per_second: Option<u32>,
     /// Run the control loop under SCHED_FIFO at this priority (1–99), if the OS allows it.
     pub rt_priority: Option<u8>,
+    /// The TCP, UR's `[x, y, z, rx, ry, rz]` from the flange (m, rad); default the flange.
+    pub tcp: Option<[f64; 6]>,
+    /// The payload; default none.
+    pub payload: Option<PayloadConfig>,
+    /// A calibration file (JSON, the controller's standard-DH values) for the simulated arm.
+    pub calibration: Option<String>,
+}
+
+/// `payload = { mass = 1.2, cog = [0, 0, 0.05] }`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadConfig {
+    /// Mass (kg).
+    pub mass: f64,
+    /// Centre of gravity, flange frame (m); default the flange.
+    #[serde(default)]
+    pub cog: [f64; 3],
+}
+
+/// A calibration file: the full standard-DH values as a UR controller reports them in its
+/// KinematicsInfo (nominal plus the factory deltas).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationFile {
+    /// `θ` offsets (rad).
+    pub dh_theta: [f64; 6],
+    /// `a` (m).
+    pub dh_a: [f64; 6],
+    /// `d` (m).
+    pub dh_d: [f64; 6],
+    /// `α` (rad).
+    pub dh_alpha: [f64; 6],
+}
+
+/// Reads a calibration file for `model` and checks that it is one (finite, close to nominal).
+pub fn read_calibration(path: &str, model: &RobotModel) -> Result<Calibration, ConfigError> {
+    let text =
+        std::fs::read_to_string(path).map_err(|e| ConfigError(format!("calibration file `{path}`: {e}")))?;
+    let file: CalibrationFile = serde_json::from_str(&text).map_err(|e| {
+        ConfigError(format!(
+            "calibration file `{path}`: {e}; expected {{\"dh_theta\": [6], \"dh_a\": [6], \"dh_d\": [6], \"dh_alpha\": [6]}}"
+        ))
+    })?;
+    calibration_of(&file, model, CalibrationSource::File)
+        .map_err(|e| ConfigError(format!("calibration file `{path}`: {e}")))
+}
+
+/// Checks standard-DH values against `model`'s nominal table.
+pub fn calibration_of(
+    file: &CalibrationFile,
+    model: &RobotModel,
+    source: CalibrationSource,
+) -> Result<Calibration, String> {
+    let dh = StandardDh { theta: file.dh_theta, a: file.dh_a, d: file.dh_d, alpha: file.dh_alpha };
+    Calibration::checked(dh, None, source, model.spec().geometry, model.name()).map_err(|e| e.to_string())
 }
 
 impl RobotConfig {
+    /// A robot of `backend` with every other setting left to its default.
+    pub fn new(id: impl Into<String>, backend: impl Into<String>) -> Self {
+        Self {
+            id: id.into(),
+            model: None,
+            backend: backend.into(),
+            rate: None,
+            initial_joints: None,
+            max_position_error: None,
+            max_orientation_error: None,
+            max_moves_per_second: None,
+            rt_priority: None,
+            tcp: None,
+            payload: None,
+            calibration: None,
+        }
+    }
+
     /// The safety bounds of this robot.
     pub fn safety(&self) -> SafetyConfig {
         let default = SafetyConfig::default();
@@ -141,11 +217,35 @@ pub fn start_sessions(
                 )));
             }
         }
-        let (backend, rate) = crate::backend::connect(&spec, &model, robot.rate, robot.initial_joints)
-            .map_err(|e| ConfigError(format!("robot `{}`: {e}", robot.id)))?;
+        let fail = |e: String| ConfigError(format!("robot `{}`: {e}", robot.id));
+        let mut model = model;
+        if let Some(pose) = robot.tcp {
+            model = model.with_tool(Tool::new(pose).map_err(|e| fail(e.to_string()))?);
+        }
+        let payload = match robot.payload {
+            None => Payload::default(),
+            Some(p) => Payload::new(p.mass, p.cog, model.spec().rated_payload_kg, model.name())
+                .map_err(|e| fail(format!("payload: {e}")))?,
+        };
+        if let Some(path) = &robot.calibration {
+            if spec != BackendSpec::Sim {
+                return Err(fail(format!(
+                    "calibration `{path}`: a calibration file is for the simulated arm; a UR controller sends its own (read when connecting) and CoppeliaSim's scene is nominal"
+                )));
+            }
+            model = model.with_calibration(read_calibration(path, &model).map_err(|e| fail(e.0))?);
+        }
+        let tooling = crate::model::Tooling { tool: *model.tool(), payload };
+        let connected = crate::backend::connect(&spec, &model, &tooling, robot.rate, robot.initial_joints)
+            .map_err(fail)?;
+        if let Some(calibration) = connected.calibration {
+            model = model.with_calibration(calibration);
+        }
+        let (backend, rate) = (connected.backend, connected.rate);
         let config = SessionConfig {
             id: robot.id.clone(),
             model,
+            payload,
             rate_hz: rate,
             time_scale,
             safety: robot.safety(),

@@ -18,17 +18,7 @@ mod common;
 
 /// One `ur10` on the simulated arm.
 fn ur10() -> RobotConfig {
-    RobotConfig {
-        id: "ur10".into(),
-        model: Some("ur10".into()),
-        backend: "sim".into(),
-        rate: None,
-        initial_joints: None,
-        max_position_error: None,
-        max_orientation_error: None,
-        max_moves_per_second: None,
-        rt_priority: None,
-    }
+    RobotConfig { model: Some("ur10".into()), ..RobotConfig::new("ur10", "sim") }
 }
 
 fn state(time_scale: f64) -> AppState {

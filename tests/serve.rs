@@ -244,7 +244,7 @@ mod grpc {
     }
 
     fn pose_target(position: [f64; 3]) -> Option<pb::PoseInput> {
-        Some(pb::PoseInput { position: position.to_vec(), orientation: None })
+        Some(pb::PoseInput { position: position.to_vec(), ..Default::default() })
     }
 
     #[tokio::test]
@@ -365,13 +365,17 @@ mod grpc {
         assert!(stop.stopped_move.is_some());
         // Kinematics like HTTP.
         let fk = motion
-            .forward_kinematics(pb::KinematicsRequest { model: String::new(), joints: vec![0.0; 6] })
+            .forward_kinematics(pb::KinematicsRequest {
+                model: String::new(),
+                joints: vec![0.0; 6],
+                tcp: vec![],
+            })
             .await
             .unwrap()
             .into_inner();
         assert!((fk.pose.unwrap().position[0] + 1.1843).abs() < 1e-12);
         let j = motion
-            .jacobian(pb::KinematicsRequest { model: "ur5e".into(), joints: vec![0.1; 6] })
+            .jacobian(pb::KinematicsRequest { model: "ur5e".into(), joints: vec![0.1; 6], tcp: vec![] })
             .await
             .unwrap()
             .into_inner();

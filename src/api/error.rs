@@ -113,6 +113,9 @@ impl ErrorCode {
             }
             SessionError::Busy { .. } => (Self::Busy, "A move is running"),
             SessionError::Servoing => (Self::Busy, "A Servo stream is commanding the arm"),
+            SessionError::Configuring => (Self::Busy, "The TCP or payload is being set"),
+            SessionError::Stopping => (Self::Busy, "A stop is under way"),
+            SessionError::ToolChanged => (Self::Busy, "The TCP changed during the preflight"),
             SessionError::MoveNotFound { .. } => (Self::NotFound, "No such move"),
             SessionError::BackendFault { .. } => (Self::BackendFault, "The robot is in fault"),
             SessionError::Recovering => (Self::BackendFault, "The robot is recovering from a fault"),

@@ -29,7 +29,7 @@ use axum::Router;
 use axum::extract::{DefaultBodyLimit, MatchedPath, Request, State};
 use axum::middleware::{self, Next};
 use axum::response::Response;
-use axum::routing::{get, post};
+use axum::routing::{get, post, put};
 use tokio::net::TcpListener;
 use tokio_util::sync::CancellationToken;
 
@@ -184,7 +184,7 @@ pub fn app(state: AppState) -> Router {
     let cors = (!state.inner.cors_origins.is_empty()).then(|| {
         tower_http::cors::CorsLayer::new()
             .allow_origin(state.inner.cors_origins.clone())
-            .allow_methods([axum::http::Method::GET, axum::http::Method::POST])
+            .allow_methods([axum::http::Method::GET, axum::http::Method::POST, axum::http::Method::PUT])
             .allow_headers([axum::http::header::CONTENT_TYPE, axum::http::header::AUTHORIZATION])
     });
     let router = Router::new()
@@ -198,10 +198,13 @@ pub fn app(state: AppState) -> Router {
         .route("/v1/robots/{id}/joint_moves", post(moves::post_joint_move))
         .route("/v1/robots/{id}/stop", post(moves::stop))
         .route("/v1/robots/{id}/clear_fault", post(robots::clear_fault))
+        .route("/v1/robots/{id}/tcp", put(robots::put_tcp))
+        .route("/v1/robots/{id}/payload", put(robots::put_payload))
         .route("/v1/robots/{id}/events", get(streams::events))
         .route("/v1/robots/{id}/ws", get(streams::ws))
         .route("/v1/kinematics/forward", post(kinematics::forward))
         .route("/v1/kinematics/jacobian", post(kinematics::jacobian))
+        .route("/v1/kinematics/inverse", post(kinematics::inverse))
         .route("/metrics", get(meta::metrics))
         .route("/openapi.json", get(meta::openapi))
         .method_not_allowed_fallback(meta::method_not_allowed)

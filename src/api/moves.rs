@@ -12,7 +12,8 @@ use super::wire::{JointMoveBody, MoveBody, MoveOrPrediction, MoveView, Predictio
 use crate::session::control_loop::STOP_TIME;
 use crate::session::{MoveRequest, Session};
 
-/// Submits a straight-line move of the effector.
+/// Submits a straight-line move of the TCP, to a pose or (`relative`) by an offset from where
+/// the TCP is, in the base or the tool frame.
 ///
 /// Validated and dry-run before anything moves. `202` with the move and a `Location`;
 /// `?wait=true` answers `200` when the move has ended; `"dry_run": true` answers `200` with
@@ -35,11 +36,13 @@ pub async fn post_move(
     ApiQuery(query): ApiQuery<WaitQuery>,
     ApiJson(body): ApiJson<MoveBody>,
 ) -> Result<Response, AppError> {
-    let request = body.to_request()?;
+    let request = body.to_request(session.resolve(&body.goal()?)?);
     submit(session, id, request, body.preempt, body.dry_run, query.wait).await
 }
 
-/// Submits a quintic move in joint space; same lifecycle and answers as `moves`.
+/// Submits a quintic move in joint space, to joints (or by an offset, `relative`) or to the
+/// joints that put the TCP at a `pose` (IK, nearest the current joints unless `configuration`
+/// or `solution` says which); same lifecycle and answers as `moves`.
 #[utoipa::path(post, path = "/v1/robots/{id}/joint_moves", tag = "moves",
     params(("id" = String, Path, description = "Robot id"), WaitQuery),
     request_body = JointMoveBody,
@@ -54,7 +57,8 @@ pub async fn post_joint_move(
     ApiQuery(query): ApiQuery<WaitQuery>,
     ApiJson(body): ApiJson<JointMoveBody>,
 ) -> Result<Response, AppError> {
-    submit(session, id, body.to_request(), body.preempt, body.dry_run, query.wait).await
+    let request = body.to_request(session.resolve(&body.goal()?)?);
+    submit(session, id, request, body.preempt, body.dry_run, query.wait).await
 }
 
 async fn submit(
@@ -69,7 +73,7 @@ async fn submit(
     // bounded preflight pool, off the async workers.
     if dry_run {
         let (prediction, verdict) = session.preview(request).await?;
-        return Ok(Json(PredictionView::new(&prediction, verdict, session.model())).into_response());
+        return Ok(Json(PredictionView::new(&prediction, verdict, &session.model())).into_response());
     }
     let status = session.submit(request, preempt).await?;
     if wait {

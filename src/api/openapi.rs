@@ -15,16 +15,18 @@ use super::{kinematics, meta, moves, robots, streams};
                        SI units throughout (m, rad, s). Errors are application/problem+json with a stable `code`."
     ),
     paths(
-        meta::health, robots::list_robots, robots::get_state, robots::clear_fault,
+        meta::health, robots::list_robots, robots::get_state, robots::clear_fault, robots::put_tcp, robots::put_payload,
         moves::post_move, moves::get_move, moves::post_joint_move, moves::stop,
         streams::events, streams::ws,
-        kinematics::forward, kinematics::jacobian,
+        kinematics::forward, kinematics::jacobian, kinematics::inverse,
         meta::metrics, meta::openapi,
     ),
     components(schemas(
         Problem, PoseInput, QuaternionInput, PoseView, MoveBody, JointMoveBody, MoveView, MoveTargetView, MoveOrPrediction,
         StateView, JointsView, ErrorsView, CurrentMoveView, RobotView, MdhView, PredictionView, PathPoint,
         KinematicsBody, ForwardView, JacobianView, StopView, HealthView, Gains, Tolerance, Mode, MovePhase, MoveKind,
+        FrameInput, ConfigurationInput, ShoulderInput, ElbowInput, WristInput, InverseBody, InverseView, IkSolutionView,
+        TcpBody, PayloadBody, PayloadView, CalibrationView, StandardDhView,
     )),
     modifiers(&Precision),
     tags(

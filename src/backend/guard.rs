@@ -86,6 +86,10 @@ impl Backend for GuardedBackend {
         self.inner.recover()
     }
 
+    fn set_tooling(&mut self, tooling: &crate::model::Tooling) -> Result<(), BackendError> {
+        self.inner.set_tooling(tooling)
+    }
+
     fn read(&mut self) -> Result<JointState, BackendError> {
         let state = self.inner.read()?;
         self.measured = Some(state.position);

@@ -155,6 +155,14 @@ pub trait Backend: Send {
         Ok(())
     }
 
+    /// Sets the TCP and payload on the arm (a controller's `set_tcp`, `set_payload`), with the
+    /// arm at rest; may take a few controller cycles (it runs beside the loop). Backends whose
+    /// arm has no such notion (the simulated integrator, CoppeliaSim's joints) take it as is:
+    /// urmotion's kinematics apply the TCP whatever the backend.
+    fn set_tooling(&mut self, _tooling: &crate::model::Tooling) -> Result<(), BackendError> {
+        Ok(())
+    }
+
     /// The current joint state.
     fn read(&mut self) -> Result<JointState, BackendError>;
 

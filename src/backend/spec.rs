@@ -7,7 +7,7 @@ use super::rtde::address::RtdeAddress;
 use super::sim::SimulatedArm;
 use super::{Backend, CommandMode};
 use crate::kinematics::Joints;
-use crate::model::RobotModel;
+use crate::model::{Calibration, RobotModel, Tooling};
 
 /// Where a robot's arm is.
 #[derive(Debug, Clone, PartialEq)]
@@ -45,15 +45,35 @@ impl BackendSpec {
     }
 }
 
-/// Connects to the arm `spec` names, for `model`, at `rate` Hz if given; returns the backend and
-/// the rate its loop must run at (a controller's cycle, a simulation's step). `initial_joints`
-/// places the simulated arm (rad); a real arm starts where it is.
+/// A connected arm.
+pub struct Connected {
+    /// The backend.
+    pub backend: Box<dyn Backend>,
+    /// The rate its loop must run at (a controller's cycle, a simulation's step) (Hz).
+    pub rate: f64,
+    /// The arm's own calibration, when it reports one (a UR controller's KinematicsInfo).
+    pub calibration: Option<Calibration>,
+}
+
+impl std::fmt::Debug for Connected {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Connected")
+            .field("backend", &self.backend.kind())
+            .field("rate", &self.rate)
+            .field("calibration", &self.calibration)
+            .finish()
+    }
+}
+
+/// Connects to the arm `spec` names, for `model` carrying `tooling`, at `rate` Hz if given.
+/// `initial_joints` places the simulated arm (rad); a real arm starts where it is.
 pub fn connect(
     spec: &BackendSpec,
     model: &RobotModel,
+    tooling: &Tooling,
     rate: Option<f64>,
     initial_joints: Option<[f64; 6]>,
-) -> Result<(Box<dyn Backend>, f64), String> {
+) -> Result<Connected, String> {
     if initial_joints.is_some() && *spec != BackendSpec::Sim {
         return Err("initial_joints only applies to the simulated arm; a real arm starts where it is".into());
     }
@@ -64,12 +84,15 @@ pub fn connect(
             if !q0.iter().all(|q| q.is_finite()) {
                 return Err("initial_joints must be finite".into());
             }
-            Ok((Box::new(SimulatedArm::new(Joints::from(q0), 1.0 / rate, CommandMode::Velocity)), rate))
+            let backend = Box::new(SimulatedArm::new(Joints::from(q0), 1.0 / rate, CommandMode::Velocity));
+            Ok(Connected { backend, rate, calibration: None })
         }
         BackendSpec::Rtde(address) => {
-            let backend = RtdeBackend::connect(address.clone(), model, rate).map_err(|e| e.to_string())?;
+            let backend =
+                RtdeBackend::connect(address.clone(), model, tooling, rate).map_err(|e| e.to_string())?;
             let rate = backend.cycle().map_or(model.cycle().rate_hz(), |c| 1.0 / c.as_secs_f64());
-            Ok((Box::new(backend), rate))
+            let calibration = backend.calibration();
+            Ok(Connected { backend: Box::new(backend), rate, calibration })
         }
         BackendSpec::CoppeliaSim(address) => {
             let backend = CoppeliaSimBackend::connect(address.clone(), model).map_err(|e| e.to_string())?;
@@ -81,7 +104,7 @@ pub fn connect(
                     backend.dt()
                 ));
             }
-            Ok((Box::new(backend), step_rate))
+            Ok(Connected { backend: Box::new(backend), rate: step_rate, calibration: None })
         }
     }
 }

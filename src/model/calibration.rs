@@ -95,7 +95,58 @@ pub struct Calibration {
     pub checksum: [u32; 6],
 }
 
+/// The largest difference from nominal a calibration may have (m or rad): factory deltas are
+/// fractions of a millimetre and milliradians; more is another model's table.
+pub const MAX_CALIBRATION_DELTA: f64 = 0.01;
+
+/// A reported table that cannot be this model's calibration.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CalibrationError {
+    /// NaN or infinite values.
+    #[error("every value must be a finite number")]
+    NotFinite,
+    /// Too far from nominal.
+    #[error(
+        "{name}[{index}] differs from the {model} nominal value by {delta:.4}, more than a factory calibration does ({MAX_CALIBRATION_DELTA}); is it this model's?"
+    )]
+    TooFar {
+        /// `dh_theta`, `dh_a`, `dh_d` or `dh_alpha`.
+        name: &'static str,
+        /// Joint index, 0-based.
+        index: usize,
+        /// The difference.
+        delta: f64,
+        /// The model.
+        model: &'static str,
+    },
+}
+
 impl Calibration {
+    /// A reported table, checked against `model`'s nominal geometry; `checksum` is the
+    /// controller's, or computed ([`StandardDh::checksums`]) when `None`.
+    pub fn checked(
+        dh: StandardDh,
+        checksum: Option<[u32; 6]>,
+        source: CalibrationSource,
+        nominal: UrGeometry,
+        model: &'static str,
+    ) -> Result<Self, CalibrationError> {
+        if !dh.is_finite() {
+            return Err(CalibrationError::NotFinite);
+        }
+        let delta = dh.minus(&StandardDh::nominal(nominal));
+        for (name, values) in
+            [("dh_theta", delta.theta), ("dh_a", delta.a), ("dh_d", delta.d), ("dh_alpha", delta.alpha)]
+        {
+            if let Some((index, delta)) =
+                values.iter().enumerate().find(|(_, v)| v.abs() > MAX_CALIBRATION_DELTA)
+            {
+                return Err(CalibrationError::TooFar { name, index, delta: *delta, model });
+            }
+        }
+        Ok(Self { source, dh, checksum: checksum.unwrap_or_else(|| dh.checksums()) })
+    }
+
     /// The nominal geometry.
     pub fn nominal(g: UrGeometry) -> Self {
         let dh = StandardDh::nominal(g);

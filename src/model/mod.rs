@@ -9,7 +9,7 @@ pub mod dh;
 pub mod limits;
 pub mod tool;
 
-pub use calibration::{Calibration, CalibrationSource, StandardDh};
+pub use calibration::{Calibration, CalibrationError, CalibrationSource, StandardDh};
 pub use catalog::{MODELS, ModelSpec};
 pub use dh::{MdhJoint, MdhTable, UrGeometry};
 pub use limits::{ControllerCycle, JointLimits};

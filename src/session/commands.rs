@@ -38,6 +38,15 @@ pub enum LoopCommand {
         /// Where the answer goes.
         reply: tokio::sync::oneshot::Sender<Result<(), BackendError>>,
     },
+    /// Set a new TCP and payload on the backend, then run with `model` (which has that TCP).
+    Configure {
+        /// The model with the new TCP.
+        model: Box<crate::model::RobotModel>,
+        /// What the backend is sent.
+        tooling: crate::model::Tooling,
+        /// The tick from which samples use `model`, or why the backend refused.
+        reply: tokio::sync::oneshot::Sender<Result<u64, BackendError>>,
+    },
 }
 
 /// One servo command: follow `target` until the next one, or rest after `deadman` without one.
@@ -206,6 +215,7 @@ mod tests {
                 Command::Servo(s) => format!("servo {:?}", s.target),
                 Command::Loop(LoopCommand::Start { id, .. }) => format!("start {id}"),
                 Command::Loop(LoopCommand::ClearFault { .. }) => "clear".to_owned(),
+                Command::Loop(LoopCommand::Configure { .. }) => "configure".to_owned(),
             })
         });
         seen

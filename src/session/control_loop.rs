@@ -72,6 +72,13 @@ enum Activity {
         worker: Worker,
         reply: tokio::sync::oneshot::Sender<Result<(), BackendError>>,
     },
+    /// A worker sets a new TCP and payload on the backend, the arm at rest; the loop then runs
+    /// with `model`.
+    Configuring {
+        model: Box<RobotModel>,
+        worker: Worker,
+        reply: tokio::sync::oneshot::Sender<Result<u64, BackendError>>,
+    },
 }
 
 /// The backend's connection while in fault.
@@ -241,6 +248,9 @@ impl ControlLoop {
         let signal = inbox.take(|command| match command {
             Command::Loop(LoopCommand::Start { id, request }) => self.start(id, request),
             Command::Loop(LoopCommand::ClearFault { reply }) => self.clear_fault(reply),
+            Command::Loop(LoopCommand::Configure { model, tooling, reply }) => {
+                self.configure(model, tooling, reply)
+            }
             Command::Stop => self.begin_stop(),
             Command::Servo(command) => self.servo(command),
         });
@@ -249,7 +259,14 @@ impl ControlLoop {
             // In fault or recovering there is nothing to ramp down; the check below ends the loop.
             self.begin_stop();
         }
-        !(self.shutting_down && matches!(self.activity, Activity::Fault { .. } | Activity::Recovering { .. }))
+        !(self.shutting_down && self.backend_away_or_faulted())
+    }
+
+    fn backend_away_or_faulted(&self) -> bool {
+        matches!(
+            self.activity,
+            Activity::Fault { .. } | Activity::Recovering { .. } | Activity::Configuring { .. }
+        )
     }
 
     fn start(&mut self, id: MoveId, request: MoveRequest) {
@@ -260,6 +277,11 @@ impl ControlLoop {
         if let Activity::Fault { reason, .. } | Activity::Recovering { reason, .. } = &self.activity {
             let reason = format!("backend_fault: {reason}");
             self.end_move(id, MovePhase::Failed, Some(reason), None);
+            return;
+        }
+        if let Activity::Configuring { .. } = self.activity {
+            // The session admits no move while the tooling is set; this is belt and braces.
+            self.end_move(id, MovePhase::Failed, Some("the TCP or payload is being set".into()), None);
             return;
         }
         if let Activity::Moving { id: old, .. } | Activity::Stopping { id: Some(old), .. } = self.activity {
@@ -289,7 +311,10 @@ impl ControlLoop {
         match self.activity {
             // A second stop changes nothing (a shutdown is `shutting_down`, not the ramp's).
             // In fault nothing is commanded, so there is nothing to ramp down.
-            Activity::Stopping { .. } | Activity::Fault { .. } | Activity::Recovering { .. } => {}
+            Activity::Stopping { .. }
+            | Activity::Fault { .. }
+            | Activity::Recovering { .. }
+            | Activity::Configuring { .. } => {}
             Activity::Moving { id, .. } => {
                 self.transition(id, MovePhase::Stopping, None, None);
                 self.activity = self.stopping(Some(id));
@@ -389,6 +414,62 @@ impl ControlLoop {
             Err(e) => {
                 let _ = reply.send(Err(e));
                 self.activity = Activity::Fault { reason, link };
+            }
+        }
+    }
+
+    /// A new TCP and payload: set on the backend by a worker while the arm rests. Only from
+    /// idle (the session admits it only then); otherwise refused with the reason.
+    fn configure(
+        &mut self,
+        model: Box<RobotModel>,
+        tooling: crate::model::Tooling,
+        reply: tokio::sync::oneshot::Sender<Result<u64, BackendError>>,
+    ) {
+        if !matches!(self.activity, Activity::Idle) || self.shutting_down {
+            let _ = reply.send(Err(BackendError::NotReady {
+                reason: "the arm is not idle; set the TCP once it is at rest".into(),
+            }));
+            return;
+        }
+        match self.spawn_worker("configure", move |backend| backend.set_tooling(&tooling)) {
+            Ok(worker) => self.activity = Activity::Configuring { model, worker, reply },
+            Err(e) => {
+                let _ = reply.send(Err(e));
+            }
+        }
+    }
+
+    /// A tick while the tooling is set: publish the arm at rest, then switch to the new model
+    /// (and publish its TCP pose) once the worker is done.
+    fn configuring_tick(&mut self, measured_period: f64) -> bool {
+        let activity = std::mem::replace(&mut self.activity, Activity::Idle);
+        let Activity::Configuring { model, worker, reply } = activity else {
+            self.activity = activity;
+            return false;
+        };
+        match self.join_worker(worker) {
+            Err(worker) => {
+                self.activity = Activity::Configuring { model, worker, reply };
+                self.rest_while_away();
+                self.publish_fault(measured_period)
+            }
+            Ok(result) => {
+                let answer = match result {
+                    Ok(()) => {
+                        self.model = *model;
+                        self.last_sample.pose = forward(&self.model, &self.last_sample.joints);
+                        Ok(self.tick)
+                    }
+                    Err(e) => {
+                        tracing::warn!(robot = %self.robot.robot, error = %e, "the backend refused the new TCP");
+                        self.fault(&e);
+                        Err(e)
+                    }
+                };
+                let end = self.publish_fault(measured_period);
+                let _ = reply.send(answer);
+                end
             }
         }
     }
@@ -502,6 +583,7 @@ impl ControlLoop {
         match self.activity {
             Activity::Fault { .. } => return self.fault_tick(measured_period),
             Activity::Recovering { .. } => return self.recovering_tick(measured_period),
+            Activity::Configuring { .. } => return self.configuring_tick(measured_period),
             _ => {}
         }
         let state = match self.backend.read() {
@@ -524,7 +606,10 @@ impl ControlLoop {
             }
         }
         let qdot = match self.activity {
-            Activity::Idle | Activity::Fault { .. } | Activity::Recovering { .. } => Joints::zeros(),
+            Activity::Idle
+            | Activity::Fault { .. }
+            | Activity::Recovering { .. }
+            | Activity::Configuring { .. } => Joints::zeros(),
             Activity::Servo { target, .. } => {
                 let (qdot, was_clamped) = servo_command(&self.model, &q, &target, self.dt);
                 clamped = was_clamped;
@@ -722,6 +807,7 @@ impl ControlLoop {
             Activity::Stopping { id, .. } => (Mode::Stopping, id.map(|id| (id, MovePhase::Stopping))),
             Activity::Fault { .. } => (Mode::Fault, None),
             Activity::Recovering { .. } => (Mode::Recovering, None),
+            Activity::Configuring { .. } => (Mode::Idle, None),
         };
         let sample = StateSample {
             time: self.now(),

@@ -71,6 +71,17 @@ pub enum SessionError {
         /// The running move.
         active: MoveId,
     },
+    /// A new TCP or payload is being set on the arm.
+    #[error("the robot's TCP or payload is being set; try again once that has ended")]
+    Configuring,
+    /// A stop is bringing the arm to rest.
+    #[error("a stop is bringing the arm to rest; try again once the state's mode is `idle`")]
+    Stopping,
+    /// The TCP or payload changed while the move was checked against the old one.
+    #[error(
+        "the TCP changed while this move was being checked; submit it again (its pose is now the new TCP's)"
+    )]
+    ToolChanged,
     /// A Servo stream is commanding the arm.
     #[error("a Servo stream is commanding the arm; end that stream (or stop the robot) first")]
     Servoing,

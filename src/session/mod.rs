@@ -12,6 +12,7 @@ pub mod clock;
 pub mod commands;
 pub mod control_loop;
 pub mod error;
+pub mod goal;
 pub mod moves;
 pub mod ownership;
 pub mod plan;
@@ -30,6 +31,7 @@ use std::thread::JoinHandle;
 use tokio::sync::{broadcast, watch};
 
 pub use error::SessionError;
+pub use goal::{Branch, Frame, Goal, PoseGoal};
 pub use moves::{
     MoveEvent, MoveId, MoveKind, MoveOptions, MovePhase, MoveRequest, MoveStatus, MoveTarget, Tolerance,
 };
@@ -41,13 +43,14 @@ use self::clock::Pacer;
 use self::commands::{LoopCommand, Outbox, ServoCommand};
 use self::control_loop::{ControlLoop, Shared};
 use self::moves::MOVE_HISTORY;
+pub use self::ownership::Rig;
 use self::ownership::{Arm, Claim, Grant};
 use self::preflight::PreflightPool;
 use crate::backend::Backend;
 use crate::backend::guard::GuardedBackend;
 use crate::kinematics::{Joints, forward};
 use crate::metrics::Metrics;
-use crate::model::RobotModel;
+use crate::model::{Payload, RobotModel, Tool, Tooling};
 
 /// Samples a subscriber may fall behind before it starts skipping.
 pub const SAMPLE_BUFFER: usize = 1024;
@@ -70,8 +73,10 @@ impl std::fmt::Debug for PreflightHook {
 pub struct SessionConfig {
     /// Robot id (`ur10`).
     pub id: String,
-    /// The model.
+    /// The model, with its calibration and TCP.
     pub model: RobotModel,
+    /// The payload it starts with.
+    pub payload: Payload,
     /// Control rate (Hz); the model's cycle unless overridden.
     pub rate_hz: f64,
     /// How many times faster than real time the loop runs (1 in service; more in tests).
@@ -93,6 +98,7 @@ impl SessionConfig {
         Self {
             id: id.into(),
             model,
+            payload: Payload::default(),
             rate_hz,
             time_scale: 1.0,
             safety: safety::SafetyConfig::default(),
@@ -127,7 +133,6 @@ pub struct Session {
 #[derive(Debug)]
 struct Inner {
     info: SessionInfo,
-    model: RobotModel,
     shared: Arc<Shared>,
     outbox: Outbox,
     state: watch::Receiver<StateSample>,
@@ -169,7 +174,7 @@ impl Session {
         };
         let (state_tx, state_rx) = watch::channel(initial);
         let shared = Arc::new(Shared {
-            arm: Mutex::new(Arm::default()),
+            arm: Mutex::new(Arm::new(config.model, config.payload)),
             state: state_tx,
             samples: broadcast::channel(SAMPLE_BUFFER).0,
             events: broadcast::channel(EVENT_BUFFER).0,
@@ -216,7 +221,6 @@ impl Session {
         Ok(Self {
             inner: Arc::new(Inner {
                 info,
-                model: config.model,
                 shared,
                 outbox,
                 state: state_rx,
@@ -237,9 +241,14 @@ impl Session {
         &self.inner.info
     }
 
-    /// The robot model.
-    pub fn model(&self) -> &RobotModel {
-        &self.inner.model
+    /// The robot model in force, with its calibration and TCP.
+    pub fn model(&self) -> RobotModel {
+        self.arm().rig.model
+    }
+
+    /// The model, payload and their generation in force.
+    pub fn rig(&self) -> Rig {
+        self.arm().rig
     }
 
     /// The latest sample.
@@ -313,10 +322,11 @@ impl Session {
         &self,
         request: &MoveRequest,
     ) -> Result<(Prediction, Result<(), SessionError>), SessionError> {
-        self.validate(request)?;
-        let (model, q, dt) = (&self.inner.model, self.state().joints, self.inner.info.dt);
-        let prediction = prediction::predict(model, request, &q, dt)?;
-        let verdict = prediction::verdict(model, request, &q, dt, &prediction);
+        let model = self.model();
+        validate::validate_move(&model, request, self.inner.info.dt)?;
+        let (q, dt) = (self.state().joints, self.inner.info.dt);
+        let prediction = prediction::predict(&model, request, &q, dt)?;
+        let verdict = prediction::verdict(&model, request, &q, dt, &prediction);
         Ok((prediction, verdict))
     }
 
@@ -341,10 +351,10 @@ impl Session {
 
     fn preflight_and_start(&self, request: MoveRequest, preempt: bool) -> Result<MoveStatus, SessionError> {
         // Refuse early what would be refused anyway, before spending the preflight on it.
-        self.admit(Claim::Move { preempt }, |_, _| Ok(()))?;
-        self.validate(&request)?;
+        let rig = self.admit(Claim::Move { preempt }, |arm, _| Ok(arm.rig))?;
+        validate::validate_move(&rig.model, &request, self.inner.info.dt)?;
         let state = self.state();
-        prediction::check(&self.inner.model, &request, &state.joints, self.inner.info.dt)?;
+        prediction::check(&rig.model, &request, &state.joints, self.inner.info.dt)?;
         if let Some(hook) = &self.inner.preflight_hook {
             (hook.0)();
         }
@@ -353,6 +363,10 @@ impl Session {
             MoveTarget::Joints(_) => MoveKind::Joint,
         };
         self.admit(Claim::Move { preempt }, |arm, _| {
+            // Checked against another TCP than the one now in force: the target means another pose.
+            if arm.rig.generation != rig.generation {
+                return Err(SessionError::ToolChanged);
+            }
             // Accepted now, after the preflight (which takes a while for a long move).
             let status = arm.book.accept(kind, request, self.state().time);
             if let Err(e) = self.inner.outbox.send(LoopCommand::Start { id: status.id, request }) {
@@ -496,8 +510,57 @@ impl Session {
         }
     }
 
+    /// The target `goal` names for the arm as it is now (its joints and TCP): what a face
+    /// builds its move request with.
+    pub fn resolve(&self, goal: &Goal) -> Result<MoveTarget, SessionError> {
+        goal::resolve(&self.model(), goal, &self.state().joints)
+    }
+
     /// Checks every number of a request against the model and this robot's loop step.
     pub fn validate(&self, request: &MoveRequest) -> Result<(), SessionError> {
-        validate::validate_move(&self.inner.model, request, self.inner.info.dt)
+        validate::validate_move(&self.model(), request, self.inner.info.dt)
+    }
+
+    /// Sets a new TCP, payload or both (`None` keeps the one in force) with the arm at rest:
+    /// refused while anything holds the arm. The backend is sent both (`set_tcp`,
+    /// `set_payload` over RTDE); from the answer on, every pose is the new TCP's. Returns
+    /// what is now in force.
+    pub async fn set_tooling(
+        &self,
+        tool: Option<Tool>,
+        payload: Option<Payload>,
+    ) -> Result<Rig, SessionError> {
+        let (reply, answer) = tokio::sync::oneshot::channel();
+        let (model, payload) = self.admit(Claim::Configure, |arm, _| {
+            let model = arm.rig.model.with_tool(tool.unwrap_or(*arm.rig.model.tool()));
+            let payload = payload.unwrap_or(arm.rig.payload);
+            let tooling = Tooling { tool: *model.tool(), payload };
+            let command = LoopCommand::Configure { model: Box::new(model), tooling, reply };
+            if let Err(e) = self.inner.outbox.send(command) {
+                arm.configured(None);
+                return Err(e);
+            }
+            Ok((model, payload))
+        })?;
+        // The arm stays marked configuring until the loop has answered, even if the caller
+        // goes away meanwhile.
+        let session = self.clone();
+        let outcome = tokio::spawn(async move {
+            let outcome = answer.await;
+            let done = matches!(outcome, Ok(Ok(_)));
+            session.arm().configured(done.then_some((model, payload)));
+            outcome
+        });
+        match outcome.await.map_err(|_| SessionError::ShutDown)? {
+            Ok(Ok(tick)) => {
+                // Answer once the state published carries the new TCP's pose.
+                let mut state = self.watch_state();
+                let published = state.wait_for(|s| s.tick >= tick);
+                let _ = tokio::time::timeout(std::time::Duration::from_secs(1), published).await;
+                Ok(self.rig())
+            }
+            Ok(Err(e)) => Err(SessionError::BackendFault { reason: e.to_string() }),
+            Err(_) => Err(SessionError::ShutDown),
+        }
     }
 }

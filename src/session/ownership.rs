@@ -11,6 +11,7 @@
 use super::error::SessionError;
 use super::moves::{MoveBook, MoveId};
 use super::sample::Mode;
+use crate::model::{Payload, RobotModel};
 
 /// Who holds the arm now.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -27,6 +28,8 @@ pub enum Holder {
     Fault,
     /// A client asked to clear the fault and the backend is recovering, beside the loop.
     Recovering,
+    /// A new TCP or payload is being set on the backend.
+    Configuring,
 }
 
 /// What a client asks to start.
@@ -41,6 +44,8 @@ pub enum Claim {
     Servo,
     /// Leaving fault.
     ClearFault,
+    /// Setting the TCP or the payload: only while nothing holds the arm.
+    Configure,
 }
 
 /// What a granted claim gives.
@@ -52,15 +57,33 @@ pub enum Grant {
     Servo(u64),
     /// Start the recovery.
     Recover,
+    /// Send the new tooling to the loop.
+    Configure,
     /// Nothing to do (clearing a fault that is not there).
     Nothing,
 }
 
+/// What is on the arm and the geometry it runs with: the model (calibration and TCP) and the
+/// payload. Moves are checked against it; `generation` changes with every new setting.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rig {
+    /// The model, with its calibration and TCP.
+    pub model: RobotModel,
+    /// The payload.
+    pub payload: Payload,
+    /// Advanced by every change of TCP or payload.
+    pub generation: u64,
+}
+
 /// Everything the session's one lock protects.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct Arm {
     /// The moves, and which one is active.
     pub book: MoveBook,
+    /// The model and payload in force.
+    pub rig: Rig,
+    /// A new TCP or payload is being set.
+    configuring: bool,
     /// The Servo stream holding the arm.
     servo: Option<u64>,
     /// The last token given out.
@@ -70,10 +93,24 @@ pub struct Arm {
 }
 
 impl Arm {
+    /// Nobody holds an arm that runs with `model` and carries `payload`.
+    pub fn new(model: RobotModel, payload: Payload) -> Self {
+        Self {
+            book: MoveBook::default(),
+            rig: Rig { model, payload, generation: 0 },
+            configuring: false,
+            servo: None,
+            last_token: 0,
+            recovering: false,
+        }
+    }
+
     /// Who holds the arm, given the mode of the loop's latest sample.
     pub fn holder(&self, loop_mode: Mode) -> Holder {
         if self.recovering {
             Holder::Recovering
+        } else if self.configuring {
+            Holder::Configuring
         } else if loop_mode == Mode::Fault {
             Holder::Fault
         } else if let Some(id) = self.book.active() {
@@ -107,10 +144,16 @@ impl Arm {
             }),
             (Claim::ClearFault, _) => Ok(Grant::Nothing),
             (_, Holder::Recovering) => Err(SessionError::Recovering),
+            (_, Holder::Configuring) => Err(SessionError::Configuring),
             (_, Holder::Fault) => Err(in_fault()),
             (_, Holder::Servo(_)) => Err(SessionError::Servoing),
-            (Claim::Move { preempt: false }, Holder::Move(active)) | (Claim::Servo, Holder::Move(active)) => {
+            (Claim::Move { preempt: false } | Claim::Servo | Claim::Configure, Holder::Move(active)) => {
                 Err(SessionError::Busy { active })
+            }
+            (Claim::Configure, Holder::Stopping) => Err(SessionError::Stopping),
+            (Claim::Configure, _) => {
+                self.configuring = true;
+                Ok(Grant::Configure)
             }
             (Claim::Move { .. }, _) => Ok(Grant::Move),
             (Claim::Servo, Holder::Idle | Holder::Stopping) => {
@@ -144,6 +187,14 @@ impl Arm {
     pub fn recovered(&mut self) {
         self.recovering = false;
     }
+
+    /// The new tooling is set (`Some`, now in force) or was refused (`None`).
+    pub fn configured(&mut self, rig: Option<(RobotModel, Payload)>) {
+        self.configuring = false;
+        if let Some((model, payload)) = rig {
+            self.rig = Rig { model, payload, generation: self.rig.generation + 1 };
+        }
+    }
 }
 
 #[cfg(test)]
@@ -164,7 +215,7 @@ mod tests {
 
     #[test]
     fn one_holder_at_a_time() {
-        let mut arm = Arm::default();
+        let mut arm = Arm::new(RobotModel::ur10(), Payload::default());
         assert_eq!(arm.admit(Claim::Servo, Mode::Idle, None), Ok(Grant::Servo(1)));
         // The stream holds the arm: neither a move, even a preempting one, nor a second stream.
         assert_eq!(
@@ -186,7 +237,7 @@ mod tests {
 
     #[test]
     fn fault_and_recovery_admit_nothing_but_one_recovery() {
-        let mut arm = Arm::default();
+        let mut arm = Arm::new(RobotModel::ur10(), Payload::default());
         assert_eq!(arm.admit(Claim::ClearFault, Mode::Idle, None), Ok(Grant::Nothing));
         let fault = Some("lost");
         assert!(matches!(
@@ -209,8 +260,31 @@ mod tests {
     }
 
     #[test]
+    fn the_tooling_changes_only_while_nothing_holds_the_arm() {
+        let mut arm = Arm::new(RobotModel::ur10(), Payload::default());
+        assert_eq!(arm.admit(Claim::Servo, Mode::Idle, None), Ok(Grant::Servo(1)));
+        assert_eq!(arm.admit(Claim::Configure, Mode::Servoing, None), Err(SessionError::Servoing));
+        arm.revoke_servo();
+        let id = arm.book.accept(MoveKind::Joint, request(), 0.0).id;
+        assert_eq!(arm.admit(Claim::Configure, Mode::Moving, None), Err(SessionError::Busy { active: id }));
+        arm.book.update(id, |s| s.phase = crate::session::MovePhase::Succeeded);
+        assert_eq!(arm.admit(Claim::Configure, Mode::Stopping, None), Err(SessionError::Stopping));
+        assert_eq!(arm.admit(Claim::Configure, Mode::Idle, None), Ok(Grant::Configure));
+        // While it is set, nothing else starts, not even a second setting.
+        assert_eq!(
+            arm.admit(Claim::Move { preempt: true }, Mode::Idle, None),
+            Err(SessionError::Configuring)
+        );
+        assert_eq!(arm.admit(Claim::Configure, Mode::Idle, None), Err(SessionError::Configuring));
+        let tool = crate::model::Tool { pose: [0.0, 0.0, 0.1, 0.0, 0.0, 0.0] };
+        arm.configured(Some((RobotModel::ur10().with_tool(tool), Payload::default())));
+        assert_eq!((arm.rig.generation, arm.rig.model.tool().pose[2]), (1, 0.1));
+        assert_eq!(arm.admit(Claim::Servo, Mode::Idle, None), Ok(Grant::Servo(2)));
+    }
+
+    #[test]
     fn a_stop_in_progress_admits_a_new_holder() {
-        let mut arm = Arm::default();
+        let mut arm = Arm::new(RobotModel::ur10(), Payload::default());
         assert_eq!(arm.holder(Mode::Stopping), Holder::Stopping);
         assert_eq!(arm.admit(Claim::Servo, Mode::Stopping, None), Ok(Grant::Servo(1)));
         arm.revoke_servo();

@@ -81,7 +81,8 @@ pub fn validate_request(model: &RobotModel, request: &MoveRequest) -> Result<(),
                 + geometry.a3.abs()
                 + geometry.d4.abs()
                 + geometry.d5.abs()
-                + geometry.d6.abs();
+                + geometry.d6.abs()
+                + nalgebra::Vector3::from_column_slice(&model.tool().pose[..3]).norm();
             let distance = (position - shoulder).norm();
             if distance > reach {
                 return Err(SessionError::UnreachableTarget {

@@ -151,7 +151,11 @@ impl SimulationInput {
             }
             None => Joints::from(model.home()),
         };
-        let (position, rotation) = self.target.validate("target")?;
+        // A relative target is an offset from the TCP at the start, as over the faces.
+        let goal = self.target.to_goal("target")?;
+        let start = crate::kinematics::forward(&model, &initial_joints);
+        let (position, rotation) = crate::session::goal::resolve_pose(&goal, &start)
+            .map_err(|e| FieldError::new("target", e.to_string()))?;
         let target = Target { position, rotation };
         let duration = positive("duration", self.duration, "t_f in seconds")?;
         let settle = non_negative("settle", self.settle, "seconds held at the target")?;

@@ -7,9 +7,11 @@ use tonic::Status;
 
 use super::pb;
 use crate::api::error::Problem;
-use crate::api::wire::{PoseInput, QuaternionInput, pose_forms};
+use crate::api::wire::{ConfigurationInput, FrameInput, PoseInput, QuaternionInput, pose_forms};
+use crate::kinematics::inverse::Configuration;
 use crate::kinematics::{EffectorPose, Joints};
 use crate::model::RobotModel;
+use crate::session::Goal;
 use crate::session::prediction::Prediction;
 use crate::session::servo::{ServoTarget, TwistFrame};
 use crate::session::{MoveOptions, MoveRequest, MoveStatus, MoveTarget, SessionError, StateSample};
@@ -39,27 +41,123 @@ pub fn fixed<const N: usize>(field: &str, values: &[f64]) -> Result<[f64; N], St
     values.try_into().map_err(|_| invalid(field, format!("expected {N} numbers, got {}", values.len())))
 }
 
-/// A pose target, checked by the same pose validator as HTTP's.
-pub fn pose_target(target: Option<pb::PoseInput>) -> Result<MoveTarget, Status> {
-    let target =
-        target.ok_or_else(|| invalid("target", "missing; give a position and at most one orientation"))?;
-    let position = fixed::<3>("target.position", &target.position)?;
-    let mut input = PoseInput { position, rotation: None, quaternion: None, rotation_vector: None };
-    match target.orientation {
+/// A pose message as the HTTP face's pose input (checked later by the same validator); `field`
+/// names it in messages.
+pub fn pose_input(pose: Option<&pb::PoseInput>, field: &str) -> Result<PoseInput, Status> {
+    let pose = pose.ok_or_else(|| invalid(field, "missing; give a position and at most one orientation"))?;
+    let position = fixed::<3>(&format!("{field}.position"), &pose.position)?;
+    let mut input = PoseInput::at(position);
+    match &pose.orientation {
         Some(pb::pose_input::Orientation::Rotation(r)) => {
-            let v = fixed::<9>("target.rotation", &r.values)?;
+            let v = fixed::<9>(&format!("{field}.rotation"), &r.values)?;
             input.rotation = Some([[v[0], v[1], v[2]], [v[3], v[4], v[5]], [v[6], v[7], v[8]]]);
         }
         Some(pb::pose_input::Orientation::Quaternion(q)) => {
             input.quaternion = Some(QuaternionInput { w: q.w, x: q.x, y: q.y, z: q.z })
         }
         Some(pb::pose_input::Orientation::RotationVector(v)) => {
-            input.rotation_vector = Some(fixed::<3>("target.rotation_vector", &v.values)?)
+            input.rotation_vector = Some(fixed::<3>(&format!("{field}.rotation_vector"), &v.values)?)
         }
         None => {}
     }
-    let (position, rotation) = input.validate("target").map_err(|e| session_status(e.into()))?;
-    Ok(MoveTarget::Pose { position, rotation })
+    input.frame = match pb::Frame::try_from(pose.frame) {
+        Ok(pb::Frame::Base) if !pose.relative => None,
+        Ok(pb::Frame::Base) => Some(FrameInput::Base),
+        Ok(pb::Frame::Tool) => Some(FrameInput::Tool),
+        Err(_) => {
+            return Err(invalid(
+                &format!("{field}.frame"),
+                format!("unknown frame {}; use FRAME_BASE (0) or FRAME_TOOL (1)", pose.frame),
+            ));
+        }
+    };
+    input.relative = pose.relative;
+    Ok(input)
+}
+
+/// The goal of a `Move` call.
+pub fn cartesian_goal(r: &pb::MoveRequest) -> Result<Goal, Status> {
+    let target = pose_input(r.target.as_ref(), "target")?;
+    Ok(Goal::Pose(target.to_goal("target").map_err(|e| session_status(e.into()))?))
+}
+
+/// An IK branch by name, as over HTTP.
+pub fn configuration(c: &pb::Configuration) -> Result<Configuration, Status> {
+    let value = serde_json::json!({"shoulder": c.shoulder, "elbow": c.elbow, "wrist": c.wrist});
+    let parsed: ConfigurationInput = serde_json::from_value(value).map_err(|_| {
+        invalid(
+            "configuration",
+            format!(
+                "shoulder `{}`, elbow `{}`, wrist `{}`: use left|right, up|down, not_flipped|flipped",
+                c.shoulder, c.elbow, c.wrist
+            ),
+        )
+    })?;
+    Ok(parsed.into())
+}
+
+/// The goal of a `JointMove` call.
+pub fn joint_goal(r: &pb::JointMoveRequest) -> Result<Goal, Status> {
+    let joints =
+        if r.joints.is_empty() && r.pose.is_some() { None } else { Some(fixed::<6>("joints", &r.joints)?) };
+    let pose = r.pose.as_ref().map(|p| pose_input(Some(p), "pose")).transpose()?;
+    let branch = r.configuration.as_ref().map(configuration).transpose()?;
+    crate::api::wire::joint_goal(joints, pose.as_ref(), branch, r.solution.map(|i| i as usize), r.relative)
+        .map_err(session_status)
+}
+
+/// A robot as the service describes it.
+pub fn robot(view: &crate::api::wire::RobotView) -> pb::Robot {
+    let d = &view.calibration.deltas;
+    pb::Robot {
+        id: view.id.clone(),
+        model: view.model.clone(),
+        backend: view.backend.clone(),
+        rate_hz: view.rate_hz,
+        mode: serde_json::to_value(view.mode)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_owned))
+            .unwrap_or_default(),
+        speed_limits: view.speed_limits.to_vec(),
+        position_min: view.position_min.to_vec(),
+        position_max: view.position_max.to_vec(),
+        tcp: view.tcp.to_vec(),
+        payload: Some(pb::Payload { mass: view.payload.mass, cog: view.payload.cog.to_vec() }),
+        rated_payload_kg: view.rated_payload_kg,
+        calibration: Some(pb::Calibration {
+            source: view.calibration.source.clone(),
+            checksum: view.calibration.checksum.clone(),
+            dh_theta: d.dh_theta.to_vec(),
+            dh_a: d.dh_a.to_vec(),
+            dh_d: d.dh_d.to_vec(),
+            dh_alpha: d.dh_alpha.to_vec(),
+        }),
+    }
+}
+
+/// IK solutions as the service answers them.
+pub fn inverse(view: &crate::api::wire::InverseView) -> pb::InverseKinematicsResponse {
+    let name = |v: serde_json::Value| v.as_str().unwrap_or_default().to_owned();
+    pb::InverseKinematicsResponse {
+        model: view.model.clone(),
+        solutions: view
+            .solutions
+            .iter()
+            .map(|s| {
+                let c = serde_json::to_value(s.configuration).unwrap_or_default();
+                pb::IkSolution {
+                    joints: s.joints.to_vec(),
+                    configuration: Some(pb::Configuration {
+                        shoulder: name(c["shoulder"].clone()),
+                        elbow: name(c["elbow"].clone()),
+                        wrist: name(c["wrist"].clone()),
+                    }),
+                    singularity: s.singularity.clone(),
+                }
+            })
+            .collect(),
+        nearest: view.nearest.map(|i| i as u32),
+    }
 }
 
 /// The options a move message gives.
@@ -80,22 +178,14 @@ pub fn move_options(
     }
 }
 
-/// The domain move of a `Move` call.
-pub fn cartesian_move(r: &pb::MoveRequest) -> Result<MoveRequest, Status> {
-    Ok(MoveRequest::new(
-        pose_target(r.target.clone())?,
-        r.duration,
-        move_options(r.gains, r.tolerance, r.settle_timeout),
-    ))
+/// The domain move of a `Move` call to `target` (its resolved goal).
+pub fn cartesian_move(r: &pb::MoveRequest, target: MoveTarget) -> MoveRequest {
+    MoveRequest::new(target, r.duration, move_options(r.gains, r.tolerance, r.settle_timeout))
 }
 
-/// The domain move of a `JointMove` call.
-pub fn joint_move(r: &pb::JointMoveRequest) -> Result<MoveRequest, Status> {
-    Ok(MoveRequest::new(
-        MoveTarget::Joints(Joints::from(fixed::<6>("joints", &r.joints)?)),
-        r.duration,
-        move_options(r.gains, r.tolerance, r.settle_timeout),
-    ))
+/// The domain move of a `JointMove` call to `target` (its resolved goal).
+pub fn joint_move(r: &pb::JointMoveRequest, target: MoveTarget) -> MoveRequest {
+    MoveRequest::new(target, r.duration, move_options(r.gains, r.tolerance, r.settle_timeout))
 }
 
 /// A servo command's target; an unknown frame is refused, not read as the base frame.
@@ -249,11 +339,46 @@ mod tests {
 
     #[test]
     fn absent_fields_take_the_same_defaults_as_http() {
-        let grpc =
-            joint_move(&pb::JointMoveRequest { joints: vec![0.0; 6], duration: 2.0, ..Default::default() })
-                .unwrap();
+        let r = pb::JointMoveRequest { joints: vec![0.0; 6], duration: 2.0, ..Default::default() };
         let http: crate::api::wire::JointMoveBody =
             serde_json::from_str(r#"{"joints": [0, 0, 0, 0, 0, 0], "duration": 2}"#).unwrap();
-        assert_eq!(grpc, http.to_request());
+        assert_eq!(joint_goal(&r).unwrap(), http.goal().unwrap());
+        let target = MoveTarget::Joints(Joints::zeros());
+        assert_eq!(joint_move(&r, target), http.to_request(target));
+    }
+
+    #[test]
+    fn a_joint_move_to_a_pose_and_a_relative_target_mean_what_they_mean_over_http() {
+        let pose = pb::PoseInput {
+            position: vec![0.0, 0.0, 0.05],
+            frame: pb::Frame::Tool as i32,
+            relative: true,
+            ..Default::default()
+        };
+        let r = pb::JointMoveRequest {
+            pose: Some(pose.clone()),
+            configuration: Some(pb::Configuration {
+                shoulder: "left".into(),
+                elbow: "up".into(),
+                wrist: "flipped".into(),
+            }),
+            duration: 2.0,
+            ..Default::default()
+        };
+        let http: crate::api::wire::JointMoveBody = serde_json::from_str(
+            r#"{"pose": {"position": [0, 0, 0.05], "frame": "tool", "relative": true},
+                "configuration": {"shoulder": "left", "elbow": "up", "wrist": "flipped"}, "duration": 2}"#,
+        )
+        .unwrap();
+        assert_eq!(joint_goal(&r).unwrap(), http.goal().unwrap());
+        let bad = pb::JointMoveRequest {
+            configuration: Some(pb::Configuration { shoulder: "north".into(), ..Default::default() }),
+            ..r
+        };
+        let status = joint_goal(&bad).unwrap_err();
+        assert!(status.message().contains("left|right"), "{}", status.message());
+        let m = pb::MoveRequest { target: Some(pose), duration: 1.0, ..Default::default() };
+        let Goal::Pose(goal) = cartesian_goal(&m).unwrap() else { panic!("a pose goal") };
+        assert!(goal.relative && goal.frame == crate::session::Frame::Tool);
     }
 }

@@ -20,9 +20,11 @@ use super::pb;
 use super::pb::motion_server::Motion;
 use crate::api::error::AppError;
 use crate::api::feed::{Feed, checked_rate, spawn_producer};
-use crate::api::kinematics::{jacobian_and_singular_values, resolve};
-use crate::api::wire::{DEFAULT_KINEMATICS_MODEL, RateQuery};
+use crate::api::kinematics::{inverse_kinematics, jacobian_and_singular_values, model_with_tool, resolve};
+use crate::api::robots::{payload_of, tool_of};
+use crate::api::wire::{DEFAULT_KINEMATICS_MODEL, InverseView, RateQuery, RobotView};
 use crate::api::{AppState, StreamPermit};
+use crate::kinematics::EffectorPose;
 use crate::kinematics::forward;
 use crate::session::servo::{DEFAULT_DEADMAN, MAX_DEADMAN};
 use crate::session::{MoveRequest, Session};
@@ -70,7 +72,7 @@ impl MotionService {
         let rate = checked_rate(&RateQuery { rate }, &session).map_err(Status::from)?;
         if dry_run {
             let (p, verdict) = session.preview(request).await.map_err(session_status)?;
-            let prediction = convert::prediction(&p, &verdict, session.model());
+            let prediction = convert::prediction(&p, &verdict, &session.model());
             let item = pb::MoveFeedback { kind: Some(pb::move_feedback::Kind::Prediction(prediction)) };
             return Ok(Response::new(Box::pin(tokio_stream::once(Ok(item)))));
         }
@@ -116,8 +118,14 @@ fn kinematics_input(
 ) -> Result<(String, crate::model::RobotModel, crate::kinematics::Joints), Status> {
     let name = if r.model.is_empty() { DEFAULT_KINEMATICS_MODEL.to_owned() } else { r.model.clone() };
     let joints = convert::fixed::<6>("joints", &r.joints)?;
-    let (model, q) = resolve(&name, &joints).map_err(session_status)?;
+    let tcp = optional_tcp(&r.tcp)?;
+    let (model, q) = resolve(&name, &joints, tcp.as_ref()).map_err(session_status)?;
     Ok((name, model, q))
+}
+
+/// A TCP given as 6 values, or none (empty).
+fn optional_tcp(values: &[f64]) -> Result<Option<[f64; 6]>, Status> {
+    if values.is_empty() { Ok(None) } else { convert::fixed::<6>("tcp", values).map(Some) }
 }
 
 #[tonic::async_trait]
@@ -127,23 +135,8 @@ impl Motion for MotionService {
         request: Request<pb::ListRobotsRequest>,
     ) -> Result<Response<pb::ListRobotsResponse>, Status> {
         self.authorize(&request, false)?;
-        let robots = self
-            .state
-            .robots()
-            .map(|(id, s)| {
-                let limits = s.model().limits();
-                pb::Robot {
-                    id: id.clone(),
-                    model: s.info().model.to_owned(),
-                    backend: s.info().backend.to_owned(),
-                    rate_hz: s.info().rate_hz,
-                    mode: s.state().mode.as_str().to_owned(),
-                    speed_limits: limits.speed_max.to_vec(),
-                    position_min: limits.position_min.to_vec(),
-                    position_max: limits.position_max.to_vec(),
-                }
-            })
-            .collect();
+        let robots =
+            self.state.robots().map(|(id, session)| convert::robot(&RobotView::new(id, session))).collect();
         Ok(Response::new(pb::ListRobotsResponse { robots }))
     }
 
@@ -180,8 +173,9 @@ impl Motion for MotionService {
         self.authorize(&request, true)?;
         let r = request.into_inner();
         // An unknown robot is NOT_FOUND whatever the target says.
-        self.robot(&r.robot_id)?;
-        let request = convert::cartesian_move(&r)?;
+        let session = self.robot(&r.robot_id)?;
+        let target = session.resolve(&convert::cartesian_goal(&r)?).map_err(session_status)?;
+        let request = convert::cartesian_move(&r, target);
         self.run_move(r.robot_id, request, r.preempt, r.dry_run, r.rate).await
     }
 
@@ -193,8 +187,9 @@ impl Motion for MotionService {
     ) -> Result<Response<Self::JointMoveStream>, Status> {
         self.authorize(&request, true)?;
         let r = request.into_inner();
-        self.robot(&r.robot_id)?;
-        let request = convert::joint_move(&r)?;
+        let session = self.robot(&r.robot_id)?;
+        let target = session.resolve(&convert::joint_goal(&r)?).map_err(session_status)?;
+        let request = convert::joint_move(&r, target);
         self.run_move(r.robot_id, request, r.preempt, r.dry_run, r.rate).await
     }
 
@@ -248,6 +243,45 @@ impl Motion for MotionService {
             jacobian: (0..6).flat_map(|r| (0..6).map(move |c| j[(r, c)])).collect(),
             singular_values: singular_values.to_vec(),
         }))
+    }
+
+    async fn inverse_kinematics(
+        &self,
+        request: Request<pb::InverseKinematicsRequest>,
+    ) -> Result<Response<pb::InverseKinematicsResponse>, Status> {
+        self.authorize(&request, false)?;
+        let r = request.get_ref();
+        let name = if r.model.is_empty() { DEFAULT_KINEMATICS_MODEL.to_owned() } else { r.model.clone() };
+        let model = model_with_tool(&name, optional_tcp(&r.tcp)?.as_ref()).map_err(session_status)?;
+        let pose = convert::pose_input(r.pose.as_ref(), "pose")?;
+        let (position, rotation) = pose.validate("pose").map_err(|e| session_status(e.into()))?;
+        let pose =
+            EffectorPose { position, rotation: rotation.unwrap_or_else(nalgebra::Rotation3::identity) };
+        let near = if r.near.is_empty() { None } else { Some(convert::fixed::<6>("near", &r.near)?) };
+        let solutions = inverse_kinematics(&model, &pose, near.as_ref()).map_err(session_status)?;
+        Ok(Response::new(convert::inverse(&InverseView::new(&name, &solutions, near.is_some()))))
+    }
+
+    async fn set_tcp(&self, request: Request<pb::SetTcpRequest>) -> Result<Response<pb::Robot>, Status> {
+        self.authorize(&request, true)?;
+        let r = request.into_inner();
+        let session = self.robot(&r.robot_id)?;
+        let tool = tool_of(&convert::fixed::<6>("tcp", &r.tcp)?).map_err(session_status)?;
+        session.set_tooling(Some(tool), None).await.map_err(session_status)?;
+        Ok(Response::new(convert::robot(&RobotView::new(&r.robot_id, &session))))
+    }
+
+    async fn set_payload(
+        &self,
+        request: Request<pb::SetPayloadRequest>,
+    ) -> Result<Response<pb::Robot>, Status> {
+        self.authorize(&request, true)?;
+        let r = request.into_inner();
+        let session = self.robot(&r.robot_id)?;
+        let cog = if r.cog.is_empty() { None } else { Some(convert::fixed::<3>("cog", &r.cog)?) };
+        let payload = payload_of(&session, r.mass, cog).map_err(session_status)?;
+        session.set_tooling(None, Some(payload)).await.map_err(session_status)?;
+        Ok(Response::new(convert::robot(&RobotView::new(&r.robot_id, &session))))
     }
 
     type ServoStream = BoxStream<pb::ServoFeedback>;

@@ -7,10 +7,11 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use crate::kinematics::Joints;
+use crate::kinematics::inverse::{Configuration, Elbow, Shoulder, Wrist};
 use crate::motion::target::{
     FieldError, rotation_from_matrix, rotation_from_quaternion, rotation_from_vector,
 };
-use crate::session::{MoveOptions, MoveRequest, MoveTarget, SessionError};
+use crate::session::{Branch, Frame, Goal, MoveOptions, MoveRequest, MoveTarget, PoseGoal, SessionError};
 
 /// A unit quaternion `{w, x, y, z}` as JSON writes it.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, ToSchema)]
@@ -26,12 +27,23 @@ pub struct QuaternionInput {
     pub z: f64,
 }
 
-/// A target pose as JSON writes it: `position` plus at most one orientation form.
-#[derive(Debug, Clone, PartialEq, Deserialize, ToSchema)]
+/// The frame of a relative offset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum FrameInput {
+    /// Along and about the base axes.
+    Base,
+    /// Along and about the TCP's axes at submission.
+    Tool,
+}
+
+/// A target pose as JSON writes it: `position` plus at most one orientation form; on a move,
+/// optionally an offset (`relative`) in the base or the tool frame.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 #[schema(example = json!({"position": [-0.5, -0.3, 0.6], "rotation_vector": [2.2214, 2.2214, 0.0]}))]
 pub struct PoseInput {
-    /// `[x, y, z]` of the effector point, base frame (m).
+    /// `[x, y, z]` of the TCP, base frame (m); the offset when `relative`.
     #[schema(min_items = 3, max_items = 3)]
     pub position: [f64; 3],
     /// 3×3 rotation, row-major nested arrays.
@@ -41,11 +53,43 @@ pub struct PoseInput {
     /// UR rotation vector `θ·u` (rad).
     #[schema(min_items = 3, max_items = 3)]
     pub rotation_vector: Option<[f64; 3]>,
+    /// Moves only: the frame of a relative offset, `base` (default) or `tool`.
+    pub frame: Option<FrameInput>,
+    /// Moves only: `position` and the orientation are an offset from the TCP pose at
+    /// submission (in `frame`), not a pose. Default `false`.
+    #[serde(default)]
+    pub relative: bool,
 }
 
 impl PoseInput {
-    /// Checks the pose; `field` is its path for messages. `None` means no orientation given.
+    /// A pose with no orientation (what a client that only gives a position sends).
+    pub fn at(position: [f64; 3]) -> Self {
+        Self { position, ..Self::default() }
+    }
+
+    /// A move's target: the pose or offset, with its frame.
+    pub fn to_goal(&self, field: &str) -> Result<PoseGoal, FieldError> {
+        let (position, rotation) = self.orientation(field)?;
+        let frame = match self.frame {
+            None | Some(FrameInput::Base) => Frame::Base,
+            Some(FrameInput::Tool) => Frame::Tool,
+        };
+        Ok(PoseGoal { position, rotation, frame, relative: self.relative })
+    }
+
+    /// A plain pose (the kinematics calls): `frame` and `relative` are refused.
     pub fn validate(&self, field: &str) -> Result<(Vector3<f64>, Option<Rotation3<f64>>), FieldError> {
+        if self.relative || self.frame.is_some() {
+            return Err(FieldError::new(
+                field,
+                "`frame` and `relative` apply to move targets; give the pose in the base frame",
+            ));
+        }
+        self.orientation(field)
+    }
+
+    /// The position and the one orientation form given, checked.
+    fn orientation(&self, field: &str) -> Result<(Vector3<f64>, Option<Rotation3<f64>>), FieldError> {
         if !self.position.iter().all(|x| x.is_finite()) {
             return Err(FieldError::new(
                 format!("{field}.position"),
@@ -136,7 +180,7 @@ pub fn move_options(gains: &Gains, tolerance: &Tolerance, settle_timeout: Option
 #[serde(deny_unknown_fields)]
 #[schema(example = json!({"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 3.0}))]
 pub struct MoveBody {
-    /// Where the effector goes; no orientation keeps the current one.
+    /// Where the TCP goes (or by how much, `relative`); no orientation keeps the current one.
     pub target: PoseInput,
     /// `t_f` (s), in (0, 600].
     #[schema(exclusive_minimum = 0.0, maximum = 600.0)]
@@ -158,14 +202,106 @@ pub struct MoveBody {
     pub dry_run: bool,
 }
 
-/// `POST /v1/robots/{id}/joint_moves`: a quintic move in joint space.
+/// An IK branch as JSON names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ConfigurationInput {
+    /// `left` (the home pose's) or `right`.
+    pub shoulder: ShoulderInput,
+    /// `up` (the home pose's) or `down`.
+    pub elbow: ElbowInput,
+    /// `not_flipped` (the home pose's) or `flipped`.
+    pub wrist: WristInput,
+}
+
+/// Shoulder branch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ShoulderInput {
+    /// The home pose's.
+    Left,
+    /// Over the base.
+    Right,
+}
+
+/// Elbow branch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ElbowInput {
+    /// The home pose's.
+    Up,
+    /// Mirrored.
+    Down,
+}
+
+/// Wrist branch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum WristInput {
+    /// The home pose's.
+    NotFlipped,
+    /// `q5` on the other side of zero.
+    Flipped,
+}
+
+impl From<ConfigurationInput> for Configuration {
+    fn from(c: ConfigurationInput) -> Self {
+        Self {
+            shoulder: match c.shoulder {
+                ShoulderInput::Left => Shoulder::Left,
+                ShoulderInput::Right => Shoulder::Right,
+            },
+            elbow: match c.elbow {
+                ElbowInput::Up => Elbow::Up,
+                ElbowInput::Down => Elbow::Down,
+            },
+            wrist: match c.wrist {
+                WristInput::NotFlipped => Wrist::NotFlipped,
+                WristInput::Flipped => Wrist::Flipped,
+            },
+        }
+    }
+}
+
+impl From<Configuration> for ConfigurationInput {
+    fn from(c: Configuration) -> Self {
+        Self {
+            shoulder: match c.shoulder {
+                Shoulder::Left => ShoulderInput::Left,
+                Shoulder::Right => ShoulderInput::Right,
+            },
+            elbow: match c.elbow {
+                Elbow::Up => ElbowInput::Up,
+                Elbow::Down => ElbowInput::Down,
+            },
+            wrist: match c.wrist {
+                Wrist::NotFlipped => WristInput::NotFlipped,
+                Wrist::Flipped => WristInput::Flipped,
+            },
+        }
+    }
+}
+
+/// `POST /v1/robots/{id}/joint_moves`: a quintic move in joint space, to joints or to the
+/// joints that put the TCP at a pose.
 #[derive(Debug, Clone, PartialEq, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 #[schema(example = json!({"joints": [0.3, -1.2, 1.3, -1.7, -1.5, 0.4], "duration": 3.0}))]
 pub struct JointMoveBody {
-    /// Target joints, base to wrist 3 (rad).
+    /// Target joints, base to wrist 3 (rad); the offset from the current ones when `relative`.
+    /// Give this or `pose`.
     #[schema(schema_with = crate::api::schema::joint_targets)]
-    pub joints: [f64; 6],
+    pub joints: Option<[f64; 6]>,
+    /// A TCP pose to reach in joint space (ur_rtde's `moveJ_IK`); give this or `joints`.
+    pub pose: Option<PoseInput>,
+    /// With `pose`: the IK branch to take (default the solution nearest the current joints).
+    pub configuration: Option<ConfigurationInput>,
+    /// With `pose`: the index of the solution, as `POST /v1/kinematics/inverse` orders them
+    /// with `near` = the current joints.
+    pub solution: Option<usize>,
+    /// With `joints`: add them to the current joints.
+    #[serde(default)]
+    pub relative: bool,
     /// `t_f` (s), in (0, 600].
     #[schema(exclusive_minimum = 0.0, maximum = 600.0)]
     pub duration: f64,
@@ -193,22 +329,82 @@ impl From<FieldError> for SessionError {
 }
 
 impl MoveBody {
-    /// The domain request.
-    pub fn to_request(&self) -> Result<MoveRequest, SessionError> {
-        let (position, rotation) = self.target.validate("target")?;
-        Ok(MoveRequest::new(
-            MoveTarget::Pose { position, rotation },
+    /// What the move goes to, before it is pinned to the arm.
+    pub fn goal(&self) -> Result<Goal, SessionError> {
+        Ok(Goal::Pose(self.target.to_goal("target")?))
+    }
+
+    /// The domain request, to `target` (the resolved goal).
+    pub fn to_request(&self, target: MoveTarget) -> MoveRequest {
+        MoveRequest::new(
+            target,
             self.duration,
             move_options(&self.gains, &self.tolerance, self.settle_timeout),
-        ))
+        )
+    }
+}
+
+/// The goal of a joint move, from its parts as both faces give them.
+pub fn joint_goal(
+    joints: Option<[f64; 6]>,
+    pose: Option<&PoseInput>,
+    configuration: Option<Configuration>,
+    solution: Option<usize>,
+    relative: bool,
+) -> Result<Goal, SessionError> {
+    match (joints, pose) {
+        (Some(joints), None) => {
+            if configuration.is_some() || solution.is_some() {
+                return Err(SessionError::invalid(
+                    "configuration",
+                    "`configuration` and `solution` go with `pose`",
+                ));
+            }
+            Ok(Goal::Joints { joints: Joints::from(joints), relative })
+        }
+        (None, Some(pose)) => {
+            if relative {
+                return Err(SessionError::invalid(
+                    "relative",
+                    "with `pose`, put `relative` (and `frame`) inside the pose",
+                ));
+            }
+            let branch = match (configuration, solution) {
+                (None, None) => Branch::Nearest,
+                (Some(c), None) => Branch::Configuration(c),
+                (None, Some(i)) => Branch::Solution(i),
+                (Some(_), Some(_)) => {
+                    return Err(SessionError::invalid(
+                        "solution",
+                        "give `configuration` or `solution`, not both",
+                    ));
+                }
+            };
+            Ok(Goal::JointsAtPose { pose: pose.to_goal("pose")?, branch })
+        }
+        (Some(_), Some(_)) => Err(SessionError::invalid("joints", "give `joints` or `pose`, not both")),
+        (None, None) => {
+            Err(SessionError::invalid("joints", "missing; give six target joints (rad) or a `pose`"))
+        }
     }
 }
 
 impl JointMoveBody {
-    /// The domain request.
-    pub fn to_request(&self) -> MoveRequest {
+    /// What the move goes to, before it is pinned to the arm.
+    pub fn goal(&self) -> Result<Goal, SessionError> {
+        joint_goal(
+            self.joints,
+            self.pose.as_ref(),
+            self.configuration.map(Into::into),
+            self.solution,
+            self.relative,
+        )
+    }
+
+    /// The domain request, to `target` (the resolved goal).
+    pub fn to_request(&self, target: MoveTarget) -> MoveRequest {
         MoveRequest::new(
-            MoveTarget::Joints(Joints::from(self.joints)),
+            target,
             self.duration,
             move_options(&self.gains, &self.tolerance, self.settle_timeout),
         )
@@ -227,6 +423,52 @@ pub struct KinematicsBody {
     /// Joints (rad).
     #[schema(min_items = 6, max_items = 6)]
     pub joints: [f64; 6],
+    /// The TCP, UR's `[x, y, z, rx, ry, rz]` from the flange (m, rad); default the flange.
+    #[schema(min_items = 6, max_items = 6)]
+    pub tcp: Option<[f64; 6]>,
+}
+
+/// `POST /v1/kinematics/inverse`.
+#[derive(Debug, Clone, PartialEq, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"model": "ur10", "pose": {"position": [-0.6, -0.2, 0.5], "rotation_vector": [2.2214, 2.2214, 0.0]}, "near": [0.0, -1.57, 1.57, -1.57, -1.57, 0.0]}))]
+pub struct InverseBody {
+    /// Model name (default `ur10`).
+    #[serde(default = "default_model")]
+    #[schema(schema_with = crate::api::schema::model_name)]
+    pub model: String,
+    /// The TCP pose, base frame; no orientation form means the identity rotation.
+    pub pose: PoseInput,
+    /// The TCP, UR's `[x, y, z, rx, ry, rz]` from the flange (m, rad); default the flange.
+    #[schema(min_items = 6, max_items = 6)]
+    pub tcp: Option<[f64; 6]>,
+    /// Order the solutions by their distance to these joints (rad); at the wrist singularity
+    /// the free joint is chosen as this `q6`.
+    #[schema(min_items = 6, max_items = 6)]
+    pub near: Option<[f64; 6]>,
+}
+
+/// `PUT /v1/robots/{id}/tcp`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"tcp": [0.0, 0.0, 0.15, 0.0, 0.0, 0.0]}))]
+pub struct TcpBody {
+    /// UR's `[x, y, z, rx, ry, rz]` from the flange (m, rotation vector in rad).
+    #[schema(min_items = 6, max_items = 6)]
+    pub tcp: [f64; 6],
+}
+
+/// `PUT /v1/robots/{id}/payload`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"mass": 1.2, "cog": [0.0, 0.0, 0.05]}))]
+pub struct PayloadBody {
+    /// Mass (kg), from 0 to the model's rated payload.
+    #[schema(minimum = 0.0)]
+    pub mass: f64,
+    /// Centre of gravity, flange frame (m); default the flange.
+    #[schema(min_items = 3, max_items = 3)]
+    pub cog: Option<[f64; 3]>,
 }
 
 /// The model a kinematics request names when it names none (both faces).

@@ -341,10 +341,131 @@ pub struct RobotView {
     pub position_min: [f64; 6],
     /// Joint position limits, upper (rad).
     pub position_max: [f64; 6],
-    /// The model's modified-DH table, for clients that draw the arm.
+    /// The model's modified-DH table (calibrated when the calibration is), for clients that
+    /// draw the arm.
     pub mdh: MdhView,
+    /// The TCP, UR's `[x, y, z, rx, ry, rz]` from the flange (m, rad).
+    pub tcp: [f64; 6],
+    /// The payload.
+    pub payload: PayloadView,
+    /// The model's rated payload (kg).
+    pub rated_payload_kg: f64,
+    /// Where the geometry comes from.
+    pub calibration: CalibrationView,
     /// `/v1/robots/{id}/state`.
     pub href: String,
+}
+
+impl RobotView {
+    /// The view of robot `id`.
+    pub fn new(id: &str, session: &crate::session::Session) -> Self {
+        let rig = session.rig();
+        let limits = *rig.model.limits();
+        Self {
+            id: id.to_owned(),
+            model: session.info().model.to_owned(),
+            backend: session.info().backend.to_owned(),
+            rate_hz: session.info().rate_hz,
+            mode: session.state().mode.into(),
+            speed_limits: limits.speed_max,
+            position_min: limits.position_min,
+            position_max: limits.position_max,
+            mdh: MdhView::from(rig.model.table()),
+            tcp: rig.model.tool().pose,
+            payload: PayloadView { mass: rig.payload.mass, cog: rig.payload.cog },
+            rated_payload_kg: rig.model.spec().rated_payload_kg,
+            calibration: CalibrationView::of(&rig.model),
+            href: format!("/v1/robots/{id}/state"),
+        }
+    }
+}
+
+/// A payload.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, ToSchema)]
+pub struct PayloadView {
+    /// Mass (kg).
+    pub mass: f64,
+    /// Centre of gravity, flange frame (m).
+    pub cog: [f64; 3],
+}
+
+/// Where a model's geometry comes from, and how far it is from nominal.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct CalibrationView {
+    /// `nominal`, `controller` (its KinematicsInfo) or `file`.
+    pub source: String,
+    /// Per-joint checksums, hex (the controller's, or CRC-32 of a file's values).
+    pub checksum: String,
+    /// The calibrated standard-DH table minus the nominal one.
+    pub deltas: StandardDhView,
+}
+
+/// A standard-DH table, UR's names.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, ToSchema)]
+pub struct StandardDhView {
+    /// `θ` (rad).
+    pub dh_theta: [f64; 6],
+    /// `a` (m).
+    pub dh_a: [f64; 6],
+    /// `d` (m).
+    pub dh_d: [f64; 6],
+    /// `α` (rad).
+    pub dh_alpha: [f64; 6],
+}
+
+impl CalibrationView {
+    /// The calibration of `model`.
+    pub fn of(model: &crate::model::RobotModel) -> Self {
+        let c = model.calibration();
+        let d = c.dh.minus(&crate::model::StandardDh::nominal(model.spec().geometry));
+        Self {
+            source: c.source.as_str().to_owned(),
+            checksum: c.checksum_hex(),
+            deltas: StandardDhView { dh_theta: d.theta, dh_a: d.a, dh_d: d.d, dh_alpha: d.alpha },
+        }
+    }
+}
+
+/// One IK solution.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct IkSolutionView {
+    /// Joints, each in (−π, π] (rad).
+    pub joints: [f64; 6],
+    /// Its branch.
+    pub configuration: super::ConfigurationInput,
+    /// `wrist`, `shoulder` or `elbow` when it sits on that singularity, else absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub singularity: Option<String>,
+}
+
+/// `POST /v1/kinematics/inverse`'s answer.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct InverseView {
+    /// Model used.
+    pub model: String,
+    /// Every distinct solution, nearest `near` first when it was given.
+    pub solutions: Vec<IkSolutionView>,
+    /// The index of the solution nearest `near` (0), or null without `near`.
+    pub nearest: Option<usize>,
+}
+
+impl InverseView {
+    /// The view of `solutions` of `model`.
+    pub fn new(model: &str, solutions: &crate::kinematics::IkSolutions, near_given: bool) -> Self {
+        Self {
+            model: model.to_owned(),
+            solutions: solutions
+                .as_slice()
+                .iter()
+                .map(|s| IkSolutionView {
+                    joints: s.joints.into(),
+                    configuration: s.configuration.into(),
+                    singularity: s.singularity.map(|x| x.as_str().to_owned()),
+                })
+                .collect(),
+            nearest: (near_given && !solutions.is_empty()).then_some(0),
+        }
+    }
 }
 
 /// A modified-DH table (Craig): `T_j = Rx(α_{j−1})·Tx(a_{j−1})·Rz(q_j + θ_offset_j)·Tz(r_j)`.
@@ -358,8 +479,12 @@ pub struct MdhView {
     pub r: [f64; 6],
     /// `θ_offset_j` (rad).
     pub theta_offset: [f64; 6],
-    /// `r7`: the effector point along `z6` (m).
+    /// `r7`: the flange along `z6` (m).
     pub effector_offset: f64,
+    /// `a6` of a calibrated table: the flange is `Tz(r7)·Tx(a6)·Rx(α6)` from frame 6 (m).
+    pub flange_a: f64,
+    /// `α6` of a calibrated table (rad).
+    pub flange_alpha: f64,
 }
 
 impl From<&crate::model::MdhTable> for MdhView {
@@ -370,6 +495,8 @@ impl From<&crate::model::MdhTable> for MdhView {
             r: t.joints.map(|j| j.r),
             theta_offset: t.joints.map(|j| j.theta_offset),
             effector_offset: t.effector_offset,
+            flange_a: t.flange_a,
+            flange_alpha: t.flange_alpha,
         }
     }
 }

@@ -4,6 +4,7 @@
 //! - [`variables`] — variable names and their official types.
 //! - [`connection`] — a blocking RTDE client (handshake, recipes, reader thread).
 //! - [`program`] — the URScript program (`urmotion_speedj.script`) and its registers.
+//! - [`primary`] — the calibration the controller reports on its primary/secondary interface.
 //! - [`controller_state`] — the output recipe decoded, and what stops the arm being commanded.
 //! - [`dashboard`] — a dashboard-server client.
 //! - [`address`] — `rtde://HOST?…`.
@@ -18,6 +19,7 @@ pub mod codec;
 pub mod connection;
 pub mod controller_state;
 pub mod dashboard;
+pub mod primary;
 pub mod program;
 pub mod variables;
 
@@ -33,12 +35,14 @@ use self::dashboard::Dashboard;
 use self::program::{ProgramParameters, mode, register};
 use super::{Backend, BackendError, CommandMode, JointCommand, JointState};
 use crate::kinematics::Joints;
-use crate::model::RobotModel;
+use crate::model::{Calibration, CalibrationSource, RobotModel, Tooling};
 
 /// How long to wait for a connection to the controller.
 const CONNECT_TIMEOUT: Duration = Duration::from_secs(2);
 /// How long a freshly sent program may take to report that it runs.
 const PROGRAM_START_TIMEOUT: Duration = Duration::from_secs(3);
+/// How long to wait for the KinematicsInfo (the controller sends robot state at 10 Hz).
+const CALIBRATION_TIMEOUT: Duration = Duration::from_secs(1);
 
 impl From<RtdeError> for BackendError {
     fn from(e: RtdeError) -> Self {
@@ -68,6 +72,18 @@ pub enum RtdeSetupError {
         host: String,
         /// What failed.
         error: BackendError,
+    },
+    /// The controller's calibration is not one of this model.
+    #[error(
+        "the controller at {host} reports a calibration that is not a `{model}`'s: {reason}; pick the model of the arm on that controller with --model"
+    )]
+    Calibration {
+        /// Host.
+        host: String,
+        /// The configured model.
+        model: &'static str,
+        /// What is off.
+        reason: String,
     },
     /// The model does not match the controller.
     #[error(
@@ -130,6 +146,8 @@ pub struct RtdeBackend {
     sequence: i32,
     /// Commands sent since the program was (re)started, for the lag check.
     sent_since_start: u32,
+    /// The controller's calibration, read when connecting.
+    calibration: Option<Calibration>,
 }
 
 fn output_names(base: usize) -> Vec<String> {
@@ -156,6 +174,7 @@ impl RtdeBackend {
     pub fn connect(
         address: RtdeAddress,
         model: &RobotModel,
+        tooling: &Tooling,
         rate: Option<f64>,
     ) -> Result<Self, RtdeSetupError> {
         let addr = address.socket(address.rtde_port).map_err(RtdeSetupError::Address)?;
@@ -191,7 +210,9 @@ impl RtdeBackend {
             }
         };
         let step = Duration::from_secs_f64(1.0 / controller_rate);
-        let params = ProgramParameters::new(address.register_base, step, address.watchdog);
+        let mut params = ProgramParameters::new(address.register_base, step, address.watchdog);
+        params.tooling = *tooling;
+        let calibration = Self::read_calibration(&address, model)?;
         let mut backend = Self {
             address,
             version,
@@ -201,6 +222,7 @@ impl RtdeBackend {
             latest: None,
             sequence: 0,
             sent_since_start: 0,
+            calibration,
         };
         backend.attach(rtde)?;
         if let Err(error) = backend.read_fresh() {
@@ -216,6 +238,42 @@ impl RtdeBackend {
             Err(e) => tracing::warn!(host = %backend.address.host, error = %e, "the arm is not ready yet"),
         }
         Ok(backend)
+    }
+
+    /// The controller's calibration (its KinematicsInfo on the script port), checked against
+    /// `model`; `None`, with a warning, when the controller sends none.
+    fn read_calibration(
+        address: &RtdeAddress,
+        model: &RobotModel,
+    ) -> Result<Option<Calibration>, RtdeSetupError> {
+        let addr = address.socket(address.script_port).map_err(RtdeSetupError::Address)?;
+        match primary::read_kinematics_info(addr, CALIBRATION_TIMEOUT) {
+            Ok(info) => {
+                let calibration = Calibration::checked(
+                    info.dh,
+                    Some(info.checksum),
+                    CalibrationSource::Controller,
+                    model.spec().geometry,
+                    model.name(),
+                )
+                .map_err(|e| RtdeSetupError::Calibration {
+                    host: address.host.clone(),
+                    model: model.name(),
+                    reason: e.to_string(),
+                })?;
+                tracing::info!(host = %address.host, checksum = %calibration.checksum_hex(), "controller calibration read");
+                Ok(Some(calibration))
+            }
+            Err(e) => {
+                tracing::warn!(host = %address.host, error = %e, "no calibration from the controller; using the nominal geometry");
+                Ok(None)
+            }
+        }
+    }
+
+    /// The controller's calibration, if it sent one.
+    pub fn calibration(&self) -> Option<Calibration> {
+        self.calibration
     }
 
     /// A new connection with the backend's recipes (after a lost one).
@@ -402,6 +460,31 @@ impl Backend for RtdeBackend {
             return Err(BackendError::NotReady { reason });
         }
         Ok(())
+    }
+
+    /// The program sets the TCP and payload when it starts, so a new setting is a restart of
+    /// the program with it: quit, wait until it has exited, start it again (the arm holds).
+    fn set_tooling(&mut self, tooling: &Tooling) -> Result<(), BackendError> {
+        self.params.tooling = *tooling;
+        if !self.read_fresh()?.program_running() {
+            // Sent with the next start.
+            return Ok(());
+        }
+        self.send(mode::QUIT, &Joints::zeros())?;
+        let deadline = Instant::now() + PROGRAM_START_TIMEOUT;
+        while self.read_fresh()?.program_running() {
+            if Instant::now() > deadline {
+                return Err(BackendError::NotReady {
+                    reason: format!(
+                        "the urmotion program did not end within {} s to take the new TCP",
+                        PROGRAM_START_TIMEOUT.as_secs()
+                    ),
+                });
+            }
+            // Quit stays asked for while the program winds down.
+            self.send(mode::QUIT, &Joints::zeros())?;
+        }
+        self.recover()
     }
 
     fn read(&mut self) -> Result<JointState, BackendError> {

@@ -6,6 +6,8 @@
 
 use std::time::Duration;
 
+use crate::model::{Payload, Tool, Tooling};
+
 /// The program text with `{{…}}` placeholders.
 const TEMPLATE: &str = include_str!("urmotion_speedj.script");
 
@@ -23,6 +25,8 @@ pub struct ProgramParameters {
     pub stop_deceleration: f64,
     /// Minimum input-package rate below which the controller stops the program (Hz).
     pub rtde_watchdog_hz: f64,
+    /// The TCP and payload the program sets (`set_tcp`, `set_payload`).
+    pub tooling: Tooling,
 }
 
 /// Register offsets from [`ProgramParameters::register_base`].
@@ -67,6 +71,7 @@ impl ProgramParameters {
             stop_deceleration: 10.0,
             // The controller's watchdog as a second layer, no tighter than the program's.
             rtde_watchdog_hz: (1.0 / watchdog.as_secs_f64()).clamp(1.0, 100.0),
+            tooling: Tooling::default(),
         }
     }
 
@@ -77,6 +82,9 @@ impl ProgramParameters {
             .replace("{{timeout_steps}}", &self.timeout_steps.to_string())
             .replace("{{stop_deceleration}}", &format!("{:.1}", self.stop_deceleration))
             .replace("{{rtde_watchdog_hz}}", &format!("{:.1}", self.rtde_watchdog_hz))
+            .replace("{{tcp}}", &numbers(&self.tooling.tool.pose))
+            .replace("{{payload_mass}}", &number(self.tooling.payload.mass))
+            .replace("{{payload_cog}}", &numbers(&self.tooling.payload.cog))
     }
 
     /// Recognises a rendered program and reads its parameters back (what the emulator runs).
@@ -94,13 +102,40 @@ impl ProgramParameters {
         };
         let watchdog = program.lines().map(str::trim).find_map(|l| l.strip_prefix("rtde_set_watchdog("))?;
         let hz = watchdog.split(',').nth(1)?.trim();
+        let call = |name: &str| program.lines().map(str::trim).find_map(|l| l.strip_prefix(name));
+        let list =
+            |text: &str| -> Option<Vec<f64>> { text.split(',').map(|v| v.trim().parse().ok()).collect() };
+        let tcp = list(call("set_tcp(p[")?.strip_suffix("])")?)?;
+        let (mass, cog) = call("set_payload(")?.strip_suffix("])")?.split_once(", [")?;
+        let cog = list(cog)?;
+        let tooling = Tooling {
+            tool: Tool { pose: tcp.try_into().ok()? },
+            payload: Payload { mass: mass.trim().parse().ok()?, cog: cog.try_into().ok()? },
+        };
         Some(Self {
+            tooling,
             register_base: value("register_base")?.parse().ok()?,
             timeout_steps: value("timeout_steps")?.parse().ok()?,
             stop_deceleration: value("stop_deceleration")?.parse().ok()?,
             rtde_watchdog_hz: hz.parse().ok()?,
         })
     }
+}
+
+/// A number as URScript reads it: plain decimal with a point (no exponent), in Rust's
+/// shortest round-trip form when that has no exponent, else to 1e-17.
+fn number(v: f64) -> String {
+    let text = format!("{v:?}");
+    if !text.contains('e') {
+        return text;
+    }
+    let fixed = format!("{v:.17}");
+    let trimmed = fixed.trim_end_matches('0');
+    if trimmed.ends_with('.') { format!("{trimmed}0") } else { trimmed.to_owned() }
+}
+
+fn numbers(values: &[f64]) -> String {
+    values.iter().map(|v| number(*v)).collect::<Vec<_>>().join(", ")
 }
 
 #[cfg(test)]
@@ -123,5 +158,18 @@ mod tests {
         assert_eq!(e_series.timeout_steps, 25);
         assert_eq!(ProgramParameters::parse(&e_series.render()), Some(e_series));
         assert_eq!(ProgramParameters::parse("def other():\n  textmsg(1)\nend\n"), None);
+        // The TCP and payload go out exactly and come back exactly.
+        let mut tooled = p;
+        tooled.tooling = Tooling {
+            tool: Tool { pose: [0.0, -0.0125, 0.1734, 0.1, -1e-7, std::f64::consts::PI] },
+            payload: Payload { mass: 1.25, cog: [0.0, 0.0, 0.05] },
+        };
+        let text = tooled.render();
+        assert!(
+            text.contains("set_tcp(p[0.0, -0.0125, 0.1734, 0.1, -0.0000001, 3.141592653589793])"),
+            "{text}"
+        );
+        assert!(text.contains("set_payload(1.25, [0.0, 0.0, 0.05])"), "{text}");
+        assert_eq!(ProgramParameters::parse(&text), Some(tooled));
     }
 }

@@ -39,16 +39,20 @@ class RotationVector(_message.Message):
     def __init__(self, values: _Optional[_Iterable[float]] = ...) -> None: ...
 
 class PoseInput(_message.Message):
-    __slots__ = ("position", "rotation", "quaternion", "rotation_vector")
+    __slots__ = ("position", "rotation", "quaternion", "rotation_vector", "frame", "relative")
     POSITION_FIELD_NUMBER: _ClassVar[int]
     ROTATION_FIELD_NUMBER: _ClassVar[int]
     QUATERNION_FIELD_NUMBER: _ClassVar[int]
     ROTATION_VECTOR_FIELD_NUMBER: _ClassVar[int]
+    FRAME_FIELD_NUMBER: _ClassVar[int]
+    RELATIVE_FIELD_NUMBER: _ClassVar[int]
     position: _containers.RepeatedScalarFieldContainer[float]
     rotation: RotationMatrix
     quaternion: Quaternion
     rotation_vector: RotationVector
-    def __init__(self, position: _Optional[_Iterable[float]] = ..., rotation: _Optional[_Union[RotationMatrix, _Mapping]] = ..., quaternion: _Optional[_Union[Quaternion, _Mapping]] = ..., rotation_vector: _Optional[_Union[RotationVector, _Mapping]] = ...) -> None: ...
+    frame: Frame
+    relative: bool
+    def __init__(self, position: _Optional[_Iterable[float]] = ..., rotation: _Optional[_Union[RotationMatrix, _Mapping]] = ..., quaternion: _Optional[_Union[Quaternion, _Mapping]] = ..., rotation_vector: _Optional[_Union[RotationVector, _Mapping]] = ..., frame: _Optional[_Union[Frame, str]] = ..., relative: _Optional[bool] = ...) -> None: ...
 
 class Pose(_message.Message):
     __slots__ = ("position", "rotation", "quaternion", "rotation_vector")
@@ -83,7 +87,7 @@ class Tolerance(_message.Message):
     def __init__(self, position: _Optional[float] = ..., orientation: _Optional[float] = ..., joint: _Optional[float] = ...) -> None: ...
 
 class Robot(_message.Message):
-    __slots__ = ("id", "model", "backend", "rate_hz", "mode", "speed_limits", "position_min", "position_max")
+    __slots__ = ("id", "model", "backend", "rate_hz", "mode", "speed_limits", "position_min", "position_max", "tcp", "payload", "rated_payload_kg", "calibration")
     ID_FIELD_NUMBER: _ClassVar[int]
     MODEL_FIELD_NUMBER: _ClassVar[int]
     BACKEND_FIELD_NUMBER: _ClassVar[int]
@@ -92,6 +96,10 @@ class Robot(_message.Message):
     SPEED_LIMITS_FIELD_NUMBER: _ClassVar[int]
     POSITION_MIN_FIELD_NUMBER: _ClassVar[int]
     POSITION_MAX_FIELD_NUMBER: _ClassVar[int]
+    TCP_FIELD_NUMBER: _ClassVar[int]
+    PAYLOAD_FIELD_NUMBER: _ClassVar[int]
+    RATED_PAYLOAD_KG_FIELD_NUMBER: _ClassVar[int]
+    CALIBRATION_FIELD_NUMBER: _ClassVar[int]
     id: str
     model: str
     backend: str
@@ -100,7 +108,63 @@ class Robot(_message.Message):
     speed_limits: _containers.RepeatedScalarFieldContainer[float]
     position_min: _containers.RepeatedScalarFieldContainer[float]
     position_max: _containers.RepeatedScalarFieldContainer[float]
-    def __init__(self, id: _Optional[str] = ..., model: _Optional[str] = ..., backend: _Optional[str] = ..., rate_hz: _Optional[float] = ..., mode: _Optional[str] = ..., speed_limits: _Optional[_Iterable[float]] = ..., position_min: _Optional[_Iterable[float]] = ..., position_max: _Optional[_Iterable[float]] = ...) -> None: ...
+    tcp: _containers.RepeatedScalarFieldContainer[float]
+    payload: Payload
+    rated_payload_kg: float
+    calibration: Calibration
+    def __init__(self, id: _Optional[str] = ..., model: _Optional[str] = ..., backend: _Optional[str] = ..., rate_hz: _Optional[float] = ..., mode: _Optional[str] = ..., speed_limits: _Optional[_Iterable[float]] = ..., position_min: _Optional[_Iterable[float]] = ..., position_max: _Optional[_Iterable[float]] = ..., tcp: _Optional[_Iterable[float]] = ..., payload: _Optional[_Union[Payload, _Mapping]] = ..., rated_payload_kg: _Optional[float] = ..., calibration: _Optional[_Union[Calibration, _Mapping]] = ...) -> None: ...
+
+class Payload(_message.Message):
+    __slots__ = ("mass", "cog")
+    MASS_FIELD_NUMBER: _ClassVar[int]
+    COG_FIELD_NUMBER: _ClassVar[int]
+    mass: float
+    cog: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, mass: _Optional[float] = ..., cog: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class Calibration(_message.Message):
+    __slots__ = ("source", "checksum", "dh_theta", "dh_a", "dh_d", "dh_alpha")
+    SOURCE_FIELD_NUMBER: _ClassVar[int]
+    CHECKSUM_FIELD_NUMBER: _ClassVar[int]
+    DH_THETA_FIELD_NUMBER: _ClassVar[int]
+    DH_A_FIELD_NUMBER: _ClassVar[int]
+    DH_D_FIELD_NUMBER: _ClassVar[int]
+    DH_ALPHA_FIELD_NUMBER: _ClassVar[int]
+    source: str
+    checksum: str
+    dh_theta: _containers.RepeatedScalarFieldContainer[float]
+    dh_a: _containers.RepeatedScalarFieldContainer[float]
+    dh_d: _containers.RepeatedScalarFieldContainer[float]
+    dh_alpha: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, source: _Optional[str] = ..., checksum: _Optional[str] = ..., dh_theta: _Optional[_Iterable[float]] = ..., dh_a: _Optional[_Iterable[float]] = ..., dh_d: _Optional[_Iterable[float]] = ..., dh_alpha: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class Configuration(_message.Message):
+    __slots__ = ("shoulder", "elbow", "wrist")
+    SHOULDER_FIELD_NUMBER: _ClassVar[int]
+    ELBOW_FIELD_NUMBER: _ClassVar[int]
+    WRIST_FIELD_NUMBER: _ClassVar[int]
+    shoulder: str
+    elbow: str
+    wrist: str
+    def __init__(self, shoulder: _Optional[str] = ..., elbow: _Optional[str] = ..., wrist: _Optional[str] = ...) -> None: ...
+
+class SetTcpRequest(_message.Message):
+    __slots__ = ("robot_id", "tcp")
+    ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
+    TCP_FIELD_NUMBER: _ClassVar[int]
+    robot_id: str
+    tcp: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, robot_id: _Optional[str] = ..., tcp: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class SetPayloadRequest(_message.Message):
+    __slots__ = ("robot_id", "mass", "cog")
+    ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
+    MASS_FIELD_NUMBER: _ClassVar[int]
+    COG_FIELD_NUMBER: _ClassVar[int]
+    robot_id: str
+    mass: float
+    cog: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, robot_id: _Optional[str] = ..., mass: _Optional[float] = ..., cog: _Optional[_Iterable[float]] = ...) -> None: ...
 
 class ListRobotsRequest(_message.Message):
     __slots__ = ()
@@ -195,7 +259,7 @@ class MoveRequest(_message.Message):
     def __init__(self, robot_id: _Optional[str] = ..., target: _Optional[_Union[PoseInput, _Mapping]] = ..., duration: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., preempt: _Optional[bool] = ..., dry_run: _Optional[bool] = ..., rate: _Optional[float] = ...) -> None: ...
 
 class JointMoveRequest(_message.Message):
-    __slots__ = ("robot_id", "joints", "duration", "gains", "tolerance", "settle_timeout", "preempt", "dry_run", "rate")
+    __slots__ = ("robot_id", "joints", "duration", "gains", "tolerance", "settle_timeout", "preempt", "dry_run", "rate", "pose", "configuration", "solution", "relative")
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     JOINTS_FIELD_NUMBER: _ClassVar[int]
     DURATION_FIELD_NUMBER: _ClassVar[int]
@@ -205,6 +269,10 @@ class JointMoveRequest(_message.Message):
     PREEMPT_FIELD_NUMBER: _ClassVar[int]
     DRY_RUN_FIELD_NUMBER: _ClassVar[int]
     RATE_FIELD_NUMBER: _ClassVar[int]
+    POSE_FIELD_NUMBER: _ClassVar[int]
+    CONFIGURATION_FIELD_NUMBER: _ClassVar[int]
+    SOLUTION_FIELD_NUMBER: _ClassVar[int]
+    RELATIVE_FIELD_NUMBER: _ClassVar[int]
     robot_id: str
     joints: _containers.RepeatedScalarFieldContainer[float]
     duration: float
@@ -214,7 +282,11 @@ class JointMoveRequest(_message.Message):
     preempt: bool
     dry_run: bool
     rate: float
-    def __init__(self, robot_id: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., duration: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., preempt: _Optional[bool] = ..., dry_run: _Optional[bool] = ..., rate: _Optional[float] = ...) -> None: ...
+    pose: PoseInput
+    configuration: Configuration
+    solution: int
+    relative: bool
+    def __init__(self, robot_id: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., duration: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., preempt: _Optional[bool] = ..., dry_run: _Optional[bool] = ..., rate: _Optional[float] = ..., pose: _Optional[_Union[PoseInput, _Mapping]] = ..., configuration: _Optional[_Union[Configuration, _Mapping]] = ..., solution: _Optional[int] = ..., relative: _Optional[bool] = ...) -> None: ...
 
 class MoveStatus(_message.Message):
     __slots__ = ("id", "robot", "kind", "phase", "ended", "duration", "accepted_at", "started_at", "ended_at", "final_position_error", "final_orientation_error", "final_joint_error", "reason")
@@ -351,12 +423,46 @@ class StopResponse(_message.Message):
     def __init__(self, robot: _Optional[str] = ..., stopped_move: _Optional[int] = ..., rest_within: _Optional[float] = ...) -> None: ...
 
 class KinematicsRequest(_message.Message):
-    __slots__ = ("model", "joints")
+    __slots__ = ("model", "joints", "tcp")
     MODEL_FIELD_NUMBER: _ClassVar[int]
     JOINTS_FIELD_NUMBER: _ClassVar[int]
+    TCP_FIELD_NUMBER: _ClassVar[int]
     model: str
     joints: _containers.RepeatedScalarFieldContainer[float]
-    def __init__(self, model: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ...) -> None: ...
+    tcp: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, model: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., tcp: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class InverseKinematicsRequest(_message.Message):
+    __slots__ = ("model", "pose", "tcp", "near")
+    MODEL_FIELD_NUMBER: _ClassVar[int]
+    POSE_FIELD_NUMBER: _ClassVar[int]
+    TCP_FIELD_NUMBER: _ClassVar[int]
+    NEAR_FIELD_NUMBER: _ClassVar[int]
+    model: str
+    pose: PoseInput
+    tcp: _containers.RepeatedScalarFieldContainer[float]
+    near: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, model: _Optional[str] = ..., pose: _Optional[_Union[PoseInput, _Mapping]] = ..., tcp: _Optional[_Iterable[float]] = ..., near: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class IkSolution(_message.Message):
+    __slots__ = ("joints", "configuration", "singularity")
+    JOINTS_FIELD_NUMBER: _ClassVar[int]
+    CONFIGURATION_FIELD_NUMBER: _ClassVar[int]
+    SINGULARITY_FIELD_NUMBER: _ClassVar[int]
+    joints: _containers.RepeatedScalarFieldContainer[float]
+    configuration: Configuration
+    singularity: str
+    def __init__(self, joints: _Optional[_Iterable[float]] = ..., configuration: _Optional[_Union[Configuration, _Mapping]] = ..., singularity: _Optional[str] = ...) -> None: ...
+
+class InverseKinematicsResponse(_message.Message):
+    __slots__ = ("model", "solutions", "nearest")
+    MODEL_FIELD_NUMBER: _ClassVar[int]
+    SOLUTIONS_FIELD_NUMBER: _ClassVar[int]
+    NEAREST_FIELD_NUMBER: _ClassVar[int]
+    model: str
+    solutions: _containers.RepeatedCompositeFieldContainer[IkSolution]
+    nearest: int
+    def __init__(self, model: _Optional[str] = ..., solutions: _Optional[_Iterable[_Union[IkSolution, _Mapping]]] = ..., nearest: _Optional[int] = ...) -> None: ...
 
 class ForwardKinematicsResponse(_message.Message):
     __slots__ = ("model", "joints", "pose")

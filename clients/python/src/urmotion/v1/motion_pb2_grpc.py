@@ -79,6 +79,21 @@ class MotionStub:
                 request_serializer=urmotion_dot_v1_dot_motion__pb2.KinematicsRequest.SerializeToString,
                 response_deserializer=urmotion_dot_v1_dot_motion__pb2.JacobianResponse.FromString,
                 _registered_method=True)
+        self.InverseKinematics = channel.unary_unary(
+                '/urmotion.v1.Motion/InverseKinematics',
+                request_serializer=urmotion_dot_v1_dot_motion__pb2.InverseKinematicsRequest.SerializeToString,
+                response_deserializer=urmotion_dot_v1_dot_motion__pb2.InverseKinematicsResponse.FromString,
+                _registered_method=True)
+        self.SetTcp = channel.unary_unary(
+                '/urmotion.v1.Motion/SetTcp',
+                request_serializer=urmotion_dot_v1_dot_motion__pb2.SetTcpRequest.SerializeToString,
+                response_deserializer=urmotion_dot_v1_dot_motion__pb2.Robot.FromString,
+                _registered_method=True)
+        self.SetPayload = channel.unary_unary(
+                '/urmotion.v1.Motion/SetPayload',
+                request_serializer=urmotion_dot_v1_dot_motion__pb2.SetPayloadRequest.SerializeToString,
+                response_deserializer=urmotion_dot_v1_dot_motion__pb2.Robot.FromString,
+                _registered_method=True)
         self.Servo = channel.stream_stream(
                 '/urmotion.v1.Motion/Servo',
                 request_serializer=urmotion_dot_v1_dot_motion__pb2.ServoCommand.SerializeToString,
@@ -143,14 +158,36 @@ class MotionServicer:
         raise NotImplementedError('Method not implemented!')
 
     def ForwardKinematics(self, request, context):
-        """Forward kinematics of the effector point O7, for any model.
+        """Forward kinematics of the TCP (the flange, the seed's O7, without `tcp`), for any model.
         """
         context.set_code(grpc.StatusCode.UNIMPLEMENTED)
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
     def Jacobian(self, request, context):
-        """The 6x6 Jacobian at O7 (rows vx vy vz wx wy wz, base frame), for any model.
+        """The 6x6 Jacobian at the TCP (rows vx vy vz wx wy wz, base frame), for any model.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def InverseKinematics(self, request, context):
+        """Every closed-form IK solution of a TCP pose (up to 8), nearest `near` first.
+        FAILED_PRECONDITION `unreachable_target` says why a pose has none.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def SetTcp(self, request, context):
+        """Sets the robot's TCP (UR pose vector from the flange); ABORTED `busy` while the arm moves.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def SetPayload(self, request, context):
+        """Sets the payload (kg, centre of gravity in the flange frame, m).
         """
         context.set_code(grpc.StatusCode.UNIMPLEMENTED)
         context.set_details('Method not implemented!')
@@ -212,6 +249,21 @@ def add_MotionServicer_to_server(servicer, server):
                     servicer.Jacobian,
                     request_deserializer=urmotion_dot_v1_dot_motion__pb2.KinematicsRequest.FromString,
                     response_serializer=urmotion_dot_v1_dot_motion__pb2.JacobianResponse.SerializeToString,
+            ),
+            'InverseKinematics': grpc.unary_unary_rpc_method_handler(
+                    servicer.InverseKinematics,
+                    request_deserializer=urmotion_dot_v1_dot_motion__pb2.InverseKinematicsRequest.FromString,
+                    response_serializer=urmotion_dot_v1_dot_motion__pb2.InverseKinematicsResponse.SerializeToString,
+            ),
+            'SetTcp': grpc.unary_unary_rpc_method_handler(
+                    servicer.SetTcp,
+                    request_deserializer=urmotion_dot_v1_dot_motion__pb2.SetTcpRequest.FromString,
+                    response_serializer=urmotion_dot_v1_dot_motion__pb2.Robot.SerializeToString,
+            ),
+            'SetPayload': grpc.unary_unary_rpc_method_handler(
+                    servicer.SetPayload,
+                    request_deserializer=urmotion_dot_v1_dot_motion__pb2.SetPayloadRequest.FromString,
+                    response_serializer=urmotion_dot_v1_dot_motion__pb2.Robot.SerializeToString,
             ),
             'Servo': grpc.stream_stream_rpc_method_handler(
                     servicer.Servo,
@@ -462,6 +514,87 @@ class Motion:
             '/urmotion.v1.Motion/Jacobian',
             urmotion_dot_v1_dot_motion__pb2.KinematicsRequest.SerializeToString,
             urmotion_dot_v1_dot_motion__pb2.JacobianResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def InverseKinematics(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/urmotion.v1.Motion/InverseKinematics',
+            urmotion_dot_v1_dot_motion__pb2.InverseKinematicsRequest.SerializeToString,
+            urmotion_dot_v1_dot_motion__pb2.InverseKinematicsResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def SetTcp(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/urmotion.v1.Motion/SetTcp',
+            urmotion_dot_v1_dot_motion__pb2.SetTcpRequest.SerializeToString,
+            urmotion_dot_v1_dot_motion__pb2.Robot.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def SetPayload(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/urmotion.v1.Motion/SetPayload',
+            urmotion_dot_v1_dot_motion__pb2.SetPayloadRequest.SerializeToString,
+            urmotion_dot_v1_dot_motion__pb2.Robot.FromString,
             options,
             channel_credentials,
             insecure,
