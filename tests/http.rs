@@ -546,6 +546,9 @@ async fn garbage_into_every_endpoint_is_a_client_error_and_changes_nothing() {
         ("POST", "/v1/robots/nope/moves"),
         ("POST", "/v1/kinematics/forward"),
         ("POST", "/v1/kinematics/jacobian"),
+        ("POST", "/v1/kinematics/inverse"),
+        ("PUT", "/v1/robots/ur10/tcp"),
+        ("PUT", "/v1/robots/ur10/payload"),
         ("GET", "/v1/robots/ur10/moves/not-a-number"),
         ("GET", "/v1/robots/ur10/moves/18446744073709551616"),
         ("GET", "/v1/robots/ur10/events?rate=-1"),
@@ -561,7 +564,150 @@ async fn garbage_into_every_endpoint_is_a_client_error_and_changes_nothing() {
         }
     }
     assert_eq!(joints(&state).await, before, "nothing moved");
+    let (_, _, robots, _) = call(&state, "GET", "/v1/robots", None).await;
+    assert_eq!(robots[0]["tcp"], json!([0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), "the TCP is unchanged");
+    assert_eq!(robots[0]["payload"]["mass"], 0.0, "the payload is unchanged");
     assert_eq!(call(&state, "GET", "/v1/health", None).await.0, StatusCode::OK);
+}
+
+fn numbers(v: &Value) -> Vec<f64> {
+    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+}
+
+fn distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt()
+}
+
+#[tokio::test]
+async fn a_tcp_makes_every_pose_the_tools_and_is_refused_while_the_arm_moves() {
+    let state = state(10.0);
+    let (_, _, before, _) = call(&state, "GET", "/v1/robots/ur10/state", None).await;
+    let tcp = json!({"tcp": [0.0, 0.0, 0.2, 0.0, 0.0, 0.0]});
+    let (status, _, robot, _) = call(&state, "PUT", "/v1/robots/ur10/tcp", Some(&tcp.to_string())).await;
+    assert_eq!(status, StatusCode::OK, "{robot}");
+    assert_eq!(robot["tcp"], tcp["tcp"]);
+    assert_eq!(robot["calibration"]["source"], "nominal");
+    // The state's pose is now 20 cm along the tool's z from the flange.
+    let (_, _, after, _) = call(&state, "GET", "/v1/robots/ur10/state", None).await;
+    let flange = numbers(&before["pose"]["position"]);
+    let tool = numbers(&after["pose"]["position"]);
+    let rotation = &before["pose"]["rotation"];
+    let expected: Vec<f64> = (0..3).map(|i| flange[i] + 0.2 * rotation[i][2].as_f64().unwrap()).collect();
+    assert!(distance(&tool, &expected) < 1e-12, "{tool:?} vs {expected:?}");
+    // The forward kinematics with the same TCP agree.
+    let fk = json!({"model": "ur10", "joints": after["joints"]["position"], "tcp": tcp["tcp"]});
+    let (_, _, fk, _) = call(&state, "POST", "/v1/kinematics/forward", Some(&fk.to_string())).await;
+    assert!(distance(&numbers(&fk["pose"]["position"]), &tool) < 1e-12);
+
+    // A move of the tool: while it runs, the TCP cannot change.
+    let (status, _, accepted, _) = call(&state, "POST", "/v1/robots/ur10/moves", Some(HOME_POSE_MOVE)).await;
+    assert_eq!(status, StatusCode::ACCEPTED);
+    let other = json!({"tcp": [0.0, 0.0, 0.1, 0.0, 0.0, 0.0]}).to_string();
+    let (status, content_type, problem, _) = call(&state, "PUT", "/v1/robots/ur10/tcp", Some(&other)).await;
+    assert_problem(status, &content_type, &problem, 409, "busy");
+    ended(&state, &accepted).await;
+    let (_, _, s, _) = call(&state, "GET", "/v1/robots/ur10/state", None).await;
+    assert!(
+        distance(&numbers(&s["pose"]["position"]), &[-0.5, -0.3, 0.6]) < 1e-3,
+        "the tool went there: {}",
+        s["pose"]
+    );
+    let (_, _, robots, _) = call(&state, "GET", "/v1/robots", None).await;
+    assert_eq!(robots[0]["tcp"], tcp["tcp"], "the refused TCP changed nothing");
+
+    // Bad values say what and the limit.
+    let far = json!({"tcp": [0.0, 0.0, 150.0, 0.0, 0.0, 0.0]}).to_string();
+    let (status, content_type, problem, _) = call(&state, "PUT", "/v1/robots/ur10/tcp", Some(&far)).await;
+    assert_problem(status, &content_type, &problem, 422, "invalid_request");
+    assert_eq!(problem["field"], "tcp");
+    let heavy = json!({"mass": 10.5}).to_string();
+    let (status, content_type, problem, _) =
+        call(&state, "PUT", "/v1/robots/ur10/payload", Some(&heavy)).await;
+    assert_problem(status, &content_type, &problem, 422, "invalid_request");
+    assert!(problem["detail"].as_str().unwrap().contains("rated payload of the ur10"), "{problem}");
+    let (status, _, robot, _) =
+        call(&state, "PUT", "/v1/robots/ur10/payload", Some(r#"{"mass": 3.5, "cog": [0, 0, 0.04]}"#)).await;
+    assert_eq!(status, StatusCode::OK, "{robot}");
+    assert_eq!(robot["payload"], json!({"mass": 3.5, "cog": [0.0, 0.0, 0.04]}));
+    assert_eq!(robot["rated_payload_kg"], 10.0);
+}
+
+#[tokio::test]
+async fn inverse_kinematics_gives_every_solution_and_says_why_there_is_none() {
+    let state = state(10.0);
+    let q = [0.3, -1.2, 1.4, -1.7, -1.3, 0.4];
+    let fk = json!({"model": "ur10", "joints": q, "tcp": [0.0, 0.0, 0.1, 0.0, 0.0, 0.0]});
+    let (_, _, fk, _) = call(&state, "POST", "/v1/kinematics/forward", Some(&fk.to_string())).await;
+    let body = json!({
+        "model": "ur10",
+        "pose": {"position": fk["pose"]["position"], "rotation_vector": fk["pose"]["rotation_vector"]},
+        "tcp": [0.0, 0.0, 0.1, 0.0, 0.0, 0.0],
+        "near": q,
+    });
+    let (status, _, ik, _) = call(&state, "POST", "/v1/kinematics/inverse", Some(&body.to_string())).await;
+    assert_eq!(status, StatusCode::OK, "{ik}");
+    let solutions = ik["solutions"].as_array().unwrap();
+    assert_eq!(solutions.len(), 8);
+    assert_eq!(ik["nearest"], 0);
+    assert!(distance(&numbers(&solutions[0]["joints"]), &q) < 1e-9, "nearest first: {}", solutions[0]);
+    assert_eq!(
+        solutions[0]["configuration"],
+        json!({"shoulder": "left", "elbow": "up", "wrist": "not_flipped"})
+    );
+    for s in solutions {
+        let check = json!({"model": "ur10", "joints": s["joints"], "tcp": [0.0, 0.0, 0.1, 0.0, 0.0, 0.0]});
+        let (_, _, back, _) = call(&state, "POST", "/v1/kinematics/forward", Some(&check.to_string())).await;
+        assert!(distance(&numbers(&back["pose"]["position"]), &numbers(&fk["pose"]["position"])) < 1e-10);
+    }
+    let far = json!({"model": "ur10", "pose": {"position": [2.0, 0.0, 0.3]}});
+    let (status, content_type, problem, _) =
+        call(&state, "POST", "/v1/kinematics/inverse", Some(&far.to_string())).await;
+    assert_problem(status, &content_type, &problem, 422, "unreachable_target");
+    assert!(problem["detail"].as_str().unwrap().contains("out of reach"), "{problem}");
+    let relative = json!({"model": "ur10", "pose": {"position": [0.1, 0.0, 0.3], "relative": true}});
+    let (status, _, problem, _) =
+        call(&state, "POST", "/v1/kinematics/inverse", Some(&relative.to_string())).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{problem}");
+}
+
+#[tokio::test]
+async fn joint_moves_to_a_pose_and_relative_moves_land_where_they_say() {
+    let state = state(25.0);
+    let (_, _, start, _) = call(&state, "GET", "/v1/robots/ur10/state", None).await;
+    // moveJ_IK: a joint move to where the tool should be, on the nearest branch.
+    let target =
+        json!({"position": [-0.6, -0.25, 0.45], "rotation_vector": start["pose"]["rotation_vector"]});
+    let body = json!({"pose": target, "duration": 2.0});
+    let (status, _, done, _) =
+        call(&state, "POST", "/v1/robots/ur10/joint_moves?wait=true", Some(&body.to_string())).await;
+    assert_eq!(status, StatusCode::OK, "{done}");
+    assert_eq!((done["phase"].as_str(), done["kind"].as_str()), (Some("succeeded"), Some("joint")), "{done}");
+    let (_, _, s, _) = call(&state, "GET", "/v1/robots/ur10/state", None).await;
+    // Within the joint tolerance's image: 1 mrad on joints is about a millimetre at the tool.
+    assert!(distance(&numbers(&s["pose"]["position"]), &[-0.6, -0.25, 0.45]) < 2e-3, "{}", s["pose"]);
+    // A branch that does not exist for the pose says which ones do.
+    let body = json!({"pose": target, "solution": 9, "duration": 2.0});
+    let (status, content_type, problem, _) =
+        call(&state, "POST", "/v1/robots/ur10/joint_moves", Some(&body.to_string())).await;
+    assert_problem(status, &content_type, &problem, 422, "unreachable_target");
+    // A relative joint move adds to the joints.
+    let before = joints(&state).await;
+    let body = json!({"joints": [0.1, 0.0, 0.0, 0.0, 0.0, -0.1], "relative": true, "duration": 1.0});
+    let (_, _, done, _) =
+        call(&state, "POST", "/v1/robots/ur10/joint_moves?wait=true", Some(&body.to_string())).await;
+    assert_eq!(done["phase"], "succeeded", "{done}");
+    let after = joints(&state).await;
+    assert!((after[0] - before[0] - 0.1).abs() < 2e-3 && (after[5] - before[5] + 0.1).abs() < 2e-3);
+    // 5 cm up in the base frame, then 5 cm along the tool: the tool points down at home, so
+    // they cancel.
+    let (_, _, here, _) = call(&state, "GET", "/v1/robots/ur10/state", None).await;
+    let up = json!({"target": {"position": [0.0, 0.0, 0.05], "relative": true}, "duration": 1.0});
+    let (_, _, done, _) =
+        call(&state, "POST", "/v1/robots/ur10/moves?wait=true", Some(&up.to_string())).await;
+    assert_eq!(done["phase"], "succeeded", "{done}");
+    let (_, _, there, _) = call(&state, "GET", "/v1/robots/ur10/state", None).await;
+    let (p0, p1) = (numbers(&here["pose"]["position"]), numbers(&there["pose"]["position"]));
+    assert!((p1[2] - p0[2] - 0.05).abs() < 3e-4 && distance(&p1[..2], &p0[..2]) < 3e-4, "{p0:?} -> {p1:?}");
 }
 
 #[tokio::test]
@@ -613,4 +759,40 @@ async fn the_server_runs_in_process_and_rests_the_arms_before_closing_the_stream
     let ended = events.iter().find(|(name, v)| name == "move" && v["id"] == id && v["ended"] == true);
     assert_eq!(ended.map(|(_, v)| v["phase"].clone()), Some(json!("stopped")), "{events:?}");
     server.await.unwrap().unwrap();
+}
+
+#[tokio::test]
+async fn a_robot_config_gives_the_tcp_payload_and_a_calibration_file_of_the_simulated_arm() {
+    use std::f64::consts::FRAC_PI_2;
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("ur10.json");
+    let mut dh = json!({
+        "dh_theta": [0.0, 1e-3, 0.0, 0.0, 0.0, 0.0],
+        "dh_a": [0.0, -0.612, -0.5723, 0.0, 0.0, 0.0],
+        "dh_d": [0.1273, 0.0, 0.0, 0.163941, 0.1157, 0.0922],
+        "dh_alpha": [FRAC_PI_2, 0.0, 0.0, FRAC_PI_2, -FRAC_PI_2, 0.0],
+    });
+    std::fs::write(&file, dh.to_string()).unwrap();
+    let robot = RobotConfig {
+        tcp: Some([0.0, 0.0, 0.1, 0.0, 0.0, 0.0]),
+        payload: Some(urmotion::config::PayloadConfig { mass: 1.0, cog: [0.0, 0.0, 0.02] }),
+        calibration: Some(file.to_string_lossy().into_owned()),
+        ..ur10()
+    };
+    let metrics = Arc::new(Metrics::new());
+    let sessions = start_sessions(std::slice::from_ref(&robot), &metrics, 10.0).unwrap();
+    let state = AppState::new(sessions, metrics.clone(), CancellationToken::new());
+    let (_, _, robots, _) = call(&state, "GET", "/v1/robots", None).await;
+    assert_eq!(robots[0]["tcp"], json!([0.0, 0.0, 0.1, 0.0, 0.0, 0.0]));
+    assert_eq!(robots[0]["payload"]["mass"], 1.0);
+    assert_eq!(robots[0]["calibration"]["source"], "file");
+    assert_eq!(robots[0]["calibration"]["deltas"]["dh_theta"][1], 1e-3);
+    // Another model's table is not a calibration of this one, and a controller sends its own.
+    dh["dh_a"][1] = json!(-0.425);
+    std::fs::write(&file, dh.to_string()).unwrap();
+    let e = start_sessions(std::slice::from_ref(&robot), &metrics, 10.0).unwrap_err();
+    assert!(e.0.contains("dh_a[1]") && e.0.contains("is it this model's"), "{e}");
+    let on_rtde = RobotConfig { backend: "rtde://127.0.0.1".into(), ..robot };
+    let e = start_sessions(&[on_rtde], &metrics, 10.0).unwrap_err();
+    assert!(e.0.contains("a UR controller sends its own"), "{e}");
 }

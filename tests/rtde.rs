@@ -9,8 +9,8 @@ use std::time::Duration;
 
 use common::processes::{Server, UrEmulator, post_json};
 use common::robot_http::{
-    clear_fault, fault_state, get, post, read_sse, reconnected, target, ticks_later, under_way, wait_for,
-    waiting_move,
+    clear_fault, fault_state, get, post, put_json, read_sse, reconnected, target, ticks_later, under_way,
+    wait_for, waiting_move,
 };
 use serde_json::{Value, json};
 
@@ -356,4 +356,91 @@ async fn sigterm_mid_move_stops_the_arm_ends_the_program_and_exits_zero() {
     let q = arm["q"].clone();
     tokio::time::sleep(Duration::from_millis(200)).await;
     assert_eq!(emulator.state()["q"], q);
+}
+
+fn numbers(v: &Value) -> Vec<f64> {
+    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+}
+
+/// A UR10 calibration off nominal by a few millimetres at the tool, in every kind of value.
+fn perturbed_ur10_calibration(dir: &std::path::Path) -> std::path::PathBuf {
+    use std::f64::consts::FRAC_PI_2;
+    let path = dir.join("calibration.json");
+    let calibration = json!({
+        "dh_theta": [6e-4, -3e-3, 2.4e-3, 9e-4, -6e-4, 3e-4],
+        "dh_a": [1e-4, -0.612 + 6e-4, -0.5723 - 4e-4, 2e-5, -1e-5, 0.0],
+        "dh_d": [0.1273 + 2e-4, 3e-4, -2e-4, 0.163941 + 1e-4, 0.1157 - 1e-4, 0.0922],
+        "dh_alpha": [FRAC_PI_2 + 3e-4, -2e-4, 1e-4, FRAC_PI_2 - 2e-4, -FRAC_PI_2 + 1e-4, 0.0],
+    });
+    std::fs::write(&path, calibration.to_string()).unwrap();
+    path
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn the_controllers_calibration_and_tcp_make_urmotions_pose_the_controllers() {
+    let dir = tempfile::tempdir().unwrap();
+    let calibration = perturbed_ur10_calibration(dir.path());
+    let emulator = UrEmulator::start(&["--calibration", calibration.to_str().unwrap()]);
+    let server = serve(&emulator, &[]);
+    let client = reqwest::Client::new();
+    let robot = &get(&client, &server.url("/v1/robots")).await[0];
+    assert_eq!(robot["calibration"]["source"], "controller", "{robot}");
+    assert_eq!(robot["calibration"]["checksum"], emulator.state()["calibration"]["checksum"]);
+    assert!((robot["calibration"]["deltas"]["dh_theta"][1].as_f64().unwrap() + 3e-3).abs() < 1e-12);
+
+    // A tool, set at run time: the controller's program is restarted with it.
+    let tcp = [0.01, -0.02, 0.15, 0.1, 0.2, 0.3];
+    let (status, robot) = put_json(&client, &server.url("/v1/robots/ur10/tcp"), &json!({"tcp": tcp})).await;
+    assert_eq!(status, 200, "{robot}");
+    assert_eq!(numbers(&robot["tcp"]), tcp);
+    let arm = emulator.state();
+    assert_eq!(numbers(&arm["tcp"]), tcp, "the controller runs with the TCP (set_tcp)");
+    assert!(arm["program_running"].as_bool().unwrap());
+
+    // urmotion's pose is the controller's actual_TCP_pose.
+    let agree = |state: &Value, arm: &Value| {
+        let ours = numbers(&state["pose"]["position"]);
+        let theirs = numbers(&arm["tcp_pose"]);
+        (0..3).map(|i| (ours[i] - theirs[i]).abs()).fold(0.0, f64::max)
+    };
+    ticks_later(&client, &server, 3).await;
+    let state = get(&client, &server.url("/v1/robots/ur10/state")).await;
+    let arm = emulator.state();
+    assert!(agree(&state, &arm) < 1e-9, "{} vs {}", state["pose"], arm["tcp_pose"]);
+    // The nominal geometry at the same joints is millimetres off: the calibration matters.
+    let nominal = post_json(
+        &client,
+        &server.url("/v1/kinematics/forward"),
+        &json!({"model": "ur10", "joints": arm["q"], "tcp": tcp}),
+    )
+    .await;
+    assert!(agree(&nominal, &arm) > 1e-3, "{} vs {}", nominal["pose"], arm["tcp_pose"]);
+
+    // A relative move along the tool's z ends 2 cm along it, on the controller too.
+    let start = numbers(&state["pose"]["position"]);
+    let along =
+        json!({"target": {"position": [0.0, 0.0, 0.02], "frame": "tool", "relative": true}, "duration": 1.0});
+    let done = post_json(&client, &server.url("/v1/robots/ur10/moves?wait=true"), &along).await;
+    assert_eq!(done["phase"], "succeeded", "{done}");
+    ticks_later(&client, &server, 3).await;
+    let state = get(&client, &server.url("/v1/robots/ur10/state")).await;
+    let end = numbers(&state["pose"]["position"]);
+    let moved: f64 = (0..3).map(|i| (end[i] - start[i]).powi(2)).sum::<f64>().sqrt();
+    assert!((moved - 0.02).abs() < 3e-4, "moved {moved} m");
+    assert!(agree(&state, &emulator.state()) < 1e-9);
+
+    // The payload goes to the controller; too heavy a one is refused with the rating named.
+    let (status, robot) = put_json(
+        &client,
+        &server.url("/v1/robots/ur10/payload"),
+        &json!({"mass": 2.5, "cog": [0.0, 0.0, 0.05]}),
+    )
+    .await;
+    assert_eq!(status, 200, "{robot}");
+    assert_eq!(emulator.state()["payload"]["mass"], 2.5);
+    let (status, problem) =
+        put_json(&client, &server.url("/v1/robots/ur10/payload"), &json!({"mass": 12.0})).await;
+    assert_eq!((status, problem["code"].as_str()), (422, Some("invalid_request")), "{problem}");
+    assert!(problem["detail"].as_str().unwrap().contains("10 kg"), "{problem}");
+    assert_eq!(emulator.state()["payload"]["mass"], 2.5, "a refused payload changes nothing");
 }

@@ -10,8 +10,8 @@ use super::Peer;
 /// Runs a peer; `Err` is a message for the user.
 pub(crate) fn run(peer: Peer) -> Result<(), String> {
     match peer {
-        Peer::Ur { listen, model, rtde_port, script_port, dashboard_port, joints } => {
-            ur(listen, &model, [rtde_port, script_port, dashboard_port], joints)
+        Peer::Ur { listen, model, rtde_port, script_port, dashboard_port, joints, calibration } => {
+            ur(listen, &model, [rtde_port, script_port, dashboard_port], joints, calibration.as_deref())
         }
         Peer::Coppeliasim { listen, dt, lag, speed, scene, joints } => {
             coppeliasim(listen, dt, lag, speed, scene, joints)
@@ -83,9 +83,13 @@ fn ur(
     model: &str,
     ports: [u16; 3],
     joints: Option<Vec<f64>>,
+    calibration: Option<&str>,
 ) -> Result<(), String> {
     let [rtde_port, script_port, dashboard_port] = ports;
-    let model = RobotModel::named(model).map_err(|e| e.to_string())?;
+    let mut model = RobotModel::named(model).map_err(|e| e.to_string())?;
+    if let Some(path) = calibration {
+        model = model.with_calibration(urmotion::config::read_calibration(path, &model).map_err(|e| e.0)?);
+    }
     let initial = start_joints(joints, &model)?;
     let config = EmulatorConfig { listen, rtde_port, script_port, dashboard_port, model, initial };
     runtime()?.block_on(async move {

@@ -80,6 +80,11 @@ pub(crate) enum Peer {
         /// Start joints (rad, six comma-separated numbers); default the model's home pose.
         #[arg(long, value_delimiter = ',', num_args = 6, allow_negative_numbers = true)]
         joints: Option<Vec<f64>>,
+        /// The arm's factory calibration: a JSON file of the full standard-DH values
+        /// (`dh_theta`, `dh_a`, `dh_d`, `dh_alpha`, six each), sent in the KinematicsInfo on
+        /// the script port and used for `actual_TCP_pose`; default the nominal geometry.
+        #[arg(long)]
+        calibration: Option<String>,
     },
     /// CoppeliaSim's ZeroMQ remote API (protocol 2) with a UR10 scene, on HOST:PORT.
     Coppeliasim {

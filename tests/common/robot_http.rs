@@ -16,6 +16,12 @@ pub async fn post(client: &reqwest::Client, url: &str) -> (u16, Value) {
     (response.status().as_u16(), response.json().await.unwrap())
 }
 
+/// PUTs `body` as JSON: the status and the JSON answer.
+pub async fn put_json(client: &reqwest::Client, url: &str, body: &Value) -> (u16, Value) {
+    let response = client.put(url).json(body).send().await.unwrap();
+    (response.status().as_u16(), response.json().await.unwrap())
+}
+
 /// Polls `url` until `done` holds (or panics after `within`).
 pub async fn wait_for(
     client: &reqwest::Client,

@@ -68,9 +68,9 @@ pub struct Snapshot {
     pub qdd: [f64; 6],
     /// The speeds the program asks for (rad/s).
     pub target_qd: [f64; 6],
-    /// Flange pose, x y z, rotation vector.
+    /// TCP pose (the flange's until a program sets a TCP), x y z, rotation vector.
     pub tcp_pose: [f64; 6],
-    /// Flange twist.
+    /// TCP twist.
     pub tcp_speed: [f64; 6],
     /// robot_mode.
     pub robot_mode: i32,
@@ -117,6 +117,8 @@ pub struct Controller {
     input_updates: HashMap<String, u64>,
     /// Why the last program ended, for the log and the dashboard.
     last_stop_reason: Option<String>,
+    /// The payload the last program set (`set_payload`).
+    payload: crate::model::Payload,
 }
 
 impl Controller {
@@ -149,7 +151,13 @@ impl Controller {
             output_double: [0.0; REGISTERS],
             input_updates: HashMap::new(),
             last_stop_reason: None,
+            payload: crate::model::Payload::default(),
         }
+    }
+
+    /// The payload the running (or last) program set.
+    pub fn payload(&self) -> crate::model::Payload {
+        self.payload
     }
 
     /// The software version it reports.
@@ -248,8 +256,11 @@ impl Controller {
         if base + register::ACCELERATION >= REGISTERS {
             return Err(format!("register_base {base} leaves the register file"));
         }
-        // A new program replaces a running one (docs/protocols.md, RTDE §10).
+        // A new program replaces a running one (docs/protocols.md, RTDE §10). Its `set_tcp` and
+        // `set_payload` take effect at once: actual_TCP_pose is the new TCP's from this step.
         self.output_int[base + register::MODE] = state::HELD;
+        self.model = self.model.with_tool(params.tooling.tool);
+        self.payload = params.tooling.payload;
         self.program = Some(RunningProgram {
             params,
             last_sequence: self.input_int[base + register::SEQUENCE],

@@ -11,7 +11,7 @@
 //! | `emulator freeze on` / `off` | stop / resume sending RTDE output packages |
 //! | `emulator delay MS` | hold every output package back MS milliseconds |
 //! | `emulator drop_connections` | close every RTDE connection |
-//! | `emulator state` | one line: joints, speeds, modes, program |
+//! | `emulator state` | one line: joints, TCP, payload, calibration, modes, program |
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -165,8 +165,15 @@ fn emulator_switch(emulator: &Emulator, switch: &str) -> String {
             "ok: RTDE connections dropped".into()
         }
         "state" => {
-            let s = emulator.controller().snapshot();
+            let controller = emulator.controller();
+            let s = controller.snapshot();
+            let payload = controller.payload();
+            let calibration = controller.model().calibration();
             serde_json::json!({
+                "tcp": controller.model().tool().pose,
+                "tcp_pose": s.tcp_pose,
+                "payload": {"mass": payload.mass, "cog": payload.cog},
+                "calibration": {"source": calibration.source.as_str(), "checksum": calibration.checksum_hex()},
                 "timestamp": s.timestamp,
                 "q": s.q,
                 "qd": s.qd,
@@ -174,7 +181,7 @@ fn emulator_switch(emulator: &Emulator, switch: &str) -> String {
                 "safety_mode": s.safety_mode,
                 "program_running": s.program_running,
                 "output_int_registers": s.output_int.to_vec(),
-                "last_stop_reason": emulator.controller().last_stop_reason(),
+                "last_stop_reason": controller.last_stop_reason(),
                 "powered": s.robot_mode != robot_mode::POWER_OFF,
                 "normal": s.safety_mode == safety_mode::NORMAL,
             })

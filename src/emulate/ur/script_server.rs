@@ -1,22 +1,46 @@
-//! The secondary interface (port 30002) as far as programs go: URScript text in, lines ending
-//! with `\n`. A `def name():` … `end` block is a program and replaces the running one; a bare
-//! `stopj(…)` or `halt` line stops it. Nothing is sent back (the real port's state messages
-//! are optional for a client that only uploads, docs/protocols.md, RTDE §10).
+//! The secondary interface (port 30002): URScript text in, lines ending with `\n`. A
+//! `def name():` … `end` block is a program and replaces the running one; a bare `stopj(…)` or
+//! `halt` line stops it. Out, like the real port, a robot-state message at 10 Hz; the
+//! emulator's holds the KinematicsInfo sub-package only (the arm's calibration,
+//! docs/protocols.md, "Primary interface").
 
 use std::sync::Arc;
 
-use tokio::io::{AsyncBufReadExt, BufReader};
+use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
 use tokio::net::TcpListener;
 use tokio_util::sync::CancellationToken;
 
 use super::Emulator;
+use crate::backend::rtde::primary::KinematicsInfo;
+
+/// How often the robot state goes out (the real controller's 10 Hz).
+const STATE_PERIOD: std::time::Duration = std::time::Duration::from_millis(100);
+
+/// The calibration message of the emulated arm.
+fn kinematics_info(emulator: &Emulator) -> Vec<u8> {
+    let calibration = *emulator.controller().model().calibration();
+    // 1: calibrated, the status a calibrated arm reports (UR's client library reads it as is).
+    KinematicsInfo { checksum: calibration.checksum, dh: calibration.dh, calibration_status: 1 }.to_message()
+}
 
 /// Serves script connections until `shutdown`.
 pub async fn serve(listener: TcpListener, emulator: Arc<Emulator>, shutdown: CancellationToken) {
     super::accept_loop(listener, shutdown, move |stream, peer| {
         let emulator = emulator.clone();
         async move {
-            let mut lines = BufReader::new(stream).lines();
+            let (reader, mut writer) = stream.into_split();
+            let message = kinematics_info(&emulator);
+            // The state stream ends when the client goes (a program upload closes at once).
+            let sender = tokio::spawn(async move {
+                let mut every = tokio::time::interval(STATE_PERIOD);
+                loop {
+                    every.tick().await;
+                    if writer.write_all(&message).await.is_err() {
+                        return;
+                    }
+                }
+            });
+            let mut lines = BufReader::new(reader).lines();
             let mut program: Option<String> = None;
             while let Ok(Some(line)) = lines.next_line().await {
                 match &mut program {
@@ -46,6 +70,7 @@ pub async fn serve(listener: TcpListener, emulator: Arc<Emulator>, shutdown: Can
                     }
                 }
             }
+            sender.abort();
         }
     })
     .await;
