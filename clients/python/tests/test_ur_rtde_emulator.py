@@ -138,3 +138,45 @@ def test_the_python_client_clears_a_fault_once_the_arm_is_ready(cb3):
             assert client.move_and_wait([-0.5, -0.3, 0.6], duration=1.5).phase == "succeeded"
     finally:
         server.close()
+
+
+def test_a_calibrated_arm_with_a_tool_ur_rtde_and_urmotion_read_the_same_pose(tmp_path):
+    """The controller's factory calibration (sent in its KinematicsInfo) and the TCP urmotion
+    sets (set_tcp in its program) make urmotion's pose the controller's actual_TCP_pose, read
+    here by ur_rtde; the nominal geometry is millimetres off."""
+    import json
+
+    from urmotion import Client
+
+    calibration = {
+        "dh_theta": [6e-4, -3e-3, 2.4e-3, 9e-4, -6e-4, 3e-4],
+        "dh_a": [1e-4, -0.612 + 6e-4, -0.5723 - 4e-4, 2e-5, -1e-5, 0.0],
+        "dh_d": [0.1273 + 2e-4, 3e-4, -2e-4, 0.163941 + 1e-4, 0.1157 - 1e-4, 0.0922],
+        "dh_alpha": [math.pi / 2 + 3e-4, -2e-4, 1e-4, math.pi / 2 - 2e-4, -math.pi / 2 + 1e-4, 0.0],
+    }
+    path = tmp_path / "calibration.json"
+    path.write_text(json.dumps(calibration))
+    tcp = [0.01, -0.02, 0.15, 0.1, 0.2, 0.3]
+    emulator = UrEmulator("--calibration", str(path))
+    server = Server("--backend", f"rtde://{emulator.host}")
+    try:
+        with Client(server.grpc) as client:
+            robot = client.robots()[0]
+            assert robot["calibration"]["source"] == "controller"
+            np.testing.assert_allclose(robot["calibration"]["deltas"]["dh_theta"], calibration["dh_theta"], atol=1e-15)
+            client.set_tcp(tcp)
+            r = rtde_receive.RTDEReceiveInterface(emulator.host)
+            try:
+                # The arm is at rest: both read the same joints.
+                ours = client.state()
+                theirs = np.array(r.getActualTCPPose())
+                np.testing.assert_allclose(r.getActualQ(), ours.joints, atol=1e-12)
+                assert np.max(np.abs(ours.pose.position - theirs[:3])) < 1e-9
+                assert np.max(np.abs(ours.pose.rotation - rotation(theirs[3:]))) < 1e-9
+                nominal = client.forward_kinematics(ours.joints, tcp=tcp)
+                assert np.max(np.abs(nominal.position - theirs[:3])) > 1e-3
+            finally:
+                r.disconnect()
+    finally:
+        server.close()
+        emulator.close()

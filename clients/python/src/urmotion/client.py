@@ -219,14 +219,22 @@ def _vector(values: ArrayLike, n: int, what: str) -> list:
     return array.tolist()
 
 
-def _pose_input(target, rotation=None, quaternion=None, rotation_vector=None) -> pb.PoseInput:
+_FRAMES = {"base": pb.FRAME_BASE, "tool": pb.FRAME_TOOL}
+
+
+def _pose_input(target, rotation=None, quaternion=None, rotation_vector=None, frame: str = "base",
+                relative: bool = False) -> pb.PoseInput:
+    if frame not in _FRAMES:
+        raise ValueError(f"frame {frame!r}: use 'base' or 'tool'")
     if isinstance(target, Pose):
         return pb.PoseInput(position=_vector(target.position, 3, "position"),
-                            rotation=pb.RotationMatrix(values=_vector(target.rotation, 9, "rotation")))
+                            rotation=pb.RotationMatrix(values=_vector(target.rotation, 9, "rotation")),
+                            frame=_FRAMES[frame], relative=relative)
     if isinstance(target, Mapping):
         return _pose_input(target["position"], target.get("rotation"), target.get("quaternion"),
-                           target.get("rotation_vector"))
-    message = pb.PoseInput(position=_vector(target, 3, "position"))
+                           target.get("rotation_vector"), target.get("frame", frame),
+                           target.get("relative", relative))
+    message = pb.PoseInput(position=_vector(target, 3, "position"), frame=_FRAMES[frame], relative=relative)
     given = [x is not None for x in (rotation, quaternion, rotation_vector)]
     if sum(given) > 1:
         raise ValueError("give one orientation: rotation, quaternion or rotation_vector")
@@ -241,6 +249,17 @@ def _pose_input(target, rotation=None, quaternion=None, rotation_vector=None) ->
     elif rotation_vector is not None:
         message.rotation_vector.values.extend(_vector(rotation_vector, 3, "rotation_vector"))
     return message
+
+
+def _robot(r: pb.Robot) -> dict:
+    c = r.calibration
+    return {"id": r.id, "model": r.model, "backend": r.backend, "rate_hz": r.rate_hz, "mode": r.mode,
+            "speed_limits": np.array(r.speed_limits), "tcp": np.array(r.tcp),
+            "payload": {"mass": r.payload.mass, "cog": np.array(r.payload.cog)},
+            "rated_payload_kg": r.rated_payload_kg,
+            "calibration": {"source": c.source, "checksum": c.checksum,
+                            "deltas": {"dh_theta": np.array(c.dh_theta), "dh_a": np.array(c.dh_a),
+                                       "dh_d": np.array(c.dh_d), "dh_alpha": np.array(c.dh_alpha)}}}
 
 
 def _gains(gains: Optional[Mapping[str, float]]) -> Optional[pb.Gains]:
@@ -367,10 +386,36 @@ class Client:
             responses.cancel()
 
     def robots(self) -> list:
-        """The robots the server holds, as dicts."""
+        """The robots the server holds, as dicts (TCP, payload and calibration included)."""
         reply = self._call(self._stub.ListRobots, pb.ListRobotsRequest())
-        return [{"id": r.id, "model": r.model, "backend": r.backend, "rate_hz": r.rate_hz, "mode": r.mode,
-                 "speed_limits": np.array(r.speed_limits)} for r in reply.robots]
+        return [_robot(r) for r in reply.robots]
+
+    def set_tcp(self, tcp: ArrayLike) -> dict:
+        """Sets the TCP, UR's pose vector [x, y, z, rx, ry, rz] from the flange (m, rad): from
+        then on every pose is the tool's. Refused (code `busy`) while the arm moves. Returns the
+        robot as `robots()` describes it."""
+        return _robot(self._call(self._stub.SetTcp, pb.SetTcpRequest(robot_id=self.robot, tcp=_vector(tcp, 6, "tcp"))))
+
+    def set_payload(self, mass: float, cog: ArrayLike = (0.0, 0.0, 0.0)) -> dict:
+        """Sets the payload: mass (kg, at most the model's rated payload) and centre of gravity
+        (m, flange frame)."""
+        request = pb.SetPayloadRequest(robot_id=self.robot, mass=mass, cog=_vector(cog, 3, "cog"))
+        return _robot(self._call(self._stub.SetPayload, request))
+
+    def inverse_kinematics(self, target, *, rotation=None, quaternion=None, rotation_vector=None,
+                           model: str = "ur10", tcp: Optional[ArrayLike] = None,
+                           near: Optional[ArrayLike] = None) -> list:
+        """Every closed-form IK solution (up to 8) of a TCP pose, as dicts with `joints`,
+        `configuration` (shoulder/elbow/wrist) and `singularity`; nearest `near` first when
+        given. An unreachable pose raises UrmotionError (`unreachable_target`) saying why."""
+        request = pb.InverseKinematicsRequest(
+            model=model, pose=_pose_input(target, rotation, quaternion, rotation_vector),
+            tcp=[] if tcp is None else _vector(tcp, 6, "tcp"), near=[] if near is None else _vector(near, 6, "near"))
+        reply = self._call(self._stub.InverseKinematics, request)
+        return [{"joints": np.array(s.joints),
+                 "configuration": {"shoulder": s.configuration.shoulder, "elbow": s.configuration.elbow,
+                                   "wrist": s.configuration.wrist},
+                 "singularity": s.singularity if s.HasField("singularity") else None} for s in reply.solutions]
 
     def state(self) -> State:
         """The latest state sample."""
@@ -384,22 +429,47 @@ class Client:
 
     def move(self, target, duration: float, *, rotation=None, quaternion=None, rotation_vector=None,
              gains: Optional[Mapping[str, float]] = None, preempt: bool = False, rate: float = 25.0,
-             settle_timeout: Optional[float] = None) -> Iterator[Feedback]:
-        """A straight-line move of the effector to `target` (a position, a `Pose`, or a dict with
+             settle_timeout: Optional[float] = None, frame: str = "base",
+             relative: bool = False) -> Iterator[Feedback]:
+        """A straight-line move of the TCP to `target` (a position, a `Pose`, or a dict with
         `position` and one orientation), streamed: `accepted`, `progress`..., `ended`.
-        Without an orientation the current one is kept. Leaving the loop early does not stop
-        the move; call `stop()`. Refusals raise `UrmotionError` before anything moves."""
-        request = pb.MoveRequest(robot_id=self.robot, target=_pose_input(target, rotation, quaternion, rotation_vector),
+        Without an orientation the current one is kept. `relative=True` makes `target` an
+        offset from where the TCP is, in `frame` ("base" or "tool"). Leaving the loop early
+        does not stop the move; call `stop()`. Refusals raise `UrmotionError` before anything
+        moves."""
+        target = _pose_input(target, rotation, quaternion, rotation_vector, frame, relative)
+        request = pb.MoveRequest(robot_id=self.robot, target=target,
                                  duration=duration, gains=_gains(gains), preempt=preempt, rate=rate,
                                  settle_timeout=settle_timeout)
         return self._move_stream(self._stub.Move, request)
 
-    def joint_move(self, joints: ArrayLike, duration: float, *, preempt: bool = False, rate: float = 25.0,
-                   gains: Optional[Mapping[str, float]] = None) -> Iterator[Feedback]:
-        """A quintic move in joint space, streamed like `move`."""
-        request = pb.JointMoveRequest(robot_id=self.robot, joints=_vector(joints, 6, "joints"), duration=duration,
-                                      preempt=preempt, rate=rate, gains=_gains(gains))
+    def joint_move(self, joints: Optional[ArrayLike], duration: float, *, preempt: bool = False,
+                   rate: float = 25.0, gains: Optional[Mapping[str, float]] = None, relative: bool = False,
+                   pose=None, configuration: Optional[Mapping[str, str]] = None,
+                   solution: Optional[int] = None) -> Iterator[Feedback]:
+        """A quintic move in joint space, streamed like `move`: to `joints` (added to the
+        current ones with `relative=True`), or with `joints=None` to the joints that put the
+        TCP at `pose` (ur_rtde's moveJ_IK; a position, `Pose` or dict), on the IK solution
+        nearest the current joints unless `configuration` or `solution` says which."""
+        request = pb.JointMoveRequest(robot_id=self.robot, duration=duration, preempt=preempt, rate=rate,
+                                      gains=_gains(gains), relative=relative)
+        if joints is not None:
+            request.joints.extend(_vector(joints, 6, "joints"))
+        if pose is not None:
+            request.pose.CopyFrom(_pose_input(pose))
+        if configuration is not None:
+            request.configuration.CopyFrom(pb.Configuration(**configuration))
+        if solution is not None:
+            request.solution = solution
         return self._move_stream(self._stub.JointMove, request)
+
+    def joint_move_and_wait(self, joints: Optional[ArrayLike], duration: float, **kwargs) -> MoveStatus:
+        """Runs `joint_move` to its end and returns the ended move."""
+        last = None
+        for feedback in self.joint_move(joints, duration, **kwargs):
+            last = feedback
+        assert last is not None and last.move is not None
+        return last.move
 
     def _move_stream(self, method, request) -> Iterator[Feedback]:
         try:
@@ -444,15 +514,17 @@ class Client:
         UrmotionError (code `fault_not_cleared`) with what still prevents it."""
         return State.from_pb(self._call(self._stub.ClearFault, pb.ClearFaultRequest(robot_id=self.robot)))
 
-    def forward_kinematics(self, joints: ArrayLike, model: str = "ur10") -> Pose:
-        """The effector pose at `joints` for `model`."""
-        reply = self._call(self._stub.ForwardKinematics, pb.KinematicsRequest(model=model, joints=_vector(joints, 6, "joints")))
-        return Pose.from_pb(reply.pose)
+    def forward_kinematics(self, joints: ArrayLike, model: str = "ur10", tcp: Optional[ArrayLike] = None) -> Pose:
+        """The TCP pose at `joints` for `model` (the flange without `tcp`)."""
+        request = pb.KinematicsRequest(model=model, joints=_vector(joints, 6, "joints"),
+                                       tcp=[] if tcp is None else _vector(tcp, 6, "tcp"))
+        return Pose.from_pb(self._call(self._stub.ForwardKinematics, request).pose)
 
-    def jacobian(self, joints: ArrayLike, model: str = "ur10") -> np.ndarray:
-        """The 6x6 Jacobian at the effector point (rows vx vy vz wx wy wz, base frame)."""
-        reply = self._call(self._stub.Jacobian, pb.KinematicsRequest(model=model, joints=_vector(joints, 6, "joints")))
-        return np.array(reply.jacobian).reshape(6, 6)
+    def jacobian(self, joints: ArrayLike, model: str = "ur10", tcp: Optional[ArrayLike] = None) -> np.ndarray:
+        """The 6x6 Jacobian at the TCP (rows vx vy vz wx wy wz, base frame)."""
+        request = pb.KinematicsRequest(model=model, joints=_vector(joints, 6, "joints"),
+                                       tcp=[] if tcp is None else _vector(tcp, 6, "tcp"))
+        return np.array(self._call(self._stub.Jacobian, request).jacobian).reshape(6, 6)
 
     def servo(self, commands: Iterable[Union[Twist, JointVelocities]], deadman_ms: int = 100) -> Iterator[ServoFeedback]:
         """Streams velocity `commands` (Twist or JointVelocities) at your own rate and yields
