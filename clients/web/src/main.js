@@ -48,7 +48,23 @@ async function api(method, path, body) {
 }
 
 // ---------- kinematics (the model's modified-DH table, as the server uses it) ----------
-function frameOrigins(mdh, q) {
+const matmul = (A, B) => A.map((row) => [0, 1, 2].map((c) => row[0] * B[0][c] + row[1] * B[1][c] + row[2] * B[2][c]));
+const apply = (R, v) => R.map((row) => row[0] * v[0] + row[1] * v[1] + row[2] * v[2]);
+
+// UR's rotation vector as a matrix (Rodrigues).
+function rotationOf(rv) {
+  const angle = Math.hypot(...rv);
+  if (angle < 1e-12) return [[1, 0, 0], [0, 1, 0], [0, 0, 1]];
+  const [x, y, z] = rv.map((v) => v / angle);
+  const [c, s, t] = [Math.cos(angle), Math.sin(angle), 1 - Math.cos(angle)];
+  return [[t * x * x + c, t * x * y - s * z, t * x * z + s * y],
+    [t * x * y + s * z, t * y * y + c, t * y * z - s * x],
+    [t * x * z - s * y, t * y * z + s * x, t * z * z + c]];
+}
+
+// Base, the six joint frames, the flange and the TCP: the flange is Tz(r7)·Tx(a6)·Rx(α6) from
+// frame 6, the TCP the robot's `tcp` from the flange (docs/control-law.md, "The tool").
+function frameOrigins(mdh, q, tcp = [0, 0, 0, 0, 0, 0]) {
   let R = [[1, 0, 0], [0, 1, 0], [0, 0, 1]];
   let p = [0, 0, 0];
   const points = [[0, 0, 0]];
@@ -62,8 +78,12 @@ function frameOrigins(mdh, q) {
     R = R.map((row) => [0, 1, 2].map((c) => row[0] * local[0][c] + row[1] * local[1][c] + row[2] * local[2][c]));
     points.push(p.slice());
   }
-  const tip = p.map((v, i) => v + R[i][2] * mdh.effector_offset);
-  points.push(tip);
+  const flange = p.map((v, i) => v + R[i][2] * mdh.effector_offset + R[i][0] * (mdh.flange_a || 0));
+  const a = mdh.flange_alpha || 0;
+  const Rf = matmul(R, [[1, 0, 0], [0, Math.cos(a), -Math.sin(a)], [0, Math.sin(a), Math.cos(a)]]);
+  points.push(flange);
+  const offset = apply(Rf, tcp.slice(0, 3));
+  points.push(flange.map((v, i) => v + offset[i]));
   return points;
 }
 
@@ -92,6 +112,15 @@ const view = (() => {
     joints.add(ball);
   }
   scene.add(joints);
+  // The tool: flange to TCP, and a ball at the TCP.
+  const tool = new THREE.Line(new THREE.BufferGeometry(), new THREE.LineBasicMaterial({ color: 0xd62728 }));
+  tool.frustumCulled = false;
+  scene.add(tool);
+  const tcpBall = new THREE.Mesh(new THREE.SphereGeometry(0.02), new THREE.MeshBasicMaterial({ color: 0xff7f0e }));
+  scene.add(tcpBall);
+  // IK solutions to pick from, drawn as faint arms.
+  const ghosts = new THREE.Group();
+  scene.add(ghosts);
   const effector = new THREE.AxesHelper(0.12);
   scene.add(effector);
   const target = new THREE.AxesHelper(0.1);
@@ -129,13 +158,25 @@ const view = (() => {
   }
 
   return {
-    update(state, mdh) {
-      const points = frameOrigins(mdh, state.joints.position);
-      // The drawn tip against the server's FK: a check that the model table is read right.
-      ui.tipError = Math.hypot(...points[7].map((v, i) => v - state.pose.position[i]));
-      arm.geometry.setFromPoints(points.map((p) => new THREE.Vector3(...p)));
-      points.forEach((p, i) => joints.children[i].position.set(...p));
+    update(state, mdh, tcp) {
+      const points = frameOrigins(mdh, state.joints.position, tcp);
+      // The drawn TCP against the server's FK: a check that the table and the tool are read right.
+      ui.tipError = Math.hypot(...points[8].map((v, i) => v - state.pose.position[i]));
+      arm.geometry.setFromPoints(points.slice(0, 8).map((p) => new THREE.Vector3(...p)));
+      points.slice(0, 8).forEach((p, i) => joints.children[i].position.set(...p));
+      tool.geometry.setFromPoints(points.slice(7).map((p) => new THREE.Vector3(...p)));
+      tcpBall.position.set(...points[8]);
       setPose(effector, state.pose.position, state.pose.rotation);
+    },
+    ghosts(solutions, mdh, tcp) {
+      ghosts.clear();
+      solutions.forEach((s, i) => {
+        const points = frameOrigins(mdh, s.joints, tcp).map((p) => new THREE.Vector3(...p));
+        const material = new THREE.LineBasicMaterial({ color: COLORS[i % COLORS.length], transparent: true, opacity: 0.45 });
+        const line = new THREE.Line(new THREE.BufferGeometry().setFromPoints(points), material);
+        line.frustumCulled = false;
+        ghosts.add(line);
+      });
     },
     target(move) {
       if (!move || move.ended || !move.target.position) { target.visible = false; return; }
@@ -156,7 +197,7 @@ function makePlots(robot) {
   const width = () => Math.max(280, $("plots").clientWidth / 2 - 12);
   const axes = (label) => [{ label: "time (s)" }, { label, size: 60 }];
   const specs = [
-    { el: "plot-position", title: "Effector position: actual, desired (dashed)", label: "m",
+    { el: "plot-position", title: "TCP position: actual, desired (dashed)", label: "m",
       series: ["x", "y", "z"].flatMap((n, k) => [{ label: n, stroke: COLORS[k] }, { label: `${n} desired`, stroke: COLORS[k], dash: [6, 4] }]) },
     { el: "plot-errors", title: "Tracking error", label: "mm / mrad",
       series: [{ label: "|e_p| (mm)", stroke: COLORS[0] }, { label: "|e_o| (mrad)", stroke: COLORS[1] }] },
@@ -215,7 +256,7 @@ function showState(s) {
   const std = Math.sqrt(ui.periods.reduce((a, b) => a + (b - mean) ** 2, 0) / ui.periods.length);
   $("s-loop").textContent = `${ui.robot.rate_hz} Hz, jitter ${(std * 1e6).toFixed(0)} µs`;
   pushSample(s);
-  view.update(s, ui.robot.mdh);
+  view.update(s, ui.robot.mdh, ui.robot.tcp);
   if (ui.samples === 1) {
     // Fill the forms with where the arm is.
     $("m-here").click();
@@ -229,6 +270,7 @@ function connect(robot) {
   ui.periods = [];
   $("s-backend").textContent = robot.backend;
   $("s-model").textContent = robot.model;
+  showTooling(robot);
   makePlots(robot);
   if (ui.source) ui.source.close();
   const source = new EventSource(`/v1/robots/${encodeURIComponent(robot.id)}/events?rate=${RATE}`);
@@ -343,6 +385,96 @@ for (let j = 0; j < 6; j++) {
   label.innerHTML = `q${j + 1} <input id="j-${j}" type="text">`;
   $("j-inputs").appendChild(label);
 }
+
+// ---------- tool, payload, IK, jog ----------
+function showTooling(robot) {
+  robot.tcp.forEach((v, i) => ($(`t-${i}`).value = String(v)));
+  $("p-mass").value = String(robot.payload.mass);
+  robot.payload.cog.forEach((v, i) => ($(`p-cog-${i}`).value = String(v)));
+  $("s-calibration").textContent = robot.calibration.source;
+  $("s-calibration").title = `checksum ${robot.calibration.checksum}`;
+}
+
+async function setTooling(path, body) {
+  try {
+    const robot = await api("PUT", `/v1/robots/${encodeURIComponent(ui.robot.id)}/${path}`, body);
+    Object.assign(ui.robot, robot);
+    showTooling(robot);
+    say(path === "tcp" ? `TCP set: every pose is now the tool's` : `payload set: ${robot.payload.mass} kg`);
+  } catch (error) {
+    say(error.message, "error");
+  }
+}
+
+$("tool-form").addEventListener("submit", (e) => {
+  e.preventDefault();
+  setTooling("tcp", { tcp: [0, 1, 2, 3, 4, 5].map((i) => number(`t-${i}`)) });
+});
+$("p-set").addEventListener("click", () => {
+  setTooling("payload", { mass: number("p-mass"), cog: [0, 1, 2].map((i) => number(`p-cog-${i}`)) });
+});
+for (let i = 0; i < 6; i++) {
+  const label = document.createElement("label");
+  label.innerHTML = `${["x", "y", "z", "rx", "ry", "rz"][i]} <input id="t-${i}" type="text">`;
+  $("t-inputs").appendChild(label);
+}
+
+// The Cartesian form's target reached in joint space: every IK solution, as ghosts and buttons.
+$("m-ik").addEventListener("click", async () => {
+  const { target } = moveBody(false);
+  // No orientation given: the one the TCP has now, as a move would keep it.
+  if (!target.rotation && ui.last) target.rotation = ui.last.pose.rotation;
+  const body = { model: ui.robot.model, pose: target, tcp: ui.robot.tcp, near: ui.last?.joints.position };
+  try {
+    const answer = await api("POST", "/v1/kinematics/inverse", body);
+    ui.ik = answer.solutions;
+    view.ghosts(answer.solutions, ui.robot.mdh, ui.robot.tcp);
+    const list = $("ik-solutions");
+    list.innerHTML = "";
+    answer.solutions.forEach((s, i) => {
+      const button = document.createElement("button");
+      button.type = "button";
+      button.style.borderColor = COLORS[i % COLORS.length];
+      const c = s.configuration;
+      button.textContent = `${i}: ${c.shoulder}/${c.elbow}/${c.wrist}${s.singularity ? ` (${s.singularity} singular)` : ""}`;
+      button.addEventListener("click", () => jointMoveToPose(target, i));
+      list.appendChild(button);
+    });
+    say(`${answer.solutions.length} IK solutions; pick one to move there in joint space`);
+  } catch (error) {
+    view.ghosts([], ui.robot.mdh, ui.robot.tcp);
+    say(error.message, "error");
+  }
+});
+
+async function jointMoveToPose(pose, solution) {
+  const path = `/v1/robots/${encodeURIComponent(ui.robot.id)}/joint_moves`;
+  try {
+    const answer = await api("POST", path, { pose, solution, duration: number("m-duration") });
+    view.ghosts([], ui.robot.mdh, ui.robot.tcp);
+    $("ik-solutions").innerHTML = "";
+    say(`joint move ${answer.id} to IK solution ${solution} ${answer.phase}`);
+  } catch (error) {
+    say(error.message, "error");
+  }
+}
+
+// Jog: short relative moves of the TCP along its own axes.
+document.querySelectorAll("#jog button").forEach((button) => {
+  button.addEventListener("click", async () => {
+    const step = number("jog-step") / 1000;
+    const axis = "xyz".indexOf(button.dataset.axis);
+    const position = [0, 0, 0];
+    position[axis] = button.dataset.sign === "-" ? -step : step;
+    const body = { target: { position, frame: $("jog-frame").value, relative: true }, duration: 0.5, preempt: true };
+    try {
+      const answer = await api("POST", `/v1/robots/${encodeURIComponent(ui.robot.id)}/moves`, body);
+      say(`jog ${button.textContent}: move ${answer.id}`);
+    } catch (error) {
+      say(error.message, "error");
+    }
+  });
+});
 
 // ---------- start ----------
 (async () => {

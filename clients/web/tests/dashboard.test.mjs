@@ -160,6 +160,56 @@ test("a joint move from its form, previewed first", async () => {
   await page.screenshot({ path: join(shots, "joint-move.png") });
 });
 
+test("the tool panel, the IK ghosts to pick from and the jog buttons", async () => {
+  const own = await startServer();
+  const second = await browser.newPage();
+  const get = async () => (await fetch(`${own.base}/v1/robots/ur10/state`)).json();
+  try {
+    await second.goto(`${own.base}/`);
+    await second.waitForFunction(() => window.dashboard?.samples > 5);
+    assert.equal(await second.textContent("#s-calibration"), "nominal");
+    // A 15 cm tool: drawn at the TCP the server computes.
+    await second.fill("#t-2", "0.15");
+    await second.click("#t-set");
+    await second.waitForFunction(() => /TCP set/.test(document.querySelector("#message").textContent));
+    const robots = await (await fetch(`${own.base}/v1/robots`)).json();
+    assert.deepEqual(robots[0].tcp, [0, 0, 0.15, 0, 0, 0]);
+    await second.waitForFunction(() => window.dashboard.samples > 10 && window.dashboard.tipError < 1e-9);
+    // Every IK solution of the form's pose, as ghosts and buttons; pick one.
+    await second.fill("#m-x", "-0.6");
+    await second.fill("#m-y", "-0.25");
+    await second.fill("#m-z", "0.45");
+    await second.fill("#m-duration", "2");
+    await second.click("#m-ik");
+    await second.waitForFunction(() => document.querySelectorAll("#ik-solutions button").length >= 2);
+    const n = await second.$$eval("#ik-solutions button", (b) => b.length);
+    assert.equal(n, await second.evaluate(() => window.dashboard.ik.length));
+    await second.screenshot({ path: join(shots, "ik-ghosts.png") });
+    await second.click("#ik-solutions button >> nth=0");
+    const arrived = await waitFor(async () => {
+      const s = await get();
+      const p = s.pose.position;
+      return s.mode === "idle" && Math.hypot(p[0] + 0.6, p[1] + 0.25, p[2] - 0.45) < 2e-3 && s;
+    });
+    assert.ok(arrived);
+    // Jog 10 mm along the tool's z.
+    const before = (await get()).pose;
+    await second.click('#jog button[data-axis="z"][data-sign="+"]');
+    const jogged = await waitFor(async () => {
+      const s = await get();
+      const d = s.pose.position.map((v, i) => v - before.position[i]);
+      return s.mode === "idle" && Math.hypot(...d) > 9e-3 && s;
+    });
+    const along = jogged.pose.position.map((v, i) => (v - before.position[i]) / 0.01);
+    const z = before.rotation.map((row) => row[2]);
+    assert.ok(Math.hypot(...along.map((v, i) => v - z[i])) < 0.05, `moved ${along} vs tool z ${z}`);
+    await second.screenshot({ path: join(shots, "tool-and-jog.png") });
+  } finally {
+    await second.close();
+    own.child.kill("SIGTERM");
+  }
+});
+
 test("a selector switches between several robots", async () => {
   const dir = mkdtempSync(join(tmpdir(), "urmotion-config-"));
   const config = join(dir, "robots.toml");
