@@ -3,7 +3,7 @@
 # Usage: scripts/curl-examples.sh [BASE_URL]   (default http://127.0.0.1:8080)
 set -euo pipefail
 BASE=${1:-http://127.0.0.1:8080}
-expect() { grep -q -- "$1" <<<"$2" || { echo "expected '$1' in:"; echo "$2"; exit 1; }; }
+expect() { grep -qF -- "$1" <<<"$2" || { echo "expected '$1' in:"; echo "$2"; exit 1; }; }
 
 echo "# health"
 out=$(curl -s "$BASE/v1/health")
@@ -24,6 +24,41 @@ out=$(curl -s -X POST "$BASE/v1/robots/ur10/moves" \
   -H 'Content-Type: application/json' \
   -d '{"target": {"position": [-0.9, -0.2, 0.3], "rotation_vector": [0, 3.14, 0]}, "duration": 0.5, "dry_run": true}')
 echo "$out" | cut -c 1-400; expect '"peak_joint_speed"' "$out"; expect '"joint_speed_limit"' "$out"
+
+echo "# a tool: from now on every pose (state, targets, errors) is the TCP's, 15 cm along the flange's z"
+out=$(curl -s -X PUT "$BASE/v1/robots/ur10/tcp" \
+  -H 'Content-Type: application/json' \
+  -d '{"tcp": [0, 0, 0.15, 0, 0, 0]}')
+echo "$out" | cut -c 1-200; expect '"tcp":[0.0,0.0,0.15,0.0,0.0,0.0]' "$out"
+
+echo "# and a payload (kg, centre of gravity in the flange frame)"
+out=$(curl -s -X PUT "$BASE/v1/robots/ur10/payload" \
+  -H 'Content-Type: application/json' \
+  -d '{"mass": 1.2, "cog": [0, 0, 0.05]}')
+echo "$out" | cut -c 1-200; expect '"payload":{"mass":1.2' "$out"
+
+echo "# every inverse-kinematics solution of a TCP pose, nearest the given joints first"
+out=$(curl -s -X POST "$BASE/v1/kinematics/inverse" \
+  -H 'Content-Type: application/json' \
+  -d '{"model": "ur10", "pose": {"position": [-0.6, -0.25, 0.45], "rotation_vector": [2.2214, 2.2214, 0]},
+       "tcp": [0, 0, 0.15, 0, 0, 0], "near": [0, -1.57, 1.57, -1.57, -1.57, 0]}')
+echo "$out" | cut -c 1-300; expect '"configuration":{"shoulder":"left","elbow":"up","wrist":"not_flipped"}' "$out"; expect '"nearest":0' "$out"
+
+echo "# a joint move to a pose (the IK solution nearest the current joints), answered at its end"
+out=$(curl -s -X POST "$BASE/v1/robots/ur10/joint_moves?wait=true" \
+  -H 'Content-Type: application/json' \
+  -d '{"pose": {"position": [-0.6, -0.25, 0.45], "rotation_vector": [2.2214, 2.2214, 0]}, "duration": 2}')
+echo "$out" | cut -c 1-200; expect '"phase":"succeeded"' "$out"; expect '"kind":"joint"' "$out"
+
+echo "# 5 cm along the tool's own z, from where it is"
+out=$(curl -s -X POST "$BASE/v1/robots/ur10/moves?wait=true" \
+  -H 'Content-Type: application/json' \
+  -d '{"target": {"position": [0, 0, 0.05], "frame": "tool", "relative": true}, "duration": 1}')
+echo "$out" | cut -c 1-200; expect '"phase":"succeeded"' "$out"
+
+echo "# back to the flange"
+out=$(curl -s -X PUT "$BASE/v1/robots/ur10/tcp" -H 'Content-Type: application/json' -d '{"tcp": [0, 0, 0, 0, 0, 0]}')
+expect '"tcp":[0.0,0.0,0.0,0.0,0.0,0.0]' "$out"
 
 echo "# start a move, then stop it"
 out=$(curl -s -X POST "$BASE/v1/robots/ur10/moves" \

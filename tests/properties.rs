@@ -19,6 +19,13 @@ fn any_model() -> impl Strategy<Value = RobotModel> {
     (0..MODELS.len()).prop_map(|i| RobotModel::new(MODELS[i]))
 }
 
+/// A model of the catalogue with a tool of up to 30 cm, turned any way.
+fn tooled_model() -> impl Strategy<Value = RobotModel> {
+    (any_model(), prop::array::uniform3(-0.3..0.3f64), prop::array::uniform3(-2.0..2.0f64)).prop_map(
+        |(model, p, r)| model.with_tool(urmotion::model::Tool { pose: [p[0], p[1], p[2], r[0], r[1], r[2]] }),
+    )
+}
+
 fn unit_vector() -> impl Strategy<Value = Unit<Vector3<f64>>> {
     prop::array::uniform3(-1.0..1.0f64)
         .prop_filter("not too short", |v| Vector3::from(*v).norm() > 0.1)
@@ -47,7 +54,22 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(256))]
 
     #[test]
-    fn jacobian_matches_finite_differences_of_fk(model in any_model(), q in joints()) {
+    fn ik_round_trips_every_solution_to_the_pose_and_finds_the_joints_it_came_from(model in tooled_model(), q in joints()) {
+        let pose = forward(&model, &q);
+        let all = urmotion::kinematics::inverse(&model, &pose, Some(&q)).unwrap();
+        for s in all.as_slice() {
+            let back = forward(&model, &s.joints);
+            prop_assert!((back.position - pose.position).norm() < 1e-10, "{}: {:?}", model.name(), s.joints);
+            // Entry by entry: nalgebra's angle() of a near-identity rotation can be NaN (acos past 1).
+            prop_assert!((back.rotation.matrix() - pose.rotation.matrix()).norm() < 1e-10, "{}", model.name());
+            prop_assert!(s.joints.iter().all(|v| *v > -PI && *v <= PI));
+        }
+        let nearest = urmotion::kinematics::inverse::distance(&all.as_slice()[0].joints, &q);
+        prop_assert!(nearest < 1e-7, "{}: the source joints are the nearest solution, {nearest}", model.name());
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences_of_fk(model in tooled_model(), q in joints()) {
         let j = jacobian(&model, &q);
         let h = 1e-6;
         for i in 0..6 {

@@ -549,6 +549,23 @@ mod tests {
     }
 
     #[test]
+    fn the_shoulder_singularity_is_reported_and_still_exact() {
+        // The wrist centre in the plane of axes 1 and 2: a2·c2 + a3·c23 + d5·s234 = 0.
+        let model = RobotModel::ur10();
+        let g = model.spec().geometry;
+        let (q2, q23) = (-FRAC_PI_2, 1.4_f64);
+        let q234 = (-(g.a2 * q2.cos() + g.a3 * q23.cos()) / g.d5).asin();
+        let q = Joints::new(0.3, q2, q23 - q2, q234 - q23, -1.1, 0.2);
+        let pose = forward(&model, &q);
+        let all = inverse(&model, &pose, Some(&q)).unwrap();
+        assert!(all.as_slice().iter().any(|s| s.singularity == Some(Singularity::Shoulder)), "{all:?}");
+        for s in all.as_slice() {
+            let (ep, eo) = residual(&model, &pose, &s.joints);
+            assert!(ep < 1e-10 && eo < 1e-10, "{:?}: {ep:e} {eo:e}", s.joints);
+        }
+    }
+
+    #[test]
     fn unreachable_poses_say_why() {
         let model = RobotModel::ur10();
         let mut pose = forward(&model, &Joints::from(model.home()));
