@@ -214,8 +214,20 @@ pub enum IkError {
 
 /// `x` wrapped to (−π, π].
 pub fn wrap_to_pi(x: f64) -> f64 {
-    let y = x.rem_euclid(2.0 * PI);
-    if y > PI { y - 2.0 * PI } else { y }
+    const TURN: f64 = 2.0 * PI;
+    // The closed form's angles are within a few turns: subtract them (exact, no `fmod`).
+    if x.abs() < 4.0 * TURN {
+        let mut y = x;
+        while y > PI {
+            y -= TURN;
+        }
+        while y <= -PI {
+            y += TURN;
+        }
+        return y;
+    }
+    let y = x.rem_euclid(TURN);
+    if y > PI { y - TURN } else { y }
 }
 
 /// A rigid transform as a rotation matrix and a translation: cheaper to compose and invert
@@ -323,13 +335,17 @@ fn closed_form(model: &RobotModel, t06: &Rigid, near: Option<&Joints>) -> Result
         // z1 in frame 6 is (sin q5 cos q6, −sin q5 sin q6, cos q5).
         let (zx, zy, zz) = (x6.dot(&z1), y6.dot(&z1), z6.dot(&z1));
         let s5_abs = zx.hypot(zy);
+        // The two wrist branches: q5 of opposite signs, q6 half a turn apart.
+        let degenerate = s5_abs < WRIST_DEGENERATE;
+        let (q5_pos, q6_pos) = if degenerate {
+            (0.0_f64.atan2(zz), near_real.map_or(0.0, |q| q[5]))
+        } else {
+            (s5_abs.atan2(zz), (-zy).atan2(zx))
+        };
         for wrist_sign in [1.0, -1.0] {
-            let (q5, q6) = if s5_abs < WRIST_DEGENERATE {
-                let q6 = near_real.map_or(0.0, |q| q[5]);
-                (0.0_f64.atan2(zz), q6)
-            } else {
-                let s5 = wrist_sign * s5_abs;
-                (s5.atan2(zz), (-zy * wrist_sign).atan2(zx * wrist_sign))
+            let (q5, q6) = match (degenerate, wrist_sign > 0.0) {
+                (true, _) | (false, true) => (q5_pos, q6_pos),
+                (false, false) => (-q5_pos, q6_pos + PI),
             };
             let t46 = link(q5, d5, 0.0, ALPHA_NEG).then(&link(q6, d6, 0.0, ALPHA_ZERO));
             let t14 = t16.then(&t46.inverse());
@@ -347,10 +363,12 @@ fn closed_form(model: &RobotModel, t06: &Rigid, near: Option<&Joints>) -> Result
             let c3 = c3.clamp(-1.0, 1.0);
             let s3_abs = (1.0 - c3 * c3).max(0.0).sqrt();
             let q234 = t14.r[(1, 0)].atan2(t14.r[(0, 0)]);
+            // The two elbow branches mirror q3 and the angle it adds at the shoulder.
+            let (q3_pos, beta_pos) = (s3_abs.atan2(c3), (a3 * s3_abs).atan2(a2 + a3 * c3));
+            let gamma = p14.y.atan2(p14.x);
             for elbow_sign in [1.0, -1.0] {
-                let s3 = elbow_sign * s3_abs;
-                let q3 = s3.atan2(c3);
-                let q2 = p14.y.atan2(p14.x) - (a3 * s3).atan2(a2 + a3 * c3);
+                let q3 = elbow_sign * q3_pos;
+                let q2 = gamma - elbow_sign * beta_pos;
                 let q4 = q234 - q2 - q3;
                 let theta = [q1, q2, q3, q4, q5, q6];
                 let joints = Joints::from_fn(|i, _| wrap_to_pi(theta[i] - offset[i]));
