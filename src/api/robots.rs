@@ -30,6 +30,7 @@ pub fn payload_of(session: &Session, mass: f64, cog: Option<[f64; 3]>) -> Result
         let field = match &e {
             ToolError::NotFinite { field, .. } | ToolError::TooFar { field, .. } => field,
             ToolError::Mass { .. } => "mass",
+            ToolError::LongRotation { .. } => "tcp",
         };
         SessionError::invalid(field.to_string(), e.to_string())
     })

@@ -287,6 +287,15 @@ pub fn inverse(
     if !finite {
         return Err(IkError::NotFinite);
     }
+    // Beyond the sum of the links (and the tool) nothing reaches; this also keeps huge inputs
+    // from turning into NaN joints.
+    let g = model.spec().geometry;
+    let tool = Vector3::new(model.tool().pose[0], model.tool().pose[1], model.tool().pose[2]).norm();
+    let reach = g.a2.abs() + g.a3.abs() + g.d4.abs() + g.d5.abs() + g.d6.abs() + tool + 0.01;
+    let from_shoulder = (pose.position - Vector3::new(0.0, 0.0, g.d1)).norm();
+    if from_shoulder.is_nan() || from_shoulder > reach {
+        return Err(IkError::OutOfReach { needed: from_shoulder, min: 0.0, max: reach });
+    }
     let mut closed = closed_form(model, &flange_target(model, pose), near)?;
     if !model.is_nominal() {
         let mut refined = IkSolutions::new();
@@ -371,6 +380,9 @@ fn closed_form(model: &RobotModel, t06: &Rigid, near: Option<&Joints>) -> Result
                 let q2 = gamma - elbow_sign * beta_pos;
                 let q4 = q234 - q2 - q3;
                 let theta = [q1, q2, q3, q4, q5, q6];
+                if !theta.iter().all(|v| v.is_finite()) {
+                    continue;
+                }
                 let joints = Joints::from_fn(|i, _| wrap_to_pi(theta[i] - offset[i]));
                 let singularity = if s5_abs < SINGULAR_TOLERANCE {
                     Some(Singularity::Wrist)

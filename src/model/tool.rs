@@ -33,6 +33,14 @@ pub enum ToolError {
         /// The limit (m).
         limit: f64,
     },
+    /// A rotation vector longer than a full turn.
+    #[error(
+        "tcp: the rotation vector [rx, ry, rz] turns {angle:.3} rad, more than a full turn (2π); give the same rotation with a length of at most π"
+    )]
+    LongRotation {
+        /// Its length (rad).
+        angle: f64,
+    },
     /// A negative mass or one beyond the model's rated payload.
     #[error("mass {mass} kg is outside 0 ..= {rated} kg, the rated payload of the {model}")]
     Mass {
@@ -64,6 +72,10 @@ impl Tool {
         let distance = Vector3::new(pose[0], pose[1], pose[2]).norm();
         if distance > MAX_TOOL_OFFSET {
             return Err(ToolError::TooFar { field: "tcp", distance, limit: MAX_TOOL_OFFSET });
+        }
+        let turn = Vector3::new(pose[3], pose[4], pose[5]).norm();
+        if turn > 2.0 * std::f64::consts::PI {
+            return Err(ToolError::LongRotation { angle: turn });
         }
         Ok(Self { pose })
     }
@@ -144,6 +156,7 @@ mod tests {
         let far = Tool::new([0.0, 0.0, 150.0, 0.0, 0.0, 0.0]).unwrap_err();
         assert!(far.to_string().contains("limit is 1 m"), "{far}");
         assert!(matches!(Tool::new([f64::NAN; 6]), Err(ToolError::NotFinite { .. })));
+        assert!(matches!(Tool::new([0.0, 0.0, 0.1, 1e300, 1e300, 0.0]), Err(ToolError::LongRotation { .. })));
         let heavy = Payload::new(12.0, [0.0; 3], 10.0, "ur10").unwrap_err();
         assert_eq!(heavy.to_string(), "mass 12 kg is outside 0 ..= 10 kg, the rated payload of the ur10");
         assert!(Payload::new(-1.0, [0.0; 3], 10.0, "ur10").is_err());
