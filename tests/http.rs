@@ -420,6 +420,8 @@ async fn with_a_token_state_changing_calls_need_it_and_nothing_runs_without() {
             ("POST", "/v1/robots/ur10/joint_moves", Some(r#"{"joints": [0,0,0,0,0,0], "duration": 2}"#)),
             ("POST", "/v1/robots/ur10/stop", None),
             ("POST", "/v1/robots/ur10/clear_fault", None),
+            ("PUT", "/v1/robots/ur10/tcp", Some(r#"{"tcp": [0, 0, 0.1, 0, 0, 0]}"#)),
+            ("PUT", "/v1/robots/ur10/payload", Some(r#"{"mass": 1}"#)),
         ] {
             let (status, problem, challenge) = call_with_token(&state, method, uri, body, token).await;
             assert_eq!(status, StatusCode::UNAUTHORIZED, "{method} {uri} with {token:?}: {problem}");
@@ -429,6 +431,8 @@ async fn with_a_token_state_changing_calls_need_it_and_nothing_runs_without() {
     }
     ticks_later(&state, 25).await;
     assert_eq!(joints(&state).await, before, "nothing moved");
+    let (_, robots, _) = call_with_token(&state, "GET", "/v1/robots", None, None).await;
+    assert_eq!(robots[0]["tcp"][2], 0.0, "nor did the TCP change");
     // Reads and the kinematics stay open; the right tokens work.
     assert_eq!(call_with_token(&state, "GET", "/v1/robots/ur10/state", None, None).await.0, StatusCode::OK);
     let fk = r#"{"model": "ur10", "joints": [0,0,0,0,0,0]}"#;

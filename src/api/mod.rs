@@ -226,7 +226,9 @@ pub fn app(state: AppState) -> Router {
 async fn require_token(State(state): State<AppState>, request: Request, next: Next) -> Response {
     let path = request.uri().path();
     let open = path == "/v1/health" || path == "/" || path.starts_with("/assets/");
-    let changes_state = request.method() == axum::http::Method::POST && !path.starts_with("/v1/kinematics/");
+    // Anything but a read (POST, PUT: moves, stop, the TCP and payload) changes state.
+    let read = matches!(*request.method(), axum::http::Method::GET | axum::http::Method::HEAD);
+    let changes_state = !read && !path.starts_with("/v1/kinematics/");
     if !open {
         let header = request.headers().get(axum::http::header::AUTHORIZATION).and_then(|h| h.to_str().ok());
         if let Err(e) = state.auth().check(header, changes_state) {

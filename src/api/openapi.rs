@@ -90,8 +90,9 @@ impl utoipa::Modify for Precision {
             pose.properties.insert("rotation".to_owned(), RefOr::T(Schema::Array(rows)));
         }
         for (path, item) in openapi.paths.paths.iter_mut() {
-            let operations = [(false, item.get.as_mut()), (true, item.post.as_mut())];
-            for (is_post, operation) in operations {
+            let operations =
+                [(false, item.get.as_mut()), (true, item.post.as_mut()), (true, item.put.as_mut())];
+            for (writes, operation) in operations {
                 let Some(operation) = operation else { continue };
                 let has_body = operation.request_body.is_some();
                 let params = operation.parameters.as_deref().unwrap_or_default();
@@ -104,7 +105,7 @@ impl utoipa::Modify for Precision {
                     "413" | "415" => has_body,
                     "422" => has_body || has_query,
                     "429" => path.ends_with("moves") || path.ends_with("/events") || path.ends_with("/ws"),
-                    "503" => is_post && path.contains("{id}"),
+                    "503" => writes && path.contains("{id}"),
                     _ => false,
                 };
                 let wanted: Vec<(&str, &str)> = COMMON

@@ -58,3 +58,23 @@ pub fn model_name() -> Object {
         .description(Some("Model name (default `ur10`)."))
         .build()
 }
+
+/// A TCP, UR's pose vector: six numbers, a position within 1 m of the flange and a rotation
+/// vector of at most a full turn (the norms are checked by the handler).
+pub fn tcp() -> Array {
+    let turn = std::f64::consts::TAU;
+    exactly(6, number().minimum(Some(-turn)).maximum(Some(turn)))
+        .description(Some(
+            "`[x, y, z, rx, ry, rz]` from the flange: |(x, y, z)| ≤ 1 m, |(rx, ry, rz)| ≤ 2π rad",
+        ))
+        .build()
+}
+
+/// [`tcp`], or `null` (the flange).
+pub fn optional_tcp() -> Array {
+    let turn = std::f64::consts::TAU;
+    exactly(6, number().minimum(Some(-turn)).maximum(Some(turn)))
+        .schema_type(utoipa::openapi::schema::SchemaType::from_iter([Type::Array, Type::Null]))
+        .description(Some("`[x, y, z, rx, ry, rz]` from the flange (default the flange): |(x, y, z)| ≤ 1 m, |(rx, ry, rz)| ≤ 2π rad"))
+        .build()
+}

@@ -45,7 +45,9 @@ pub struct SimulationInput {
     pub model: String,
     /// Start joints (rad); default the model's home pose.
     pub initial_joints: Option<[f64; 6]>,
-    /// Where the effector goes.
+    /// The TCP, UR's `[x, y, z, rx, ry, rz]` from the flange (m, rad); default the flange.
+    pub tcp: Option<[f64; 6]>,
+    /// Where the TCP goes (or by how much, `relative`, from where it starts).
     pub target: PoseInput,
     /// `t_f` (s).
     pub duration: f64,
@@ -144,6 +146,11 @@ impl SimulationInput {
                 format!("unknown model `{}`; known models: {}", self.model, known_model_names().join(", ")),
             )
         })?;
+        let model = match self.tcp {
+            None => model,
+            Some(tcp) => model
+                .with_tool(crate::model::Tool::new(tcp).map_err(|e| FieldError::new("tcp", e.to_string()))?),
+        };
         let initial_joints = match self.initial_joints {
             Some(q) if q.iter().all(|x| x.is_finite()) => Joints::from(q),
             Some(_) => {

@@ -424,7 +424,7 @@ pub struct KinematicsBody {
     #[schema(min_items = 6, max_items = 6)]
     pub joints: [f64; 6],
     /// The TCP, UR's `[x, y, z, rx, ry, rz]` from the flange (m, rad); default the flange.
-    #[schema(min_items = 6, max_items = 6)]
+    #[schema(schema_with = crate::api::schema::optional_tcp)]
     pub tcp: Option<[f64; 6]>,
 }
 
@@ -440,7 +440,7 @@ pub struct InverseBody {
     /// The TCP pose, base frame; no orientation form means the identity rotation.
     pub pose: PoseInput,
     /// The TCP, UR's `[x, y, z, rx, ry, rz]` from the flange (m, rad); default the flange.
-    #[schema(min_items = 6, max_items = 6)]
+    #[schema(schema_with = crate::api::schema::optional_tcp)]
     pub tcp: Option<[f64; 6]>,
     /// Order the solutions by their distance to these joints (rad); at the wrist singularity
     /// the free joint is chosen as this `q6`.
@@ -454,7 +454,7 @@ pub struct InverseBody {
 #[schema(example = json!({"tcp": [0.0, 0.0, 0.15, 0.0, 0.0, 0.0]}))]
 pub struct TcpBody {
     /// UR's `[x, y, z, rx, ry, rz]` from the flange (m, rotation vector in rad).
-    #[schema(min_items = 6, max_items = 6)]
+    #[schema(schema_with = crate::api::schema::tcp)]
     pub tcp: [f64; 6],
 }
 
@@ -463,8 +463,8 @@ pub struct TcpBody {
 #[serde(deny_unknown_fields)]
 #[schema(example = json!({"mass": 1.2, "cog": [0.0, 0.0, 0.05]}))]
 pub struct PayloadBody {
-    /// Mass (kg), from 0 to the model's rated payload.
-    #[schema(minimum = 0.0)]
+    /// Mass (kg), from 0 to the model's rated payload (16 kg for the largest, the UR16e).
+    #[schema(minimum = 0.0, maximum = 16.0)]
     pub mass: f64,
     /// Centre of gravity, flange frame (m); default the flange.
     #[schema(min_items = 3, max_items = 3)]
