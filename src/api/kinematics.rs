@@ -6,7 +6,7 @@ use nalgebra::Matrix6;
 use super::error::{AppError, Problem};
 use super::extract::ApiJson;
 use super::wire::{
-    ForwardView, InverseBody, InverseView, JacobianView, KinematicsBody, PoseView, all_finite,
+    ForwardView, InverseBody, InverseView, JacobianView, KinematicsBody, PoseInput, PoseView, all_finite,
 };
 use crate::kinematics::{EffectorPose, IkSolutions, Joints, forward_and_jacobian, inverse as solve_inverse};
 use crate::model::{RobotModel, known_model_names};
@@ -39,13 +39,15 @@ pub fn resolve(
     Ok((found, Joints::from(*joints)))
 }
 
-/// Every IK solution of a TCP pose, nearest `near` first: both faces call this. An
-/// unreachable pose is `unreachable_target` saying why.
+/// Every IK solution of a TCP pose (no orientation given: the identity), nearest `near` first:
+/// both faces call this. An unreachable pose is `unreachable_target` saying why.
 pub fn inverse_kinematics(
     model: &RobotModel,
-    pose: &EffectorPose,
+    pose: &PoseInput,
     near: Option<&[f64; 6]>,
 ) -> Result<IkSolutions, SessionError> {
+    let (position, rotation) = pose.validate("pose")?;
+    let pose = EffectorPose { position, rotation: rotation.unwrap_or_else(nalgebra::Rotation3::identity) };
     let near = match near {
         Some(q) if !all_finite(q) => {
             return Err(SessionError::invalid("near", "must be six finite joint angles in radians"));
@@ -53,7 +55,7 @@ pub fn inverse_kinematics(
         Some(q) => Some(Joints::from(*q)),
         None => None,
     };
-    solve_inverse(model, pose, near.as_ref())
+    solve_inverse(model, &pose, near.as_ref())
         .map_err(|e| SessionError::UnreachableTarget { detail: format!("pose: {e}") })
 }
 
@@ -107,8 +109,6 @@ pub async fn jacobian(ApiJson(body): ApiJson<KinematicsBody>) -> Result<Json<Jac
     ))]
 pub async fn inverse(ApiJson(body): ApiJson<InverseBody>) -> Result<Json<InverseView>, AppError> {
     let model = model_with_tool(&body.model, body.tcp.as_ref())?;
-    let (position, rotation) = body.pose.validate("pose").map_err(SessionError::from)?;
-    let pose = EffectorPose { position, rotation: rotation.unwrap_or_else(nalgebra::Rotation3::identity) };
-    let solutions = inverse_kinematics(&model, &pose, body.near.as_ref())?;
+    let solutions = inverse_kinematics(&model, &body.pose, body.near.as_ref())?;
     Ok(Json(InverseView::new(&body.model, &solutions, body.near.is_some())))
 }

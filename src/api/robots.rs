@@ -8,7 +8,7 @@ use super::AppState;
 use super::error::{AppError, Problem};
 use super::extract::{ApiJson, ApiPath, Robot};
 use super::wire::{PayloadBody, RobotView, StateView, TcpBody};
-use crate::model::{Payload, Tool, ToolError};
+use crate::model::{Payload, Tool};
 use crate::session::{Session, SessionError};
 
 /// Every robot the service holds.
@@ -20,20 +20,14 @@ pub async fn list_robots(State(state): State<AppState>) -> Json<Vec<RobotView>> 
 
 /// The tool, checked: what both faces set.
 pub fn tool_of(tcp: &[f64; 6]) -> Result<Tool, SessionError> {
-    Tool::new(*tcp).map_err(|e| SessionError::invalid("tcp", e.to_string()))
+    Tool::new(*tcp).map_err(|e| SessionError::invalid(e.field(), e.to_string()))
 }
 
 /// The payload, checked against the robot's rated payload: what both faces set.
 pub fn payload_of(session: &Session, mass: f64, cog: Option<[f64; 3]>) -> Result<Payload, SessionError> {
     let model = session.model();
-    Payload::new(mass, cog.unwrap_or_default(), model.spec().rated_payload_kg, model.name()).map_err(|e| {
-        let field = match &e {
-            ToolError::NotFinite { field, .. } | ToolError::TooFar { field, .. } => field,
-            ToolError::Mass { .. } => "mass",
-            ToolError::LongRotation { .. } => "tcp",
-        };
-        SessionError::invalid(field.to_string(), e.to_string())
-    })
+    Payload::new(mass, cog.unwrap_or_default(), model.spec().rated_payload_kg, model.name())
+        .map_err(|e| SessionError::invalid(e.field(), e.to_string()))
 }
 
 /// Sets the robot's TCP: from then on every pose (state, targets, errors, dry runs) is the

@@ -22,8 +22,6 @@ pub struct Frames {
     pub origins: [Vector3<f64>; 6],
     /// Joint axis `z_j` of frame `j`, base frame (unit).
     pub axes: [Vector3<f64>; 6],
-    /// `R06`, the rotation of frame 6.
-    pub flange_rotation: Matrix3<f64>,
     /// `p = R06·O6T`: the TCP relative to `P_6` (m); the seed's `R06·O67` without a tool.
     pub effector_offset: Vector3<f64>,
     /// `R0T = R06·R6T`: the TCP's axes in the base frame.
@@ -72,7 +70,6 @@ pub fn forward_frames(model: &RobotModel, q: &Joints) -> Frames {
     Frames {
         origins,
         axes,
-        flange_rotation: rotation,
         effector_offset: rotation * tcp_position,
         effector_rotation: rotation * tcp_rotation,
     }

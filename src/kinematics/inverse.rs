@@ -70,6 +70,73 @@ pub struct Configuration {
     pub wrist: Wrist,
 }
 
+impl Shoulder {
+    /// `left`, `right`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Left => "left",
+            Self::Right => "right",
+        }
+    }
+}
+
+impl Elbow {
+    /// `up`, `down`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Up => "up",
+            Self::Down => "down",
+        }
+    }
+}
+
+impl Wrist {
+    /// `not_flipped`, `flipped`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::NotFlipped => "not_flipped",
+            Self::Flipped => "flipped",
+        }
+    }
+}
+
+impl Configuration {
+    /// Every branch, in the order of its three names.
+    pub const ALL: [Self; 8] = {
+        let mut all = [Self { shoulder: Shoulder::Left, elbow: Elbow::Up, wrist: Wrist::NotFlipped }; 8];
+        let mut i = 0;
+        while i < 8 {
+            all[i] = Self {
+                shoulder: if i & 4 == 0 { Shoulder::Left } else { Shoulder::Right },
+                elbow: if i & 2 == 0 { Elbow::Up } else { Elbow::Down },
+                wrist: if i & 1 == 0 { Wrist::NotFlipped } else { Wrist::Flipped },
+            };
+            i += 1;
+        }
+        all
+    };
+
+    /// The branch of these three names (`left`, `up`, `not_flipped`, …), if they are names.
+    pub fn named(shoulder: &str, elbow: &str, wrist: &str) -> Option<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|c| (c.shoulder.as_str(), c.elbow.as_str(), c.wrist.as_str()) == (shoulder, elbow, wrist))
+    }
+}
+
+impl std::fmt::Display for Configuration {
+    /// `shoulder left, elbow up, wrist not_flipped`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "shoulder {}, elbow {}, wrist {}",
+            self.shoulder.as_str(),
+            self.elbow.as_str(),
+            self.wrist.as_str()
+        )
+    }
+}
+
 /// A singularity a solution sits on (within [`SINGULAR_TOLERANCE`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Singularity {
@@ -269,10 +336,8 @@ fn flange_target(model: &RobotModel, tcp: &EffectorPose) -> Rigid {
     if model.tool().is_flange() {
         return target;
     }
-    let tool = model.tool().isometry();
-    target.then(
-        &Rigid { r: tool.rotation.to_rotation_matrix().into_inner(), p: tool.translation.vector }.inverse(),
-    )
+    let (p, r) = model.tool_in_flange();
+    target.then(&Rigid { r: *r, p: *p }.inverse())
 }
 
 /// Every solution of `pose` (the TCP's, in the base frame), ordered nearest `near` first when
@@ -288,11 +353,9 @@ pub fn inverse(
         return Err(IkError::NotFinite);
     }
     // Beyond the sum of the links (and the tool) nothing reaches; this also keeps huge inputs
-    // from turning into NaN joints.
-    let g = model.spec().geometry;
-    let tool = Vector3::new(model.tool().pose[0], model.tool().pose[1], model.tool().pose[2]).norm();
-    let reach = g.a2.abs() + g.a3.abs() + g.d4.abs() + g.d5.abs() + g.d6.abs() + tool + 0.01;
-    let from_shoulder = (pose.position - Vector3::new(0.0, 0.0, g.d1)).norm();
+    // from turning into NaN joints. A centimetre of slack for a calibrated geometry.
+    let reach = model.reach() + 0.01;
+    let from_shoulder = (pose.position - Vector3::new(0.0, 0.0, model.spec().geometry.d1)).norm();
     if from_shoulder.is_nan() || from_shoulder > reach {
         return Err(IkError::OutOfReach { needed: from_shoulder, min: 0.0, max: reach });
     }
@@ -446,21 +509,16 @@ pub fn refine(model: &RobotModel, target: &EffectorPose, q0: &Joints) -> Option<
     None
 }
 
-/// The branch a joint configuration is on (what [`inverse`] labels its solutions with).
-pub fn configuration_of(model: &RobotModel, q: &Joints) -> Configuration {
+/// The branch a joint configuration is on (what [`inverse`] labels its solutions with): the
+/// label of the solution nearest `q` of its own flange pose; `None` if the closed form finds
+/// none (it always does for a pose the arm is in).
+pub fn configuration_of(model: &RobotModel, q: &Joints) -> Option<Configuration> {
     let pose = forward(&model.with_tool(crate::model::Tool::FLANGE), q);
-    let mut found = IkSolutions::new();
-    if let Ok(all) = closed_form(model, &Rigid { r: pose.rotation.into_inner(), p: pose.position }, Some(q)) {
-        found = all;
-    }
-    let mut best = None;
-    for s in found.as_slice() {
-        let d = distance(&s.joints, q);
-        if best.is_none_or(|(bd, _)| d < bd) {
-            best = Some((d, s.configuration));
-        }
-    }
-    best.map_or(IkSolutions::EMPTY.configuration, |(_, c)| c)
+    let all = closed_form(model, &Rigid { r: pose.rotation.into_inner(), p: pose.position }, Some(q)).ok()?;
+    all.as_slice()
+        .iter()
+        .min_by(|a, b| distance(&a.joints, q).total_cmp(&distance(&b.joints, q)))
+        .map(|s| s.configuration)
 }
 
 #[cfg(test)]
@@ -513,10 +571,13 @@ mod tests {
         let q = Joints::new(0.3, -1.2, 1.4, -1.7, -1.3, 0.4);
         let all = inverse(&model, &forward(&model, &q), None).unwrap();
         assert_eq!(all.len(), 8);
-        let mut branches: Vec<_> = all.as_slice().iter().map(|s| s.configuration).collect();
-        branches.dedup();
-        let distinct: std::collections::HashSet<_> =
-            branches.iter().map(|c| (c.shoulder as u8, c.elbow as u8, c.wrist as u8)).collect();
+        let distinct: std::collections::HashSet<_> = all
+            .as_slice()
+            .iter()
+            .map(|s| {
+                (s.configuration.shoulder as u8, s.configuration.elbow as u8, s.configuration.wrist as u8)
+            })
+            .collect();
         assert_eq!(distinct.len(), 8);
     }
 
@@ -527,7 +588,7 @@ mod tests {
             let home = Joints::from(model.home());
             assert_eq!(
                 configuration_of(&model, &home),
-                Configuration { shoulder: Shoulder::Left, elbow: Elbow::Up, wrist: Wrist::NotFlipped },
+                Some(Configuration { shoulder: Shoulder::Left, elbow: Elbow::Up, wrist: Wrist::NotFlipped }),
                 "{name}"
             );
         }

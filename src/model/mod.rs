@@ -42,6 +42,9 @@ pub struct RobotModel {
     tool: Tool,
     /// `(cos α_{j−1}, sin α_{j−1})` per joint, so a tick computes only the joint's own trig.
     alpha_trig: [(f64, f64); 6],
+    /// The TCP in the flange frame: position (m) and rotation, from `tool`.
+    tool_position: Vector3<f64>,
+    tool_rotation: Matrix3<f64>,
     /// The TCP in frame 6: `Tz(r7)·Tx(a6)·Rx(α6)·tool` (position, m).
     effector_position: Vector3<f64>,
     /// Its rotation.
@@ -60,13 +63,16 @@ impl RobotModel {
             Translation3::new(table.flange_a, 0.0, table.effector_offset),
             UnitQuaternion::from_axis_angle(&Vector3::x_axis(), table.flange_alpha),
         );
-        let effector = flange * tool.isometry();
+        let tool_iso = tool.isometry();
+        let effector = flange * tool_iso;
         Self {
             spec,
             table,
             limits: spec.limits(),
             calibration,
             tool,
+            tool_position: tool_iso.translation.vector,
+            tool_rotation: tool_iso.rotation.to_rotation_matrix().into_inner(),
             alpha_trig,
             effector_position: effector.translation.vector,
             effector_rotation: effector.rotation.to_rotation_matrix().into_inner(),
@@ -101,6 +107,18 @@ impl RobotModel {
     /// Whether the geometry is the published one (the closed-form IK is then exact).
     pub fn is_nominal(&self) -> bool {
         self.calibration.source == CalibrationSource::Nominal
+    }
+
+    /// The TCP in the flange frame: position (m) and rotation.
+    pub fn tool_in_flange(&self) -> (&Vector3<f64>, &Matrix3<f64>) {
+        (&self.tool_position, &self.tool_rotation)
+    }
+
+    /// How far from the shoulder (the point `d1` above the base) any pose of the TCP can be:
+    /// the sum of the links and the tool's offset (m), on the published geometry.
+    pub fn reach(&self) -> f64 {
+        let g = self.spec.geometry;
+        g.a2.abs() + g.a3.abs() + g.d4.abs() + g.d5.abs() + g.d6.abs() + self.tool_position.norm()
     }
 
     /// The TCP in frame 6: position (m) and rotation.

@@ -53,6 +53,17 @@ pub enum ToolError {
     },
 }
 
+impl ToolError {
+    /// The field the refusal is about (`tcp`, `mass`, `cog`).
+    pub fn field(&self) -> &'static str {
+        match self {
+            Self::NotFinite { field, .. } | Self::TooFar { field, .. } => field,
+            Self::LongRotation { .. } => "tcp",
+            Self::Mass { .. } => "mass",
+        }
+    }
+}
+
 /// The tool centre point relative to the flange.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tool {

@@ -8,7 +8,7 @@ use nalgebra::{Rotation3, Vector3};
 
 use super::error::SessionError;
 use super::moves::MoveTarget;
-use crate::kinematics::inverse::{Configuration, Elbow, IkSolution, Shoulder, Wrist, inverse};
+use crate::kinematics::inverse::{Configuration, IkSolution, inverse};
 use crate::kinematics::{EffectorPose, Joints, forward};
 use crate::model::RobotModel;
 
@@ -147,49 +147,25 @@ pub fn nearest_turn(model: &RobotModel, solution: &Joints, q: &Joints) -> Joints
 }
 
 fn no_such_branch(branch: &Branch, all: &[IkSolution]) -> String {
-    let have: Vec<String> = all.iter().map(|s| describe(&s.configuration)).collect();
     match branch {
-        Branch::Solution(i) => {
-            format!(
-                "solution {i} does not exist: the pose has {} solutions (0 to {})",
-                all.len(),
-                all.len().saturating_sub(1)
-            )
-        }
-        _ => format!(
-            "no solution on the {} branch; the pose has: {}",
-            match branch {
-                Branch::Configuration(c) => describe(c),
-                _ => String::new(),
-            },
-            have.join("; ")
+        Branch::Solution(i) => format!(
+            "solution {i} does not exist: the pose has {} solutions (0 to {})",
+            all.len(),
+            all.len().saturating_sub(1)
         ),
-    }
-}
-
-/// `shoulder left, elbow up, wrist not_flipped`.
-pub fn describe(c: &Configuration) -> String {
-    format!(
-        "shoulder {}, elbow {}, wrist {}",
-        match c.shoulder {
-            Shoulder::Left => "left",
-            Shoulder::Right => "right",
-        },
-        match c.elbow {
-            Elbow::Up => "up",
-            Elbow::Down => "down",
-        },
-        match c.wrist {
-            Wrist::NotFlipped => "not_flipped",
-            Wrist::Flipped => "flipped",
+        Branch::Configuration(c) => {
+            let have: Vec<String> = all.iter().map(|s| s.configuration.to_string()).collect();
+            format!("no solution on the {c} branch; the pose has: {}", have.join("; "))
         }
-    )
+        // The nearest exists whenever there is a solution at all.
+        Branch::Nearest => "the pose has no solution".to_owned(),
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::inverse::configuration_of;
+    use crate::kinematics::inverse::{Elbow, Shoulder, Wrist, configuration_of};
 
     fn model() -> RobotModel {
         RobotModel::ur10().with_tool(crate::model::Tool { pose: [0.0, 0.0, 0.1, 0.0, 0.0, 0.0] })
@@ -243,7 +219,7 @@ mod tests {
         let other = Configuration { shoulder: Shoulder::Right, elbow: Elbow::Down, wrist: Wrist::Flipped };
         let goal = Goal::JointsAtPose { pose, branch: Branch::Configuration(other) };
         let MoveTarget::Joints(far) = resolve(&model, &goal, &q).unwrap() else { panic!("a joint target") };
-        assert_eq!(configuration_of(&model, &far), other);
+        assert_eq!(configuration_of(&model, &far), Some(other));
         assert!((forward(&model, &far).position - goal_pose.position).norm() < 1e-10);
         let missing =
             resolve(&model, &Goal::JointsAtPose { pose, branch: Branch::Solution(8) }, &q).unwrap_err();

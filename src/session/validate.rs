@@ -74,15 +74,9 @@ pub fn validate_request(model: &RobotModel, request: &MoveRequest) -> Result<(),
                     "must be three finite numbers [x, y, z] in metres",
                 ));
             }
-            let geometry = model.spec().geometry;
-            let shoulder = nalgebra::Vector3::new(0.0, 0.0, geometry.d1);
+            let shoulder = nalgebra::Vector3::new(0.0, 0.0, model.spec().geometry.d1);
             // No pose of the arm is farther from the shoulder than the sum of its links.
-            let reach = geometry.a2.abs()
-                + geometry.a3.abs()
-                + geometry.d4.abs()
-                + geometry.d5.abs()
-                + geometry.d6.abs()
-                + nalgebra::Vector3::from_column_slice(&model.tool().pose[..3]).norm();
+            let reach = model.reach();
             let distance = (position - shoulder).norm();
             if distance > reach {
                 return Err(SessionError::UnreachableTarget {

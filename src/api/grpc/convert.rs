@@ -7,7 +7,8 @@ use tonic::Status;
 
 use super::pb;
 use crate::api::error::Problem;
-use crate::api::wire::{ConfigurationInput, FrameInput, PoseInput, QuaternionInput, pose_forms};
+use crate::api::wire::{FrameInput, PoseInput, QuaternionInput, pose_forms};
+use crate::kinematics::IkSolutions;
 use crate::kinematics::inverse::Configuration;
 use crate::kinematics::{EffectorPose, Joints};
 use crate::model::RobotModel;
@@ -83,8 +84,7 @@ pub fn cartesian_goal(r: &pb::MoveRequest) -> Result<Goal, Status> {
 
 /// An IK branch by name, as over HTTP.
 pub fn configuration(c: &pb::Configuration) -> Result<Configuration, Status> {
-    let value = serde_json::json!({"shoulder": c.shoulder, "elbow": c.elbow, "wrist": c.wrist});
-    let parsed: ConfigurationInput = serde_json::from_value(value).map_err(|_| {
+    Configuration::named(&c.shoulder, &c.elbow, &c.wrist).ok_or_else(|| {
         invalid(
             "configuration",
             format!(
@@ -92,8 +92,7 @@ pub fn configuration(c: &pb::Configuration) -> Result<Configuration, Status> {
                 c.shoulder, c.elbow, c.wrist
             ),
         )
-    })?;
-    Ok(parsed.into())
+    })
 }
 
 /// The goal of a `JointMove` call.
@@ -106,18 +105,16 @@ pub fn joint_goal(r: &pb::JointMoveRequest) -> Result<Goal, Status> {
         .map_err(session_status)
 }
 
-/// A robot as the service describes it.
-pub fn robot(view: &crate::api::wire::RobotView) -> pb::Robot {
+/// Robot `id` as the service describes it (the fields of HTTP's `RobotView`).
+pub fn robot(id: &str, session: &crate::session::Session) -> pb::Robot {
+    let view = crate::api::wire::RobotView::new(id, session);
     let d = &view.calibration.deltas;
     pb::Robot {
-        id: view.id.clone(),
-        model: view.model.clone(),
-        backend: view.backend.clone(),
+        id: view.id,
+        model: view.model,
+        backend: view.backend,
         rate_hz: view.rate_hz,
-        mode: serde_json::to_value(view.mode)
-            .ok()
-            .and_then(|v| v.as_str().map(str::to_owned))
-            .unwrap_or_default(),
+        mode: session.state().mode.as_str().to_owned(),
         speed_limits: view.speed_limits.to_vec(),
         position_min: view.position_min.to_vec(),
         position_max: view.position_max.to_vec(),
@@ -125,8 +122,8 @@ pub fn robot(view: &crate::api::wire::RobotView) -> pb::Robot {
         payload: Some(pb::Payload { mass: view.payload.mass, cog: view.payload.cog.to_vec() }),
         rated_payload_kg: view.rated_payload_kg,
         calibration: Some(pb::Calibration {
-            source: view.calibration.source.clone(),
-            checksum: view.calibration.checksum.clone(),
+            source: view.calibration.source,
+            checksum: view.calibration.checksum,
             dh_theta: d.dh_theta.to_vec(),
             dh_a: d.dh_a.to_vec(),
             dh_d: d.dh_d.to_vec(),
@@ -136,27 +133,23 @@ pub fn robot(view: &crate::api::wire::RobotView) -> pb::Robot {
 }
 
 /// IK solutions as the service answers them.
-pub fn inverse(view: &crate::api::wire::InverseView) -> pb::InverseKinematicsResponse {
-    let name = |v: serde_json::Value| v.as_str().unwrap_or_default().to_owned();
+pub fn inverse(model: &str, solutions: &IkSolutions, near_given: bool) -> pb::InverseKinematicsResponse {
     pb::InverseKinematicsResponse {
-        model: view.model.clone(),
-        solutions: view
-            .solutions
+        model: model.to_owned(),
+        solutions: solutions
+            .as_slice()
             .iter()
-            .map(|s| {
-                let c = serde_json::to_value(s.configuration).unwrap_or_default();
-                pb::IkSolution {
-                    joints: s.joints.to_vec(),
-                    configuration: Some(pb::Configuration {
-                        shoulder: name(c["shoulder"].clone()),
-                        elbow: name(c["elbow"].clone()),
-                        wrist: name(c["wrist"].clone()),
-                    }),
-                    singularity: s.singularity.clone(),
-                }
+            .map(|s| pb::IkSolution {
+                joints: s.joints.as_slice().to_vec(),
+                configuration: Some(pb::Configuration {
+                    shoulder: s.configuration.shoulder.as_str().to_owned(),
+                    elbow: s.configuration.elbow.as_str().to_owned(),
+                    wrist: s.configuration.wrist.as_str().to_owned(),
+                }),
+                singularity: s.singularity.map(|x| x.as_str().to_owned()),
             })
             .collect(),
-        nearest: view.nearest.map(|i| i as u32),
+        nearest: (near_given && !solutions.is_empty()).then_some(0),
     }
 }
 

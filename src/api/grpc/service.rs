@@ -22,9 +22,8 @@ use crate::api::error::AppError;
 use crate::api::feed::{Feed, checked_rate, spawn_producer};
 use crate::api::kinematics::{inverse_kinematics, jacobian_and_singular_values, model_with_tool, resolve};
 use crate::api::robots::{payload_of, tool_of};
-use crate::api::wire::{DEFAULT_KINEMATICS_MODEL, InverseView, RateQuery, RobotView};
+use crate::api::wire::{DEFAULT_KINEMATICS_MODEL, RateQuery};
 use crate::api::{AppState, StreamPermit};
-use crate::kinematics::EffectorPose;
 use crate::kinematics::forward;
 use crate::session::servo::{DEFAULT_DEADMAN, MAX_DEADMAN};
 use crate::session::{MoveRequest, Session};
@@ -135,8 +134,7 @@ impl Motion for MotionService {
         request: Request<pb::ListRobotsRequest>,
     ) -> Result<Response<pb::ListRobotsResponse>, Status> {
         self.authorize(&request, false)?;
-        let robots =
-            self.state.robots().map(|(id, session)| convert::robot(&RobotView::new(id, session))).collect();
+        let robots = self.state.robots().map(|(id, session)| convert::robot(id, session)).collect();
         Ok(Response::new(pb::ListRobotsResponse { robots }))
     }
 
@@ -254,12 +252,9 @@ impl Motion for MotionService {
         let name = if r.model.is_empty() { DEFAULT_KINEMATICS_MODEL.to_owned() } else { r.model.clone() };
         let model = model_with_tool(&name, optional_tcp(&r.tcp)?.as_ref()).map_err(session_status)?;
         let pose = convert::pose_input(r.pose.as_ref(), "pose")?;
-        let (position, rotation) = pose.validate("pose").map_err(|e| session_status(e.into()))?;
-        let pose =
-            EffectorPose { position, rotation: rotation.unwrap_or_else(nalgebra::Rotation3::identity) };
         let near = if r.near.is_empty() { None } else { Some(convert::fixed::<6>("near", &r.near)?) };
         let solutions = inverse_kinematics(&model, &pose, near.as_ref()).map_err(session_status)?;
-        Ok(Response::new(convert::inverse(&InverseView::new(&name, &solutions, near.is_some()))))
+        Ok(Response::new(convert::inverse(&name, &solutions, near.is_some())))
     }
 
     async fn set_tcp(&self, request: Request<pb::SetTcpRequest>) -> Result<Response<pb::Robot>, Status> {
@@ -268,7 +263,7 @@ impl Motion for MotionService {
         let session = self.robot(&r.robot_id)?;
         let tool = tool_of(&convert::fixed::<6>("tcp", &r.tcp)?).map_err(session_status)?;
         session.set_tooling(Some(tool), None).await.map_err(session_status)?;
-        Ok(Response::new(convert::robot(&RobotView::new(&r.robot_id, &session))))
+        Ok(Response::new(convert::robot(&r.robot_id, &session)))
     }
 
     async fn set_payload(
@@ -281,7 +276,7 @@ impl Motion for MotionService {
         let cog = if r.cog.is_empty() { None } else { Some(convert::fixed::<3>("cog", &r.cog)?) };
         let payload = payload_of(&session, r.mass, cog).map_err(session_status)?;
         session.set_tooling(None, Some(payload)).await.map_err(session_status)?;
-        Ok(Response::new(convert::robot(&RobotView::new(&r.robot_id, &session))))
+        Ok(Response::new(convert::robot(&r.robot_id, &session)))
     }
 
     type ServoStream = BoxStream<pb::ServoFeedback>;
