@@ -10,8 +10,9 @@ use urmotion::backend::sim::SimulatedArm;
 use urmotion::backend::{Backend, CommandMode};
 use urmotion::kinematics::{EffectorPose, Joints, forward, forward_and_jacobian, inverse, jacobian};
 use urmotion::model::RobotModel;
-use urmotion::motion::{CartesianController, CartesianTrajectory, Gains};
-use urmotion::session::{MoveRequest, MoveTarget, Tolerance, prediction};
+use urmotion::motion::{CartesianController, CartesianTrajectory, DampingMode, Gains, SmallestSingularValue};
+use urmotion::session::schedule::schedule;
+use urmotion::session::{MoveRequest, MoveTarget, Timing, Tolerance, prediction};
 use urmotion::simulate::request::Target;
 use urmotion::simulate::{SimulationRequest, run};
 
@@ -75,7 +76,19 @@ fn control_step(c: &mut Criterion) {
     let controller = move_controller(RobotModel::ur10());
     // Mid-move, where every term of the law is non-zero.
     let q = Joints::from(Q0) + Joints::repeat(0.05);
-    c.bench_function("control_step", |b| b.iter(|| controller.step(black_box(&q), black_box(1.5))));
+    // With the tick's telemetry (|det J|, the σ_min estimate) and the damping it chooses.
+    let mut estimate = SmallestSingularValue::default();
+    c.bench_function("control_step", |b| {
+        b.iter(|| controller.step(black_box(&q), black_box(1.5), &mut estimate))
+    });
+    let adaptive = CartesianController::new(
+        *controller.model(),
+        controller.trajectory().clone(),
+        Gains { damping_mode: DampingMode::Adaptive, ..Gains::default() },
+    );
+    c.bench_function("control_step_adaptive", |b| {
+        b.iter(|| adaptive.step(black_box(&q), black_box(1.5), &mut estimate))
+    });
 }
 
 fn whole_move(c: &mut Criterion) {
@@ -86,9 +99,10 @@ fn whole_move(c: &mut Criterion) {
     c.bench_function("move_1500_ticks_loop", |b| {
         b.iter(|| {
             let mut arm = SimulatedArm::new(Joints::from(Q0), dt, CommandMode::Velocity);
+            let mut estimate = SmallestSingularValue::default();
             for tick in 0..1500 {
                 let q = arm.read().map(|s| s.position).unwrap_or_default();
-                let Ok(step) = controller.step(&q, tick as f64 * dt) else { break };
+                let Ok(step) = controller.step(&q, tick as f64 * dt, &mut estimate) else { break };
                 let _ = arm.command(&CommandMode::Velocity.command(&q, &step.joint_velocity, dt));
             }
             arm
@@ -112,13 +126,13 @@ fn whole_move(c: &mut Criterion) {
 }
 
 /// The preflight of a move of `duration` seconds on a UR10e (500 Hz), the 90° move above.
-fn preflight_request(model: &RobotModel, duration: f64) -> MoveRequest {
-    let target = *move_controller(*model).trajectory().target();
+fn preflight_request(model: &RobotModel, timing: Timing) -> MoveRequest {
+    let target = move_controller(*model).trajectory().target();
     MoveRequest {
         target: MoveTarget::Pose { position: target.position, rotation: Some(target.rotation) },
-        duration,
+        timing,
         gains: Gains::default(),
-        tolerance: Tolerance::default(),
+        tolerance: Tolerance::of_model(model),
         settle_timeout: 3.0,
     }
 }
@@ -130,16 +144,26 @@ fn preflight(c: &mut Criterion) {
     let mut group = c.benchmark_group("preflight");
     group.sample_size(10);
     for duration in [10.0, 600.0] {
-        let request = preflight_request(&model, duration);
+        let request = preflight_request(&model, Timing::Duration(duration));
+        let Ok(plan) = schedule(&model, &request, &q0) else { return };
         // What a dry run costs: the coarse rollout, re-run at 2 ms only when too close to call.
         group.bench_function(format!("check_{duration}s_500hz"), |b| {
             b.iter(|| prediction::check(black_box(&model), black_box(&request), &q0, dt))
         });
         // The same rollout at the loop's own step, for comparison.
         group.bench_function(format!("full_rate_{duration}s_500hz"), |b| {
-            b.iter(|| prediction::roll_out(black_box(&model), black_box(&request), &q0, dt, dt))
+            b.iter(|| prediction::roll_out(black_box(&model), black_box(&request), &plan, &q0, dt, dt))
         });
     }
+    // The time-optimal timing of the same move (IK along the line, TOPP-RA's passes,
+    // smoothing, the limit check), and its whole dry run.
+    let optimal = preflight_request(&model, Timing::SpeedScale(1.0));
+    group.bench_function("time_optimal_schedule", |b| {
+        b.iter(|| schedule(black_box(&model), black_box(&optimal), &q0))
+    });
+    group.bench_function("check_speed_scale_1_500hz", |b| {
+        b.iter(|| prediction::check(black_box(&model), black_box(&optimal), &q0, dt))
+    });
     group.finish();
 }
 

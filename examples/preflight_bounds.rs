@@ -12,7 +12,8 @@ use nalgebra::{Rotation3, Unit, Vector3};
 use urmotion::kinematics::{Joints, forward};
 use urmotion::model::RobotModel;
 use urmotion::session::prediction::{BOUNDED_RATIO, roll_out};
-use urmotion::session::{MoveOptions, MoveRequest, MoveTarget};
+use urmotion::session::schedule::schedule;
+use urmotion::session::{MoveOptions, MoveRequest, MoveTarget, Timing};
 
 /// A 64-bit LCG: uniform numbers in [0, 1) from a fixed seed.
 struct Lcg(u64);
@@ -46,13 +47,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let rotation = Rotation3::from_axis_angle(&Unit::new_normalize(axis), angle);
         let target =
             MoveTarget::Pose { position: start.position + dx, rotation: Some(start.rotation * rotation) };
-        let request = MoveRequest::new(
-            target,
-            duration,
-            MoveOptions { settle_timeout: Some(3.0), ..Default::default() },
-        );
-        let fine = roll_out(&model, &request, &q0, fine_step, fine_step)?;
-        let coarse = roll_out(&model, &request, &q0, coarse_step, fine_step)?;
+        // The tolerances the bounds were first measured with.
+        let options = MoveOptions {
+            settle_timeout: Some(3.0),
+            position_tolerance: Some(2e-4),
+            orientation_tolerance: Some(2e-3),
+            joint_tolerance: Some(1e-3),
+            ..Default::default()
+        };
+        let request = MoveRequest::new(target, Timing::Duration(duration), options, &model);
+        let plan = schedule(&model, &request, &q0)?;
+        let fine = roll_out(&model, &request, &plan, &q0, fine_step, fine_step)?;
+        let coarse = roll_out(&model, &request, &plan, &q0, coarse_step, fine_step)?;
         let within = (0..6).all(|j| {
             fine.peak_joint_speed[j].max(coarse.peak_joint_speed[j]) <= BOUNDED_RATIO * fine.speed_limit[j]
         });

@@ -12,6 +12,7 @@
 //! tcp = [0.0, 0.0, 0.15, 0.0, 0.0, 0.0]     # UR pose vector from the flange (m, rad)
 //! payload = { mass = 1.2, cog = [0.0, 0.0, 0.05] }
 //! calibration = "ur10-calibration.json"     # simulated arm only; a controller sends its own
+//! acceleration_limits = [3, 3, 5, 5, 5, 5]  # rad/s², for time-optimal timing; default 5 each
 //! ```
 
 use std::collections::BTreeMap;
@@ -63,6 +64,8 @@ pub struct RobotConfig {
     pub payload: Option<PayloadConfig>,
     /// A calibration file (JSON, the controller's standard-DH values) for the simulated arm.
     pub calibration: Option<String>,
+    /// Joint acceleration limits for time-optimal timing (rad/s²); default the model's.
+    pub acceleration_limits: Option<[f64; 6]>,
 }
 
 /// `payload = { mass = 1.2, cog = [0, 0, 0.05] }`.
@@ -130,6 +133,7 @@ impl RobotConfig {
             tcp: None,
             payload: None,
             calibration: None,
+            acceleration_limits: None,
         }
     }
 
@@ -219,6 +223,9 @@ pub fn start_sessions(
         }
         let fail = |e: String| ConfigError(format!("robot `{}`: {e}", robot.id));
         let mut model = model;
+        if let Some(limits) = robot.acceleration_limits {
+            model = model.with_acceleration_limits(limits).map_err(|e| fail(e.to_string()))?;
+        }
         if let Some(pose) = robot.tcp {
             model = model.with_tool(Tool::new(pose).map_err(|e| fail(e.to_string()))?);
         }

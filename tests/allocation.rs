@@ -12,7 +12,10 @@ use urmotion::backend::sim::SimulatedArm;
 use urmotion::backend::{Backend, CommandMode};
 use urmotion::kinematics::{EffectorPose, Joints, forward, forward_and_jacobian};
 use urmotion::model::RobotModel;
-use urmotion::motion::{CartesianController, CartesianTrajectory, Gains};
+use urmotion::motion::{
+    BlendedCartesianPath, CartesianController, CartesianPath, CartesianTrajectory, DampingMode, Gains,
+    PathSamples, SmallestSingularValue, TimeLaw, time_optimal,
+};
 
 struct Counting;
 
@@ -53,14 +56,28 @@ fn a_control_tick_allocates_nothing() {
     };
     let controller =
         CartesianController::new(model, CartesianTrajectory::new(start, target, 3.0), Gains::default());
+    // And a time-optimal move through waypoints: its profile and path are built before.
+    let via = EffectorPose { position: start.position + Vector3::new(-0.1, 0.0, 0.0), ..start };
+    let path =
+        CartesianPath::Blended(std::sync::Arc::new(BlendedCartesianPath::new(&[start, via, target], 0.03)));
+    let samples = PathSamples::of_cartesian_path(&model, &path, &q0, 2).unwrap();
+    let timed = time_optimal(&samples, model.limits(), 0.97).unwrap();
+    let optimal = CartesianController::new(
+        model,
+        CartesianTrajectory::timed(path, TimeLaw::Profile(std::sync::Arc::new(timed.profile))),
+        Gains { damping_mode: DampingMode::Adaptive, ..Gains::default() },
+    );
     let mut arm = SimulatedArm::new(q0, 0.002, CommandMode::Position);
+    let mut estimate = SmallestSingularValue::default();
 
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     WATCHED.with(|w| w.set(true));
     let mut sum = 0.0;
     for tick in 0..2000 {
         let q = arm.read().unwrap().position;
-        let step = controller.step(&q, tick as f64 * 0.002).unwrap();
+        let step = controller.step(&q, tick as f64 * 0.002, &mut estimate).unwrap();
+        let other = optimal.step(&q, tick as f64 * 0.002, &mut estimate).unwrap();
+        sum += other.joint_velocity[0] + other.conditioning.sigma_min;
         let (pose, j) = forward_and_jacobian(&model, &q);
         sum += pose.position.x + j[(0, 0)] + controller.trajectory().sample(0.1).position.y;
         arm.command(&CommandMode::Position.command(&q, &step.joint_velocity, 0.002)).unwrap();

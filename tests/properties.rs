@@ -8,7 +8,8 @@ use proptest::prelude::*;
 use urmotion::kinematics::{EffectorPose, Joints, forward, jacobian};
 use urmotion::model::{MODELS, RobotModel, dh::COPPELIASIM_THETA_OFFSET};
 use urmotion::motion::{
-    AxisAngle, CartesianController, CartesianTrajectory, Gains, QuinticScaling, TrackingError,
+    AxisAngle, CartesianController, CartesianTrajectory, Gains, QuinticScaling, SmallestSingularValue,
+    TrackingError,
 };
 
 fn joints() -> impl Strategy<Value = Joints> {
@@ -173,7 +174,7 @@ proptest! {
         let target = forward(&model, &q);
         let trajectory = CartesianTrajectory::new(forward(&model, &q0), target, 2.0);
         let controller = CartesianController::new(model, trajectory, Gains::default());
-        let step = controller.step(&q, 2.0 + extra).unwrap();
+        let step = controller.step(&q, 2.0 + extra, &mut SmallestSingularValue::default()).unwrap();
         // Only rounding is left: |e| of ~1e-13 (the trajectory's end recomputed from the start),
         // times Kp = 1.5, times the damped inverse's norm, at most 1/(2k) = 50. A bound of 1e-12
         // failed on a UR3 case (|q̇| 1.1e-12, kept in properties.proptest-regressions).
@@ -194,7 +195,8 @@ mod preflight_step {
     use urmotion::session::prediction::{
         ARRIVAL_BOUND, BOUNDED_RATIO, POSITION_BOUND, SPEED_BOUND, WILD_POSITION_BOUND, check, roll_out,
     };
-    use urmotion::session::{MoveRequest, MoveTarget, Tolerance};
+    use urmotion::session::schedule::schedule;
+    use urmotion::session::{MoveRequest, MoveTarget, Timing, Tolerance};
 
     /// Start joints well inside the workspace (elbow bent, wrist away from q5 = 0) and a
     /// target up to 0.3 m and 90° away.
@@ -215,9 +217,10 @@ mod preflight_step {
                         position: start.position + Vector3::from(dx),
                         rotation: Some(start.rotation * Rotation3::from_axis_angle(&axis, angle)),
                     },
-                    duration,
+                    timing: Timing::Duration(duration),
                     gains: Gains::default(),
-                    tolerance: Tolerance::default(),
+                    // The tolerances these bounds were measured with (before issue 15's defaults).
+                    tolerance: Tolerance { position: 2e-4, orientation: 2e-3, joint: 1e-3 },
                     settle_timeout: 3.0,
                 };
                 (q0, request)
@@ -232,8 +235,9 @@ mod preflight_step {
         #[test]
         fn the_coarse_preflight_is_within_its_bounds_of_the_full_rate_one((q0, request) in moves()) {
             let model = RobotModel::named("ur10e").unwrap();
-            let fine = roll_out(&model, &request, &q0, 0.002, 0.002).unwrap();
-            let coarse = roll_out(&model, &request, &q0, 0.008, 0.002).unwrap();
+            let plan = schedule(&model, &request, &q0).unwrap();
+            let fine = roll_out(&model, &request, &plan, &q0, 0.002, 0.002).unwrap();
+            let coarse = roll_out(&model, &request, &plan, &q0, 0.008, 0.002).unwrap();
             let bounded = (0..6).all(|j| {
                 coarse.peak_joint_speed[j].max(fine.peak_joint_speed[j]) <= BOUNDED_RATIO * fine.speed_limit[j]
             });

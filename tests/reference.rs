@@ -84,6 +84,7 @@ fn request_of(mv: &serde_json::Value) -> SimulationRequest {
             kp: inputs["Kp"].as_f64().unwrap(),
             ko: inputs["Ko"].as_f64().unwrap(),
             damping: inputs["k_dls"].as_f64().unwrap(),
+            ..Gains::default()
         },
     }
 }

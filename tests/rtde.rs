@@ -175,7 +175,7 @@ async fn an_emergency_stop_needs_power_and_brakes_before_the_fault_clears() {
 }
 
 #[tokio::test(flavor = "multi_thread")]
-async fn a_stopped_program_and_a_speed_scaling_change_fault_the_session() {
+async fn a_stopped_program_faults_the_session() {
     let emulator = UrEmulator::start(&[]);
     let server = serve(&emulator, &[]);
     let client = reqwest::Client::new();
@@ -184,29 +184,70 @@ async fn a_stopped_program_and_a_speed_scaling_change_fault_the_session() {
     assert!(state["fault"].as_str().unwrap().contains("program is not running"), "{state}");
     let (status, _) = clear_fault(&client, &server).await;
     assert_eq!(status, 200, "clearing sends the program again");
+    let done = move_and_wait(&client, &server, [-0.5, -0.3, 0.5]).await;
+    assert_eq!(done["phase"], "succeeded", "{done}");
+}
 
-    let running =
-        post_json(&client, &server.url("/v1/robots/ur10/moves"), &target([-0.5, -0.3, 0.4], 3.0)).await;
-    under_way(&client, &server, 0.5).await;
-    emulator.dashboard("emulator speed_scaling 0.5");
-    let failed = wait_for(
+/// The pendant's speed slider at 30 %: the same move takes longer (in the controller's own
+/// cycles, counted by the session's ticks) and still ends on target; at 0 it pauses (the arm
+/// holds still, the move stays running) and resumes when the slider comes back. No fault.
+#[tokio::test(flavor = "multi_thread")]
+async fn the_speed_slider_slows_a_move_and_at_zero_pauses_it() {
+    let emulator = UrEmulator::start(&[]);
+    let server = serve(&emulator, &[]);
+    let client = reqwest::Client::new();
+    let fast =
+        post_json(&client, &server.url("/v1/robots/ur10/moves?wait=true"), &target([-0.5, -0.3, 0.6], 1.5))
+            .await;
+    assert_eq!(fast["phase"], "succeeded", "{fast}");
+
+    emulator.dashboard("emulator speed_slider 0.3");
+    let url = server.url("/v1/robots/ur10/state");
+    wait_for(&client, &url, Duration::from_secs(2), |s| {
+        (s["speed_fraction"].as_f64().unwrap() - 0.3).abs() < 1e-9
+    })
+    .await;
+    // The dry run says the fraction in use.
+    let dry = post_json(
         &client,
-        &server.url(&format!("/v1/robots/ur10/moves/{}", running["id"])),
-        Duration::from_secs(2),
-        |m| m["ended"] == true,
+        &server.url("/v1/robots/ur10/moves"),
+        &json!({"target": {"position": [-0.6, -0.2, 0.5]}, "duration": 1.5, "dry_run": true}),
     )
     .await;
-    assert!(failed["reason"].as_str().unwrap().contains("speed scaling is 0.50"), "{failed}");
-    let (status, _) = clear_fault(&client, &server).await;
-    assert_eq!(status, 409, "still scaled");
-    emulator.dashboard("emulator speed_scaling 1");
-    emulator.dashboard("emulator speed_slider 0.3");
-    let (status, problem) = clear_fault(&client, &server).await;
-    assert_eq!(status, 409);
-    assert!(problem["detail"].as_str().unwrap().contains("speed slider is at 30 %"), "{problem}");
+    assert_eq!(dry["speed_fraction"], 0.3, "{dry}");
+    let slow =
+        post_json(&client, &server.url("/v1/robots/ur10/moves?wait=true"), &target([-0.6, -0.2, 0.5], 1.5))
+            .await;
+    assert_eq!(slow["phase"], "succeeded", "at 30 % the move still ends on target: {slow}");
+    assert!(slow["final_position_error"].as_f64().unwrap() <= 1e-4, "{slow}");
+    let scaled = slow["ended_at"].as_f64().unwrap() - slow["started_at"].as_f64().unwrap();
+    assert!(scaled >= 1.5 / 0.3 - 0.01, "1.5 s of trajectory at 30 % took {scaled} s of controller time");
+
     emulator.dashboard("emulator speed_slider 1");
-    let (status, _) = clear_fault(&client, &server).await;
-    assert_eq!(status, 200);
+    let waiter = waiting_move(&client, &server, target([-0.5, -0.3, 0.6], 2.0), 0.5).await;
+    emulator.dashboard("emulator speed_slider 0");
+    let paused = wait_for(&client, &url, Duration::from_secs(2), |s| s["speed_fraction"] == 0.0).await;
+    ticks_later(&client, &server, 25).await;
+    let still = get(&client, &url).await;
+    assert_eq!(still["mode"], "moving", "paused, not ended: {still}");
+    assert_eq!(still["current_move"]["phase"], "running", "{still}");
+    for j in 0..6 {
+        let (a, b) = (
+            paused["joints"]["position"][j].as_f64().unwrap(),
+            still["joints"]["position"][j].as_f64().unwrap(),
+        );
+        assert!((a - b).abs() < 1e-6, "joint {j} moved while paused: {a} → {b}");
+    }
+    emulator.dashboard("emulator speed_slider 1");
+    let resumed = tokio::time::timeout(Duration::from_secs(10), waiter).await.unwrap().unwrap();
+    assert_eq!(resumed["phase"], "succeeded", "{resumed}");
+
+    emulator.dashboard("emulator speed_scaling 0.5");
+    let scaled =
+        post_json(&client, &server.url("/v1/robots/ur10/moves?wait=true"), &target([-0.6, -0.2, 0.5], 1.0))
+            .await;
+    assert_eq!(scaled["phase"], "succeeded", "the controller's own speed scaling is honoured too: {scaled}");
+    assert_eq!(get(&client, &url).await["mode"], "idle");
 }
 
 #[tokio::test(flavor = "multi_thread")]

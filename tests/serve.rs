@@ -257,7 +257,7 @@ mod grpc {
         let request = pb::MoveRequest {
             robot_id: "ur10".into(),
             target: pose_target([-0.5, -0.3, 0.6]),
-            duration: 2.0,
+            duration: Some(2.0),
             rate: Some(20.0),
             ..Default::default()
         };
@@ -326,7 +326,7 @@ mod grpc {
         };
         let mut bad = bad;
         bad.target.as_mut().unwrap().position.pop();
-        bad.duration = 2.0;
+        bad.duration = Some(2.0);
         let status = motion.r#move(bad).await.err().unwrap();
         assert_eq!(status.code(), tonic::Code::InvalidArgument);
         assert!(status.message().contains("target.position"), "{}", status.message());
@@ -334,7 +334,7 @@ mod grpc {
         let fast = pb::MoveRequest {
             robot_id: "ur10".into(),
             target: pose_target([-0.9, -0.2, 0.3]),
-            duration: 0.3,
+            duration: Some(0.3),
             ..Default::default()
         };
         let status = motion.r#move(fast.clone()).await.err().unwrap();
@@ -355,7 +355,7 @@ mod grpc {
         let long = pb::MoveRequest {
             robot_id: "ur10".into(),
             target: pose_target([-0.5, -0.3, 0.6]),
-            duration: 4.0,
+            duration: Some(4.0),
             ..Default::default()
         };
         let _first = motion.r#move(long.clone()).await.unwrap();
@@ -548,7 +548,7 @@ mod grpc {
         let m = pb::JointMoveRequest {
             robot_id: "ur10".into(),
             joints: state.joints.clone(),
-            duration: 0.5,
+            duration: Some(0.5),
             ..Default::default()
         };
         assert!(motion.joint_move(m).await.is_ok());
@@ -761,7 +761,7 @@ async fn clients_leaving_mid_stream_change_nothing_and_free_their_place() {
     let request = pb::JointMoveRequest {
         robot_id: "ur10".into(),
         joints: vec![0.3, -1.2, 1.3, -1.7, -1.5, 0.4],
-        duration: 1.5,
+        duration: Some(1.5),
         rate: Some(50.0),
         ..Default::default()
     };

@@ -13,7 +13,9 @@ use urmotion::kinematics::Joints;
 use urmotion::metrics::Metrics;
 use urmotion::model::RobotModel;
 use urmotion::motion::Gains;
-use urmotion::session::{Mode, MovePhase, MoveRequest, MoveTarget, Session, SessionError, Tolerance};
+use urmotion::session::{
+    CurrentMove, Mode, MovePhase, MoveRequest, MoveTarget, Session, SessionError, Timing, Tolerance,
+};
 
 const HOME: [f64; 6] = [
     0.0,
@@ -37,9 +39,9 @@ fn session_at(rate: f64, time_scale: f64) -> Session {
 fn pose_move(dx: f64, duration: f64) -> MoveRequest {
     MoveRequest {
         target: MoveTarget::Pose { position: Vector3::new(-0.688 + dx, -0.163941, 0.6471), rotation: None },
-        duration,
+        timing: Timing::Duration(duration),
         gains: Gains::default(),
-        tolerance: Tolerance::default(),
+        tolerance: Tolerance::of_model(&RobotModel::ur10()),
         settle_timeout: 3.0,
     }
 }
@@ -52,7 +54,7 @@ async fn a_move_runs_its_lifecycle_and_ends_on_target() {
     assert_eq!(accepted.phase, MovePhase::Accepted);
     let end = s.wait_for_end(accepted.id).await.unwrap();
     assert_eq!(end.phase, MovePhase::Succeeded, "{end:?}");
-    assert!(end.final_position_error.unwrap() <= Tolerance::default().position);
+    assert!(end.final_position_error.unwrap() <= Tolerance::of_model(&RobotModel::ur10()).position);
     assert!(end.ended_at.unwrap() >= 2.0);
     let mut phases = Vec::new();
     while let Ok(event) = events.try_recv() {
@@ -105,7 +107,7 @@ async fn stop_brings_the_arm_to_rest_and_ends_the_move_stopped() {
     let stopping = events.recv().await.unwrap().status;
     assert_eq!((stopping.id, stopping.phase), (m.id, MovePhase::Stopping));
     let during = state.wait_for(|st| st.mode == Mode::Stopping).await.unwrap().current_move;
-    assert_eq!(during, Some((m.id, MovePhase::Stopping)));
+    assert_eq!(during, Some(CurrentMove { id: m.id, phase: MovePhase::Stopping, segment: 0 }));
     let end = s.wait_for_end(m.id).await.unwrap();
     assert_eq!(end.phase, MovePhase::Stopped);
     assert!(
@@ -131,7 +133,7 @@ async fn joint_moves_share_the_lifecycle() {
     let m = s.start_move(request, false).unwrap();
     let end = s.wait_for_end(m.id).await.unwrap();
     assert_eq!(end.phase, MovePhase::Succeeded, "{end:?}");
-    assert!((s.state().joints - target).amax() <= Tolerance::default().joint);
+    assert!((s.state().joints - target).amax() <= Tolerance::of_model(&RobotModel::ur10()).joint);
     s.shutdown();
 }
 
@@ -143,7 +145,7 @@ async fn refusals_say_what_to_change_and_move_nothing() {
     // Too fast: 0.6 m in 0.3 s.
     let fast = pose_move(0.5, 0.3);
     let Err(SessionError::JointSpeedLimit { joint, peak, limit, shortest_duration, .. }) =
-        s.start_move(fast, false)
+        s.start_move(fast.clone(), false)
     else {
         panic!("expected a speed-limit refusal");
     };
@@ -151,7 +153,8 @@ async fn refusals_say_what_to_change_and_move_nothing() {
     let shortest_duration = shortest_duration.expect("a longer duration fixes a too-fast move");
     assert!(shortest_duration > 0.3);
     // The shortest duration it names is accepted.
-    let ok = s.start_move(MoveRequest { duration: shortest_duration, ..fast }, false).unwrap();
+    let ok =
+        s.start_move(MoveRequest { timing: Timing::Duration(shortest_duration), ..fast }, false).unwrap();
     assert_eq!(s.wait_for_end(ok.id).await.unwrap().phase, MovePhase::Succeeded);
     let after_ok = s.state().joints;
 
@@ -213,7 +216,7 @@ async fn dry_run_predicts_without_moving() {
     assert!(p.arrival_time.unwrap() >= 2.0);
     assert!(p.path.len() <= urmotion::session::prediction::PATH_POINTS + 1 && p.path.len() > 10);
     assert!(p.min_singular_value > 0.0);
-    assert!(p.final_position_error <= Tolerance::default().position);
+    assert!(p.final_position_error <= Tolerance::of_model(&RobotModel::ur10()).position);
     assert!(p.speed_margin().iter().all(|m| *m > 0.0));
     let after = s.state();
     assert!(after.tick > before.tick);
@@ -332,9 +335,9 @@ async fn commands_are_scaled_to_the_speed_limits_and_the_stream_says_so() {
 fn diverging_joint_move() -> MoveRequest {
     MoveRequest {
         target: MoveTarget::Joints(Joints::from([4.98, -4.5e-259, -5.87, 4.26, 4.36, 1e-5])),
-        duration: 376.8,
-        gains: Gains { kp: 82.3, ko: 1.8e-109, damping: 5.6 },
-        tolerance: Tolerance::default(),
+        timing: Timing::Duration(376.8),
+        gains: Gains { kp: 82.3, ko: 1.8e-109, damping: 5.6, ..Gains::default() },
+        tolerance: Tolerance::of_model(&RobotModel::ur10()),
         settle_timeout: 7.8,
     }
 }
@@ -354,7 +357,8 @@ async fn gains_too_high_for_the_loop_rate_are_refused_with_the_bound() {
     assert_eq!(s.state().joints, before, "nothing moved");
     // The same gain is fine at 125 Hz (82.3 · 0.008 < 1).
     let fast = session_at(125.0, 1.0);
-    let request = MoveRequest { duration: 3.0, settle_timeout: 0.5, ..diverging_joint_move() };
+    let request =
+        MoveRequest { timing: Timing::Duration(3.0), settle_timeout: 0.5, ..diverging_joint_move() };
     assert!(
         !matches!(fast.dry_run(&request), Err(SessionError::InvalidRequest { ref field, .. }) if field == "gains.kp")
     );

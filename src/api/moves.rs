@@ -36,7 +36,7 @@ pub async fn post_move(
     ApiQuery(query): ApiQuery<WaitQuery>,
     ApiJson(body): ApiJson<MoveBody>,
 ) -> Result<Response, AppError> {
-    let request = body.to_request(session.resolve(&body.goal()?)?);
+    let request = body.to_request(session.resolve(&body.goal()?)?, &session.model())?;
     submit(session, id, request, body.preempt, body.dry_run, query.wait).await
 }
 
@@ -57,7 +57,7 @@ pub async fn post_joint_move(
     ApiQuery(query): ApiQuery<WaitQuery>,
     ApiJson(body): ApiJson<JointMoveBody>,
 ) -> Result<Response, AppError> {
-    let request = body.to_request(session.resolve(&body.goal()?)?);
+    let request = body.to_request(session.resolve(&body.goal()?)?, &session.model())?;
     submit(session, id, request, body.preempt, body.dry_run, query.wait).await
 }
 

@@ -49,6 +49,17 @@ pub fn joint_targets() -> Array {
     exactly(6, number().minimum(Some(-limit)).maximum(Some(limit))).build()
 }
 
+/// Up to 64 joint waypoints, each six joints within ±2π rad, or `null` (not given).
+pub fn joint_waypoints() -> Array {
+    let limit = std::f64::consts::TAU;
+    ArrayBuilder::new()
+        .items(exactly(6, number().minimum(Some(-limit)).maximum(Some(limit))))
+        .min_items(Some(1))
+        .max_items(Some(crate::motion::path::MAX_WAYPOINTS))
+        .schema_type(utoipa::openapi::schema::SchemaType::from_iter([Type::Array, Type::Null]))
+        .build()
+}
+
 /// One of the models urmotion knows.
 pub fn model_name() -> Object {
     ObjectBuilder::new()

@@ -66,6 +66,9 @@ pub struct JointState {
     /// The arm's own clock (s): simulation time, controller timestamp; `None` for the
     /// built-in integrator, whose clock is the session's.
     pub time: Option<f64>,
+    /// The fraction of commanded speed the controller realises (UR: speed slider × speed
+    /// scaling); `None` when it realises all of it.
+    pub speed_fraction: Option<f64>,
 }
 
 /// Why a backend refused a read or a command.

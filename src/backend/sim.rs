@@ -37,7 +37,12 @@ impl Backend for SimulatedArm {
     }
 
     fn read(&mut self) -> Result<JointState, BackendError> {
-        Ok(JointState { position: self.position, velocity: Some(self.velocity), time: None })
+        Ok(JointState {
+            position: self.position,
+            velocity: Some(self.velocity),
+            time: None,
+            speed_fraction: None,
+        })
     }
 
     fn command(&mut self, command: &JointCommand) -> Result<(), BackendError> {

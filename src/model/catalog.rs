@@ -1,7 +1,8 @@
 //! The UR family as data: published geometry, speed limits and controller cycle per model.
 //!
 //! Geometry is UR's published standard-DH table (d1, a2, a3, d4, d5, d6), turned into the seed's
-//! modified-DH form by [`MdhTable::from_ur`]. Speed limits are the data-sheet maxima.
+//! modified-DH form by [`MdhTable::from_ur`]. Speed limits and repeatability are the data-sheet
+//! figures; acceleration limits are the planner's (see [`UR_ACCELERATION`]).
 
 use super::dh::{COPPELIASIM_THETA_OFFSET, MdhTable, UrGeometry};
 use super::limits::{ControllerCycle, JointLimits};
@@ -25,6 +26,11 @@ pub struct ModelSpec {
     pub home: [f64; 6],
     /// Rated payload (kg), from the data sheet (UR10e: 12.5 kg since 2021, 10 kg before).
     pub rated_payload_kg: f64,
+    /// Joint accelerations the time-optimal planner may use, base to wrist 3 (rad/s²).
+    pub acceleration_max: [f64; 6],
+    /// Pose repeatability (m, ISO 9283), from the data sheet: the default position tolerance
+    /// of a move.
+    pub repeatability_m: f64,
 }
 
 impl ModelSpec {
@@ -35,7 +41,13 @@ impl ModelSpec {
 
     /// Position and speed limits of this model.
     pub const fn limits(&self) -> JointLimits {
-        JointLimits::ur(self.speed_max_deg_s)
+        JointLimits::ur(self.speed_max_deg_s, self.acceleration_max)
+    }
+
+    /// The default orientation tolerance (rad): the repeatability seen at the end of a 0.1 m
+    /// lever, so a 10 cm tool's tip stays within the repeatability.
+    pub fn orientation_repeatability(&self) -> f64 {
+        self.repeatability_m / ORIENTATION_LEVER_M
     }
 }
 
@@ -67,6 +79,21 @@ const SPEED_MEDIUM: [f64; 6] = [180.0; 6];
 /// Data sheets: base, shoulder, elbow 180°/s, wrists 360°/s (UR3, UR3e).
 const SPEED_SMALL: [f64; 6] = [180.0, 180.0, 180.0, 360.0, 360.0, 360.0];
 
+/// CB3 data sheets (UR3, UR5, UR10): ±0.1 mm. e-Series data sheets: UR3e and UR5e ±0.03 mm,
+/// UR10e and UR16e ±0.05 mm.
+const CB3_REPEATABILITY: f64 = 0.1e-3;
+
+/// The lever (m) that turns the position repeatability into the orientation tolerance.
+pub const ORIENTATION_LEVER_M: f64 = 0.1;
+
+/// Joint acceleration limits (rad/s²), every UR model. UR publishes no joint acceleration limit
+/// (the arm is limited by torque); these are the figures Universal Robots' own MoveIt
+/// configuration uses for time parameterisation (`ur_moveit_config/config/joint_limits.yaml`,
+/// Universal_Robots_ROS2_Driver: `max_acceleration: 5.0` on every joint, "chosen
+/// conservatively to work in most use cases"). A cell may raise or lower them per robot
+/// (`acceleration_limits` in the config).
+pub const UR_ACCELERATION: [f64; 6] = [5.0; 6];
+
 /// Every model urmotion knows, the seed's two UR10 variants first.
 pub const MODELS: &[ModelSpec] = &[
     ModelSpec {
@@ -78,6 +105,8 @@ pub const MODELS: &[ModelSpec] = &[
         cycle: ControllerCycle::Cb3,
         home: UR_HOME,
         rated_payload_kg: 10.0,
+        acceleration_max: UR_ACCELERATION,
+        repeatability_m: CB3_REPEATABILITY,
     },
     ModelSpec {
         name: "ur10-coppeliasim",
@@ -89,6 +118,8 @@ pub const MODELS: &[ModelSpec] = &[
         // The real home pose in simulator coordinates: q_sim = q_real − offset.
         home: [0.0, 0.0, FRAC_PI_2, -FRAC_PI_2, 0.0, 0.0],
         rated_payload_kg: 10.0,
+        acceleration_max: UR_ACCELERATION,
+        repeatability_m: CB3_REPEATABILITY,
     },
     ModelSpec {
         name: "ur3",
@@ -99,6 +130,8 @@ pub const MODELS: &[ModelSpec] = &[
         cycle: ControllerCycle::Cb3,
         home: UR_HOME,
         rated_payload_kg: 3.0,
+        acceleration_max: UR_ACCELERATION,
+        repeatability_m: CB3_REPEATABILITY,
     },
     ModelSpec {
         name: "ur5",
@@ -109,6 +142,8 @@ pub const MODELS: &[ModelSpec] = &[
         cycle: ControllerCycle::Cb3,
         home: UR_HOME,
         rated_payload_kg: 5.0,
+        acceleration_max: UR_ACCELERATION,
+        repeatability_m: CB3_REPEATABILITY,
     },
     ModelSpec {
         name: "ur3e",
@@ -119,6 +154,8 @@ pub const MODELS: &[ModelSpec] = &[
         cycle: ControllerCycle::ESeries,
         home: UR_HOME,
         rated_payload_kg: 3.0,
+        acceleration_max: UR_ACCELERATION,
+        repeatability_m: 0.03e-3,
     },
     ModelSpec {
         name: "ur5e",
@@ -129,6 +166,8 @@ pub const MODELS: &[ModelSpec] = &[
         cycle: ControllerCycle::ESeries,
         home: UR_HOME,
         rated_payload_kg: 5.0,
+        acceleration_max: UR_ACCELERATION,
+        repeatability_m: 0.03e-3,
     },
     ModelSpec {
         name: "ur10e",
@@ -139,6 +178,8 @@ pub const MODELS: &[ModelSpec] = &[
         cycle: ControllerCycle::ESeries,
         home: UR_HOME,
         rated_payload_kg: 12.5,
+        acceleration_max: UR_ACCELERATION,
+        repeatability_m: 0.05e-3,
     },
     ModelSpec {
         name: "ur16e",
@@ -149,5 +190,7 @@ pub const MODELS: &[ModelSpec] = &[
         cycle: ControllerCycle::ESeries,
         home: UR_HOME,
         rated_payload_kg: 16.0,
+        acceleration_max: UR_ACCELERATION,
+        repeatability_m: 0.05e-3,
     },
 ];

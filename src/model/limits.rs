@@ -1,6 +1,6 @@
 //! Joint limits and the controller cycle of a model.
 
-/// Per-joint position and speed limits. Radians and radians per second.
+/// Per-joint position, speed and acceleration limits. Radians, rad/s, rad/s².
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointLimits {
     /// Lowest allowed joint position (rad).
@@ -9,21 +9,29 @@ pub struct JointLimits {
     pub position_max: [f64; 6],
     /// Largest allowed joint speed, symmetric (rad/s).
     pub speed_max: [f64; 6],
+    /// Largest joint acceleration the planner uses, symmetric (rad/s²).
+    pub acceleration_max: [f64; 6],
 }
 
 /// The ±2π range that every UR joint has.
 pub const UR_POSITION_RANGE: f64 = 2.0 * std::f64::consts::PI;
 
 impl JointLimits {
-    /// UR limits: ±2π on every joint and the given speed limits (deg/s in, rad/s stored).
-    pub const fn ur(speed_max_deg_s: [f64; 6]) -> Self {
+    /// UR limits: ±2π on every joint, the given speed limits (deg/s in, rad/s stored) and
+    /// acceleration limits (rad/s²).
+    pub const fn ur(speed_max_deg_s: [f64; 6], acceleration_max: [f64; 6]) -> Self {
         let mut speed_max = [0.0; 6];
         let mut i = 0;
         while i < 6 {
             speed_max[i] = speed_max_deg_s[i].to_radians();
             i += 1;
         }
-        Self { position_min: [-UR_POSITION_RANGE; 6], position_max: [UR_POSITION_RANGE; 6], speed_max }
+        Self {
+            position_min: [-UR_POSITION_RANGE; 6],
+            position_max: [UR_POSITION_RANGE; 6],
+            speed_max,
+            acceleration_max,
+        }
     }
 
     /// Whether `q` lies inside the position limits (inclusive).

@@ -25,6 +25,21 @@ pub struct UnknownModel {
     pub name: String,
 }
 
+/// Largest joint acceleration limit accepted (rad/s²): ur_rtde's ceiling for `moveJ`.
+pub const MAX_ACCELERATION_LIMIT: f64 = 40.0;
+
+/// An acceleration limit that cannot be used.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error(
+    "acceleration_limits[{joint}] is {value}; each limit must be a finite number in (0, {MAX_ACCELERATION_LIMIT}] rad/s²"
+)]
+pub struct AccelerationLimitError {
+    /// Which joint (0-based).
+    pub joint: usize,
+    /// The value given.
+    pub value: f64,
+}
+
 /// The names of every model in the catalog.
 pub fn known_model_names() -> Vec<&'static str> {
     MODELS.iter().map(|spec| spec.name).collect()
@@ -54,10 +69,16 @@ pub struct RobotModel {
 impl RobotModel {
     /// Builds the nominal model of a spec, TCP at the flange.
     pub fn new(spec: ModelSpec) -> Self {
-        Self::build(spec, spec.table(), Calibration::nominal(spec.geometry), Tool::FLANGE)
+        Self::build(spec, spec.table(), Calibration::nominal(spec.geometry), Tool::FLANGE, spec.limits())
     }
 
-    fn build(spec: ModelSpec, table: MdhTable, calibration: Calibration, tool: Tool) -> Self {
+    fn build(
+        spec: ModelSpec,
+        table: MdhTable,
+        calibration: Calibration,
+        tool: Tool,
+        limits: JointLimits,
+    ) -> Self {
         let alpha_trig = table.joints.map(|joint| (joint.alpha_prev.cos(), joint.alpha_prev.sin()));
         let flange = Isometry3::from_parts(
             Translation3::new(table.flange_a, 0.0, table.effector_offset),
@@ -68,7 +89,7 @@ impl RobotModel {
         Self {
             spec,
             table,
-            limits: spec.limits(),
+            limits,
             calibration,
             tool,
             tool_position: tool_iso.translation.vector,
@@ -81,7 +102,7 @@ impl RobotModel {
 
     /// This model with `tool` as its TCP: every pose, Jacobian and move is the TCP's from then on.
     pub fn with_tool(&self, tool: Tool) -> Self {
-        Self::build(self.spec, self.table, self.calibration, tool)
+        Self::build(self.spec, self.table, self.calibration, tool, self.limits)
     }
 
     /// This model with a calibrated geometry (the controller's or a file's standard-DH table).
@@ -91,7 +112,20 @@ impl RobotModel {
         } else {
             MdhTable::from_standard_dh(&calibration.dh, self.spec.theta_offset)
         };
-        Self::build(self.spec, table, calibration, self.tool)
+        Self::build(self.spec, table, calibration, self.tool, self.limits)
+    }
+
+    /// This model with other joint acceleration limits (rad/s², each finite and positive).
+    pub fn with_acceleration_limits(
+        &self,
+        acceleration_max: [f64; 6],
+    ) -> Result<Self, AccelerationLimitError> {
+        for (joint, &value) in acceleration_max.iter().enumerate() {
+            if !(value.is_finite() && value > 0.0 && value <= MAX_ACCELERATION_LIMIT) {
+                return Err(AccelerationLimitError { joint, value });
+            }
+        }
+        Ok(Self { limits: JointLimits { acceleration_max, ..self.limits }, ..*self })
     }
 
     /// The TCP relative to the flange.
@@ -155,7 +189,7 @@ impl RobotModel {
         &self.table
     }
 
-    /// Joint position and speed limits.
+    /// Joint position, speed and acceleration limits.
     pub fn limits(&self) -> &JointLimits {
         &self.limits
     }

@@ -5,12 +5,40 @@
 
 use nalgebra::{Matrix6, Vector6};
 
+use super::conditioning::SmallestSingularValue;
 use super::tracking_error::TrackingError;
 use super::trajectory::{CartesianTrajectory, DesiredPose};
 use crate::kinematics::{EffectorPose, Joints, forward_and_jacobian};
 use crate::model::RobotModel;
 
-/// Controller gains. Defaults are the seed's: `Kp = Ko = 1.5`, `k = 0.01`.
+/// How the damping of the least-squares inverse is chosen each tick.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum DampingMode {
+    /// The seed's constant `k`.
+    #[default]
+    Constant,
+    /// `λ² = k² + (1 − (σ_min/ε)²)·λ_max²` while `σ_min < ε` (Nakamura–Hanafusa, Chiaverini),
+    /// `k²` otherwise: the inverse stays exact away from singularities and is damped more as
+    /// one comes close. `ε` = [`ADAPTIVE_THRESHOLD`], `λ_max` = [`ADAPTIVE_MAX_DAMPING`].
+    Adaptive,
+}
+
+impl DampingMode {
+    /// The snake_case name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Constant => "constant",
+            Self::Adaptive => "adaptive",
+        }
+    }
+}
+
+/// `ε`: below this smallest singular value of `J`, adaptive damping rises.
+pub const ADAPTIVE_THRESHOLD: f64 = 0.05;
+/// `λ_max`: the damping added at `σ_min = 0`.
+pub const ADAPTIVE_MAX_DAMPING: f64 = 0.08;
+
+/// Controller gains. Defaults are the seed's: `Kp = Ko = 1.5`, `k = 0.01`, constant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gains {
     /// Position gain `Kp` (1/s).
@@ -19,11 +47,43 @@ pub struct Gains {
     pub ko: f64,
     /// Damping `k` of the least-squares inverse (dimensionless, scales with `J`).
     pub damping: f64,
+    /// Constant or adaptive.
+    pub damping_mode: DampingMode,
 }
 
 impl Default for Gains {
     fn default() -> Self {
-        Self { kp: 1.5, ko: 1.5, damping: 0.01 }
+        Self { kp: 1.5, ko: 1.5, damping: 0.01, damping_mode: DampingMode::Constant }
+    }
+}
+
+impl Gains {
+    /// The damping `λ` to use at smallest singular value `sigma_min`.
+    pub fn damping_at(&self, sigma_min: f64) -> f64 {
+        match self.damping_mode {
+            DampingMode::Constant => self.damping,
+            DampingMode::Adaptive if sigma_min < ADAPTIVE_THRESHOLD => {
+                let closeness = 1.0 - (sigma_min / ADAPTIVE_THRESHOLD).powi(2);
+                (self.damping.powi(2) + closeness * ADAPTIVE_MAX_DAMPING.powi(2)).sqrt()
+            }
+            DampingMode::Adaptive => self.damping,
+        }
+    }
+}
+
+/// How well conditioned the Jacobian is at one tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Conditioning {
+    /// `√det(J·Jᵀ) = |det J|`.
+    pub manipulability: f64,
+    /// Smallest singular value of `J` (the running estimate, an upper bound).
+    pub sigma_min: f64,
+}
+
+impl Conditioning {
+    /// Of `j`, moving `estimate` to it.
+    pub fn of(j: &Matrix6<f64>, estimate: &mut SmallestSingularValue) -> Self {
+        Self { manipulability: j.determinant().abs(), sigma_min: estimate.update(j) }
     }
 }
 
@@ -54,6 +114,10 @@ pub struct ControlStep {
     pub error: TrackingError,
     /// The Jacobian at the effector point, at the measured joints.
     pub jacobian: Matrix6<f64>,
+    /// Its conditioning.
+    pub conditioning: Conditioning,
+    /// The damping `λ` used.
+    pub damping: f64,
 }
 
 /// `Jᵀ(J·Jᵀ + k²·I)⁻¹·v`, or `None` when the system is not positive definite.
@@ -64,7 +128,7 @@ pub fn damped_least_squares(j: &Matrix6<f64>, v: &Vector6<f64>, damping: f64) ->
 }
 
 /// The seed's controller following one Cartesian trajectory.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct CartesianController {
     model: RobotModel,
     trajectory: CartesianTrajectory,
@@ -75,6 +139,11 @@ impl CartesianController {
     /// A controller for `trajectory` on `model`.
     pub fn new(model: RobotModel, trajectory: CartesianTrajectory, gains: Gains) -> Self {
         Self { model, trajectory, gains }
+    }
+
+    /// The model it runs on.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
     }
 
     /// The trajectory being followed.
@@ -88,22 +157,72 @@ impl CartesianController {
     }
 
     /// One tick: from the measured joints `q` and the time `t` since the move started (s),
-    /// the joint-velocity command.
-    pub fn step(&self, q: &Joints, t: f64) -> Result<ControlStep, ControlError> {
+    /// the joint-velocity command. `estimate` is the running estimate of `σ_min(J)`, moved to
+    /// this tick's Jacobian.
+    pub fn step(
+        &self,
+        q: &Joints,
+        t: f64,
+        estimate: &mut SmallestSingularValue,
+    ) -> Result<ControlStep, ControlError> {
         let desired = self.trajectory.sample(t);
+        self.track(q, &desired, estimate)
+    }
+
+    /// The command that tracks `desired` from joints `q`.
+    pub fn track(
+        &self,
+        q: &Joints,
+        desired: &DesiredPose,
+        estimate: &mut SmallestSingularValue,
+    ) -> Result<ControlStep, ControlError> {
+        self.law(q, desired, None, estimate)
+    }
+
+    /// The command that tracks `desired` with a joint-space feedforward `qdot_ff` (rad/s) in
+    /// place of the mapped twist: `q̇ = q̇_ff + J*·[Kp·e_p ; L⁻¹·Ko·e_o]` (docs/control-law.md,
+    /// "Joint feedforward"). Time-optimal moves use it with the joint path their timing was
+    /// planned on, so the arm moves as planned (within the limits) and the damped inverse only
+    /// corrects the error.
+    pub fn track_with_feedforward(
+        &self,
+        q: &Joints,
+        desired: &DesiredPose,
+        qdot_ff: &Joints,
+        estimate: &mut SmallestSingularValue,
+    ) -> Result<ControlStep, ControlError> {
+        self.law(q, desired, Some(qdot_ff), estimate)
+    }
+
+    fn law(
+        &self,
+        q: &Joints,
+        desired: &DesiredPose,
+        qdot_ff: Option<&Joints>,
+        estimate: &mut SmallestSingularValue,
+    ) -> Result<ControlStep, ControlError> {
+        let desired = *desired;
         let (actual, j) = forward_and_jacobian(&self.model, q);
+        let conditioning = Conditioning::of(&j, estimate);
+        let damping = self.gains.damping_at(conditioning.sigma_min);
         let error = TrackingError::new(&actual, &desired);
-        let linear = desired.velocity + error.position * self.gains.kp;
-        let angular_rhs =
-            error.coupling.transpose() * desired.angular_velocity + error.orientation * self.gains.ko;
+        let (twist, twist_rate) = match qdot_ff {
+            Some(_) => (nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros()),
+            None => (desired.velocity, desired.angular_velocity),
+        };
+        let linear = twist + error.position * self.gains.kp;
+        let angular_rhs = error.coupling.transpose() * twist_rate + error.orientation * self.gains.ko;
         let angular =
             error.coupling.lu().solve(&angular_rhs).ok_or(ControlError::SingularOrientationCoupling)?;
         let v = Vector6::new(linear.x, linear.y, linear.z, angular.x, angular.y, angular.z);
-        let joint_velocity =
-            damped_least_squares(&j, &v, self.gains.damping).ok_or(ControlError::SingularJacobian)?;
+        let mut joint_velocity =
+            damped_least_squares(&j, &v, damping).ok_or(ControlError::SingularJacobian)?;
+        if let Some(ff) = qdot_ff {
+            joint_velocity += ff;
+        }
         if !joint_velocity.iter().all(|x| x.is_finite()) {
             return Err(ControlError::NonFiniteCommand);
         }
-        Ok(ControlStep { joint_velocity, actual, desired, error, jacobian: j })
+        Ok(ControlStep { joint_velocity, actual, desired, error, jacobian: j, conditioning, damping })
     }
 }

@@ -1,15 +1,18 @@
-//! Quintic moves in joint space (`joint_moves`): `q_d = q_i + r(t)·(q_f − q_i)`, tracked with
-//! the same proportional feedback as the Cartesian law, `q̇ = q̇_d + Kp·(q_d − q)`.
+//! Moves in joint space (`joint_moves`): `q_d = q(r(t))` along a straight line (or a path
+//! through joint waypoints), tracked with the same proportional feedback as the Cartesian law,
+//! `q̇ = q̇_d + Kp·(q_d − q)`. With one line and the quintic this is
+//! `q_d = q_i + r(t)·(q_f − q_i)`.
 
+use super::path::JointPath;
 use super::quintic::QuinticScaling;
+use super::timing::TimeLaw;
 use crate::kinematics::Joints;
 
-/// A joint-space quintic from `start` to `target` over `duration` seconds.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A joint-space path with its timing.
+#[derive(Debug, Clone, PartialEq)]
 pub struct JointTrajectory {
-    start: Joints,
-    target: Joints,
-    scaling: QuinticScaling,
+    path: JointPath,
+    law: TimeLaw,
 }
 
 /// The desired joints at one instant.
@@ -19,39 +22,51 @@ pub struct JointSample {
     pub position: Joints,
     /// `q̇_d` (rad/s).
     pub velocity: Joints,
+    /// The waypoint being approached.
+    pub segment: usize,
 }
 
 impl JointTrajectory {
-    /// From `start` to `target` in `duration` seconds (`duration > 0`).
+    /// From `start` to `target` on the seed's quintic of `duration` seconds (`duration > 0`).
     pub fn new(start: Joints, target: Joints, duration: f64) -> Self {
-        Self { start, target, scaling: QuinticScaling::new(duration) }
+        Self::timed(JointPath::new(&[start, target], 0.0), TimeLaw::Quintic(QuinticScaling::new(duration)))
+    }
+
+    /// `path` timed by `law`.
+    pub fn timed(path: JointPath, law: TimeLaw) -> Self {
+        Self { path, law }
     }
 
     /// The joints the move starts from.
     pub fn start(&self) -> &Joints {
-        &self.start
+        self.path.start()
     }
 
     /// The joints the move ends at.
     pub fn target(&self) -> &Joints {
-        &self.target
+        self.path.target()
+    }
+
+    /// The path.
+    pub fn path(&self) -> &JointPath {
+        &self.path
+    }
+
+    /// The time law.
+    pub fn law(&self) -> &TimeLaw {
+        &self.law
     }
 
     /// `t_f` (s).
     pub fn duration(&self) -> f64 {
-        self.scaling.duration()
+        self.law.duration()
     }
 
     /// Desired joints `t` seconds after the start; held at the target after `t_f`.
     pub fn sample(&self, t: f64) -> JointSample {
-        let s = self.scaling.sample(t);
-        let delta = self.target - self.start;
-        JointSample { position: self.start + delta * s.r, velocity: delta * s.r_dot }
-    }
-
-    /// Peak speed of each joint over the move, `15/8·|Δq|/t_f` (rad/s).
-    pub fn peak_speeds(&self) -> Joints {
-        (self.target - self.start).abs() * self.scaling.peak_rate()
+        let s = self.law.sample(t);
+        let p = self.path.sample(s.r);
+        JointSample { position: p.position, velocity: p.derivative * s.r_dot, segment: p.segment }
     }
 
     /// Tracking command: `q̇ = q̇_d + kp·(q_d − q)`.
@@ -72,11 +87,12 @@ mod tests {
         let b = Joints::new(1.0, -0.5, 1.0, -1.0, 0.5, 2.0);
         let traj = JointTrajectory::new(a, b, 2.0);
         assert_eq!(traj.sample(0.0).position, a);
-        assert_eq!(traj.sample(2.0).position, b);
+        assert!((traj.sample(2.0).position - b).amax() < 1e-15);
         assert_eq!(traj.sample(2.5).velocity, Joints::zeros());
         let mid = traj.sample(1.0).velocity.abs();
-        assert!((mid - traj.peak_speeds()).norm() < 1e-12);
+        // The quintic's peak, 15/8·|Δq|/t_f.
+        assert!((mid - (b - a).abs() * (15.0 / 16.0)).norm() < 1e-12);
         let (_, at_target) = traj.command(&b, 3.0, 1.5);
-        assert_eq!(at_target, Joints::zeros());
+        assert!(at_target.amax() < 1e-14);
     }
 }

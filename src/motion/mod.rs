@@ -8,16 +8,23 @@ pub mod axis_angle;
 pub mod conditioning;
 pub mod controller;
 pub mod joint_trajectory;
+pub mod path;
 pub mod quintic;
 pub mod target;
+pub mod timing;
 pub mod tracking_error;
 pub mod trajectory;
 
 pub use axis_angle::AxisAngle;
 pub use conditioning::SmallestSingularValue;
-pub use controller::{CartesianController, ControlError, ControlStep, Gains, damped_least_squares};
+pub use controller::{
+    ADAPTIVE_MAX_DAMPING, ADAPTIVE_THRESHOLD, CartesianController, Conditioning, ControlError, ControlStep,
+    DampingMode, Gains, damped_least_squares,
+};
 pub use joint_trajectory::{JointSample, JointTrajectory};
+pub use path::{BlendedCartesianPath, CartesianLine, CartesianPath, JointPath, PathPose};
 pub use quintic::{QuinticScaling, Scaling};
 pub use target::{PoseError, rotation_from_matrix, rotation_from_quaternion, rotation_from_vector};
+pub use timing::{PathSamples, TimeLaw, TimedPath, TimingError, TimingProfile, time_optimal};
 pub use tracking_error::TrackingError;
 pub use trajectory::{CartesianTrajectory, DesiredPose};

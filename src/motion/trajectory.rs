@@ -1,12 +1,14 @@
-//! The Cartesian trajectory generator (the seed's §3.1).
+//! The Cartesian trajectory generator (the seed's §3.1): a path and its time law.
 //!
-//! `x_d = x_i + r·(x_f − x_i)`, `ẋ_d = ṙ·(x_f − x_i)`, `R_d = R_i·rot(u, r·θ)`,
-//! `ω_d = R_i·(ṙ·θ·u)`, with `(θ, u)` the axis-angle of `R_iᵀ·R_f`.
+//! `x_d = x(r)`, `ẋ_d = x'(r)·ṙ`, `R_d = R(r)`, `ω_d = ω'(r)·ṙ`. For one straight line and the
+//! quintic `r(t)` this is the seed's `x_d = x_i + r·(x_f − x_i)`, `R_d = R_i·rot(u, r·θ)`,
+//! `ω_d = R_i·(ṙ·θ·u)` exactly.
 
 use nalgebra::{Rotation3, Vector3};
 
-use super::axis_angle::AxisAngle;
+use super::path::{CartesianLine, CartesianPath};
 use super::quintic::QuinticScaling;
+use super::timing::TimeLaw;
 use crate::kinematics::EffectorPose;
 
 /// The desired effector state at one instant.
@@ -20,59 +22,72 @@ pub struct DesiredPose {
     pub rotation: Rotation3<f64>,
     /// `ω_d`, base frame (rad/s).
     pub angular_velocity: Vector3<f64>,
+    /// The waypoint being approached.
+    pub segment: usize,
 }
 
-/// A straight-line, quintic-timed move of the effector from one pose to another.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A Cartesian path of the effector with its timing.
+#[derive(Debug, Clone, PartialEq)]
 pub struct CartesianTrajectory {
-    start: EffectorPose,
-    target: EffectorPose,
-    displacement: Vector3<f64>,
-    rotation: AxisAngle,
-    scaling: QuinticScaling,
+    path: CartesianPath,
+    law: TimeLaw,
 }
 
 impl CartesianTrajectory {
-    /// From `start` to `target` in `duration` seconds (`duration > 0`).
+    /// The seed's move: a straight line from `start` to `target` on a quintic of `duration`
+    /// seconds (`duration > 0`).
     pub fn new(start: EffectorPose, target: EffectorPose, duration: f64) -> Self {
-        Self {
-            start,
-            target,
-            displacement: target.position - start.position,
-            rotation: AxisAngle::between(&start.rotation, &target.rotation),
-            scaling: QuinticScaling::new(duration),
-        }
+        Self::timed(
+            CartesianPath::Line(CartesianLine::new(start, target)),
+            TimeLaw::Quintic(QuinticScaling::new(duration)),
+        )
+    }
+
+    /// `path` timed by `law`.
+    pub fn timed(path: CartesianPath, law: TimeLaw) -> Self {
+        Self { path, law }
     }
 
     /// The pose the move starts from.
-    pub fn start(&self) -> &EffectorPose {
-        &self.start
+    pub fn start(&self) -> EffectorPose {
+        self.path.start()
     }
 
     /// The pose the move ends at.
-    pub fn target(&self) -> &EffectorPose {
-        &self.target
+    pub fn target(&self) -> EffectorPose {
+        self.path.target()
+    }
+
+    /// The axis-angle `(u, θ)` from the start orientation to the target's.
+    pub fn rotation(&self) -> super::AxisAngle {
+        super::AxisAngle::between(&self.start().rotation, &self.target().rotation)
+    }
+
+    /// The geometric path.
+    pub fn path(&self) -> &CartesianPath {
+        &self.path
+    }
+
+    /// The time law.
+    pub fn law(&self) -> &TimeLaw {
+        &self.law
     }
 
     /// `t_f` (s).
     pub fn duration(&self) -> f64 {
-        self.scaling.duration()
-    }
-
-    /// The axis-angle `(u, θ)` of `R_iᵀ·R_f`.
-    pub fn rotation(&self) -> &AxisAngle {
-        &self.rotation
+        self.law.duration()
     }
 
     /// The desired pose and twist `t` seconds after the start; held at the target after `t_f`.
     pub fn sample(&self, t: f64) -> DesiredPose {
-        let s = self.scaling.sample(t);
-        let r_init = self.start.rotation.matrix();
+        let s = self.law.sample(t);
+        let p = self.path.sample(s.r);
         DesiredPose {
-            position: self.start.position + self.displacement * s.r,
-            velocity: self.displacement * s.r_dot,
-            rotation: Rotation3::from_matrix_unchecked(r_init * self.rotation.scaled_rotation(s.r)),
-            angular_velocity: r_init * (self.rotation.axis.into_inner() * (s.r_dot * self.rotation.angle)),
+            position: p.position,
+            velocity: p.d_position * s.r_dot,
+            rotation: p.rotation,
+            angular_velocity: p.d_rotation * s.r_dot,
+            segment: p.segment,
         }
     }
 }

@@ -32,6 +32,8 @@ pub enum LoopCommand {
         id: MoveId,
         /// What to do.
         request: MoveRequest,
+        /// Its timing, from the preflight.
+        schedule: super::schedule::Schedule,
     },
     /// Leave `fault` if the backend can command the arm again; the reply says why not.
     ClearFault {
@@ -226,10 +228,16 @@ mod tests {
             id,
             request: MoveRequest {
                 target: super::super::moves::MoveTarget::Joints(Joints::zeros()),
-                duration: 1.0,
+                timing: super::super::moves::Timing::Duration(1.0),
                 gains: crate::motion::Gains::default(),
-                tolerance: super::super::moves::Tolerance::default(),
+                tolerance: super::super::moves::Tolerance::of_model(&crate::model::RobotModel::ur10()),
                 settle_timeout: 1.0,
+            },
+            schedule: super::super::schedule::Schedule {
+                law: crate::motion::TimeLaw::Quintic(crate::motion::QuinticScaling::new(1.0)),
+                optimal_duration: None,
+                peak_jerk: None,
+                samples: None,
             },
         }
     }

@@ -19,13 +19,15 @@ use super::moves::{MoveEvent, MoveId, MovePhase, MoveRequest};
 use super::ownership::Arm;
 use super::plan::{Plan, PlanStep};
 use super::relay::Publisher;
+use super::retarget::{Leg, retarget_window};
 use super::safety::{SafetyConfig, scale_to_speed_limits};
-use super::sample::{Mode, StateSample};
+use super::sample::{CurrentMove, Mode, StateSample};
 use super::servo::{ServoTarget, servo_command};
 use crate::backend::{Backend, BackendError, JointCommand, JointState};
-use crate::kinematics::{EffectorPose, Joints, forward};
+use crate::kinematics::{EffectorPose, Joints, forward, forward_and_jacobian};
 use crate::metrics::{Metrics, RobotLabel};
 use crate::model::RobotModel;
+use crate::motion::{Conditioning, Gains, SmallestSingularValue};
 
 /// How long a stop may take to bring the arm to rest (s): the commanded velocities ramp down
 /// linearly to zero over this time.
@@ -47,9 +49,8 @@ enum Activity {
     Idle,
     Moving {
         id: MoveId,
-        plan: Plan,
+        leg: Leg,
         request: MoveRequest,
-        start_tick: u64,
         phase: MovePhase,
     },
     Stopping {
@@ -156,6 +157,8 @@ pub(crate) struct ControlLoop {
     publisher: Publisher,
     /// The sample published last.
     last_sample: StateSample,
+    /// The running estimate of `σ_min(J)`, moved to the measured joints every tick.
+    estimate: SmallestSingularValue,
 }
 
 /// What one tick measured and commanded, for its sample.
@@ -170,6 +173,10 @@ struct Measured {
     errors: (f64, f64),
     clamped: bool,
     backend_time: Option<f64>,
+    conditioning: Conditioning,
+    damping: f64,
+    segment: usize,
+    speed_fraction: f64,
 }
 
 /// One phase change, waiting for the end of its tick.
@@ -213,6 +220,7 @@ impl ControlLoop {
             pending: Vec::with_capacity(8),
             publisher,
             last_sample,
+            estimate: SmallestSingularValue::default(),
         }
     }
 
@@ -246,7 +254,7 @@ impl ControlLoop {
     /// (a shutdown while in fault: the arm cannot be commanded, so there is no stop to wait for).
     fn take_commands(&mut self, inbox: &mut Inbox) -> bool {
         let signal = inbox.take(|command| match command {
-            Command::Loop(LoopCommand::Start { id, request }) => self.start(id, request),
+            Command::Loop(LoopCommand::Start { id, request, schedule }) => self.start(id, request, schedule),
             Command::Loop(LoopCommand::ClearFault { reply }) => self.clear_fault(reply),
             Command::Loop(LoopCommand::Configure { model, tooling, reply }) => {
                 self.configure(model, tooling, reply)
@@ -269,7 +277,7 @@ impl ControlLoop {
         )
     }
 
-    fn start(&mut self, id: MoveId, request: MoveRequest) {
+    fn start(&mut self, id: MoveId, request: MoveRequest, schedule: super::schedule::Schedule) {
         if self.shutting_down {
             self.end_move(id, MovePhase::Failed, Some("the session is shutting down".into()), None);
             return;
@@ -295,10 +303,16 @@ impl ControlLoop {
                 return;
             }
         };
-        let plan = Plan::new(&self.model, &request, &q);
+        let plan = Plan::new(&self.model, &request, &q, &schedule, self.dt);
+        // A move taking over from a running one blends out of it (`retarget.rs`).
+        let leg = match std::mem::replace(&mut self.activity, Activity::Idle) {
+            Activity::Moving { leg: old, .. } => {
+                Leg::taking_over(plan, old, retarget_window(&self.last_command, self.model.limits()))
+            }
+            _ => Leg::new(plan),
+        };
         self.transition(id, MovePhase::Running, None, None);
-        self.activity =
-            Activity::Moving { id, plan, request, start_tick: self.tick, phase: MovePhase::Running };
+        self.activity = Activity::Moving { id, leg, request, phase: MovePhase::Running };
     }
 
     /// Ramps the arm down to rest from the last command, starting this tick; `id` is the move
@@ -556,6 +570,10 @@ impl ControlLoop {
                         errors: (0.0, 0.0),
                         clamped: false,
                         backend_time: state.time,
+                        conditioning: self.last_sample_conditioning(),
+                        damping: Gains::default().damping,
+                        segment: 0,
+                        speed_fraction: state.speed_fraction.unwrap_or(1.0),
                     };
                     self.activity = Activity::Fault { reason, link: Link::Up };
                     self.publish(&measured, measured_period);
@@ -594,24 +612,28 @@ impl ControlLoop {
             }
         };
         let q = state.position;
+        // The trajectory's clock runs at the controller's speed fraction (the pendant's slider
+        // times its speed scaling): the controller slows `speedj` by the same fraction, so the
+        // arm stays on the path, slower (docs/control-law.md, "Speed scaling").
+        let fraction = state.speed_fraction.unwrap_or(1.0).clamp(0.0, 1.0);
         let mut desired = None;
         let mut actual = None;
         let mut errors = (0.0, 0.0);
         let mut finished = false;
         let mut clamped = false;
-        // The deadman: a quiet servo client gets the arm brought to rest.
+        let mut telemetry = None;
         if let Activity::Servo { received, deadman, .. } = self.activity {
             if received.elapsed() > deadman {
                 self.begin_stop();
             }
         }
-        let qdot = match self.activity {
+        let qdot = match &self.activity {
             Activity::Idle
             | Activity::Fault { .. }
             | Activity::Recovering { .. }
             | Activity::Configuring { .. } => Joints::zeros(),
             Activity::Servo { target, .. } => {
-                let (qdot, was_clamped) = servo_command(&self.model, &q, &target, self.dt);
+                let (qdot, was_clamped) = servo_command(&self.model, &q, target, self.dt);
                 clamped = was_clamped;
                 qdot
             }
@@ -624,22 +646,21 @@ impl ControlLoop {
                     from * (1.0 - s / STOP_TIME)
                 }
             }
-            Activity::Moving { id, plan, start_tick, .. } => {
-                let t = (self.tick - start_tick) as f64 * self.dt;
-                match plan.step(&self.model, &q, t) {
+            Activity::Moving { id, leg, .. } => {
+                let (id, t) = (*id, leg.elapsed);
+                match leg.step(&self.model, &q, &mut self.estimate) {
                     Ok(step) => {
                         desired = Some(step.desired);
                         actual = Some(step.actual);
                         errors = (step.position_error, step.orientation_error);
+                        telemetry = Some((step.conditioning, step.damping, step.segment));
                         if let Some(reason) = self.beyond_tracking_bounds(&step) {
                             tracing::warn!(robot = %self.robot.robot, id, %reason, "move aborted");
                             self.end_move(id, MovePhase::Failed, Some(reason), Some(&q));
                             self.activity = self.stopping(None);
-                            // The ramp starts from the last command, this tick.
                             self.last_command
                         } else {
-                            self.advance_move(&q, t, &step);
-                            // A move that ended this tick holds where it ended.
+                            self.advance_move(&q, t, &step, fraction * self.dt);
                             if matches!(self.activity, Activity::Moving { .. }) {
                                 step.qdot
                             } else {
@@ -655,9 +676,13 @@ impl ControlLoop {
                 }
             }
         };
-        // Near a singularity the law may ask for more than a joint can do: the motion is slowed
-        // uniformly to the speed limits (the effector stays on its path, later) and the
-        // sample says so.
+        let (pose, conditioning, damping, segment) = match telemetry {
+            Some((conditioning, damping, segment)) => (actual, conditioning, damping, segment),
+            None => {
+                let (pose, j) = forward_and_jacobian(&self.model, &q);
+                (Some(pose), Conditioning::of(&j, &mut self.estimate), Gains::default().damping, 0)
+            }
+        };
         let (qdot, factor) = scale_to_speed_limits(self.model.limits(), &qdot);
         clamped |= factor < 1.0;
         let command = self.backend.command_mode().command(&q, &qdot, self.dt);
@@ -681,11 +706,15 @@ impl ControlLoop {
             q,
             velocity: state.velocity.unwrap_or(qdot),
             qdot,
-            pose: actual.unwrap_or_else(|| forward(&self.model, &q)),
+            pose: pose.unwrap_or_else(|| forward(&self.model, &q)),
             desired,
             errors,
             clamped,
             backend_time: state.time,
+            conditioning,
+            damping,
+            segment,
+            speed_fraction: fraction,
         };
         self.publish(&measured, measured_period);
         finished
@@ -709,14 +738,17 @@ impl ControlLoop {
         None
     }
 
-    /// Phase bookkeeping of a running move after its step at time `t`.
-    fn advance_move(&mut self, q: &Joints, t: f64, step: &PlanStep) {
-        let Activity::Moving { id, plan, request, phase, .. } = &mut self.activity else { return };
-        let (id, duration, timeout) = (*id, plan.duration(), request.settle_timeout);
-        if t < duration {
+    /// Phase bookkeeping of a running move after its step at time `t`, then on by `advance`
+    /// seconds of its clock.
+    fn advance_move(&mut self, q: &Joints, t: f64, step: &PlanStep, advance: f64) {
+        let Activity::Moving { id, leg, request, phase } = &mut self.activity else { return };
+        leg.advance(advance);
+        let (id, duration, timeout) = (*id, leg.plan.duration(), request.settle_timeout);
+        // Settled only once the move it took over from has let go.
+        if t < duration || leg.blending() {
             return;
         }
-        let arrived = plan.arrived(step, &request.tolerance);
+        let arrived = leg.plan.arrived(step, &request.tolerance);
         if *phase == MovePhase::Running {
             *phase = MovePhase::Settling;
             self.transition(id, MovePhase::Settling, None, None);
@@ -749,12 +781,10 @@ impl ControlLoop {
 
     /// Ends a move with `phase`, its final errors measured at `q` when given.
     fn end_move(&mut self, id: MoveId, phase: MovePhase, reason: Option<String>, q: Option<&Joints>) {
-        let plan = match &self.activity {
-            Activity::Moving { id: active, plan, .. } if *active == id => Some(*plan),
-            _ => None,
-        };
-        let errors = match (plan, q) {
-            (Some(plan), Some(q)) => Some(plan.final_errors(&self.model, q)),
+        let errors = match (&self.activity, q) {
+            (Activity::Moving { id: active, leg, .. }, Some(q)) if *active == id => {
+                Some(leg.plan.final_errors(&self.model, q))
+            }
             _ => None,
         };
         self.transition(id, phase, reason, errors);
@@ -803,8 +833,12 @@ impl ControlLoop {
         let (mode, current_move) = match &self.activity {
             Activity::Idle => (Mode::Idle, None),
             Activity::Servo { .. } => (Mode::Servoing, None),
-            Activity::Moving { id, phase, .. } => (Mode::Moving, Some((*id, *phase))),
-            Activity::Stopping { id, .. } => (Mode::Stopping, id.map(|id| (id, MovePhase::Stopping))),
+            Activity::Moving { id, phase, .. } => {
+                (Mode::Moving, Some(CurrentMove { id: *id, phase: *phase, segment: m.segment }))
+            }
+            Activity::Stopping { id, .. } => {
+                (Mode::Stopping, id.map(|id| CurrentMove { id, phase: MovePhase::Stopping, segment: 0 }))
+            }
             Activity::Fault { .. } => (Mode::Fault, None),
             Activity::Recovering { .. } => (Mode::Recovering, None),
             Activity::Configuring { .. } => (Mode::Idle, None),
@@ -826,8 +860,19 @@ impl ControlLoop {
             current_move,
             loop_period: measured_period,
             fault: self.fault_reason(),
+            manipulability: m.conditioning.manipulability,
+            sigma_min: m.conditioning.sigma_min,
+            damping: m.damping,
+            speed_fraction: m.speed_fraction,
         };
         self.send(sample);
+    }
+
+    fn last_sample_conditioning(&self) -> Conditioning {
+        Conditioning {
+            manipulability: self.last_sample.manipulability,
+            sigma_min: self.last_sample.sigma_min,
+        }
     }
 
     fn send(&mut self, sample: StateSample) {

@@ -4,6 +4,10 @@
 use super::moves::MoveId;
 use crate::motion::ControlError;
 
+fn approaching(waypoint: &Option<usize>) -> String {
+    waypoint.map(|w| format!(" (approaching waypoints[{w}])")).unwrap_or_default()
+}
+
 /// A refusal, with what was wrong and how to fix it.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SessionError {
@@ -23,10 +27,13 @@ pub enum SessionError {
     },
     /// A joint would leave its position range.
     #[error(
-        "joint {joint} would reach {value:.4} rad at t = {time:.3} s, past its {bound} limit of {limit:.4} rad; \
-         choose a target that keeps it inside [{min:.4}, {max:.4}] rad"
+        "joint {joint} would reach {value:.4} rad at t = {time:.3} s{}, past its {bound} limit of {limit:.4} rad; \
+         choose a target that keeps it inside [{min:.4}, {max:.4}] rad",
+        approaching(waypoint)
     )]
     JointLimit {
+        /// The waypoint being approached then, for paths.
+        waypoint: Option<usize>,
         /// Joint number, 1 (base) to 6 (wrist 3).
         joint: usize,
         /// `lower` or `upper`.
@@ -44,14 +51,17 @@ pub enum SessionError {
     },
     /// A joint would move faster than its speed limit.
     #[error(
-        "joint {joint} would need {peak:.3} rad/s at t = {time:.3} s, above its limit of {limit:.3} rad/s; {}",
+        "joint {joint} would need {peak:.3} rad/s at t = {time:.3} s{}, above its limit of {limit:.3} rad/s; {}",
+        approaching(waypoint),
         match shortest_duration {
-            Some(d) => format!("the shortest duration that respects every speed limit is {d:.2} s"),
-            None => "no duration up to the maximum fixes it (the path runs through a singularity); \
-                     go around it with a joint move or another target".to_owned(),
+            Some(d) => format!("the shortest duration that respects every speed limit is {d:.2} s, or give speed_scale instead of duration"),
+            None => "give speed_scale (a fraction of the fastest timing the limits allow) instead of duration, \
+                     or go around the singularity with a joint move or another target".to_owned(),
         }
     )]
     JointSpeedLimit {
+        /// The waypoint being approached then, for paths.
+        waypoint: Option<usize>,
         /// Joint number, 1 (base) to 6 (wrist 3).
         joint: usize,
         /// Peak speed it would need (rad/s).

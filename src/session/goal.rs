@@ -7,7 +7,7 @@
 use nalgebra::{Rotation3, Vector3};
 
 use super::error::SessionError;
-use super::moves::MoveTarget;
+use super::moves::{MoveTarget, Waypoint};
 use crate::kinematics::inverse::{Configuration, IkSolution, inverse};
 use crate::kinematics::{EffectorPose, Joints, forward};
 use crate::model::RobotModel;
@@ -49,8 +49,24 @@ pub enum Branch {
 }
 
 /// What a move goes to, as asked.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Goal {
+    /// A Cartesian path through poses (each absolute, or an offset from the TCP at submission).
+    Poses {
+        /// The waypoints, the last one the target.
+        waypoints: Vec<PoseGoal>,
+        /// Corner rounding (m).
+        blend_radius: f64,
+    },
+    /// A joint path through joint positions (each absolute, or an offset from the current ones).
+    JointWaypoints {
+        /// The waypoints (rad), the last one the target.
+        waypoints: Vec<Joints>,
+        /// Add each to the current joints.
+        relative: bool,
+        /// Corner rounding (rad).
+        blend_radius: f64,
+    },
     /// A straight line of the TCP to a pose.
     Pose(PoseGoal),
     /// A joint move to joints, or by an offset of the current ones.
@@ -106,6 +122,29 @@ pub fn resolve(model: &RobotModel, goal: &Goal, q: &Joints) -> Result<MoveTarget
         }
         Goal::Joints { joints, relative } => {
             Ok(MoveTarget::Joints(if *relative { q + joints } else { *joints }))
+        }
+        Goal::Poses { waypoints, blend_radius } => {
+            let current = forward(model, q);
+            let resolved = waypoints
+                .iter()
+                .enumerate()
+                .map(|(i, pose)| {
+                    if !(pose.position.iter().all(|v| v.is_finite())) {
+                        return Err(SessionError::invalid(
+                            format!("waypoints[{i}].position"),
+                            "must be three finite numbers in metres",
+                        ));
+                    }
+                    let (position, rotation) = resolve_pose(pose, &current)?;
+                    Ok(Waypoint { position, rotation })
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(MoveTarget::Poses { waypoints: resolved.into(), blend_radius: *blend_radius })
+        }
+        Goal::JointWaypoints { waypoints, relative, blend_radius } => {
+            let resolved: Vec<Joints> =
+                waypoints.iter().map(|w| if *relative { q + w } else { *w }).collect();
+            Ok(MoveTarget::JointWaypoints { waypoints: resolved.into(), blend_radius: *blend_radius })
         }
         Goal::JointsAtPose { pose, branch } => {
             if !(pose.position.iter().all(|v| v.is_finite())) {

@@ -19,9 +19,11 @@ pub mod plan;
 pub mod prediction;
 pub mod preflight;
 mod relay;
+pub mod retarget;
 pub mod rollout;
 pub mod safety;
 pub mod sample;
+pub mod schedule;
 pub mod servo;
 pub mod validate;
 
@@ -33,10 +35,11 @@ use tokio::sync::{broadcast, watch};
 pub use error::SessionError;
 pub use goal::{Branch, Frame, Goal, PoseGoal};
 pub use moves::{
-    MoveEvent, MoveId, MoveKind, MoveOptions, MovePhase, MoveRequest, MoveStatus, MoveTarget, Tolerance,
+    MoveEvent, MoveId, MoveKind, MoveOptions, MovePhase, MoveRequest, MoveStatus, MoveTarget, Timing,
+    Tolerance, Waypoint,
 };
 pub use prediction::Prediction;
-pub use sample::{Mode, StateSample};
+pub use sample::{CurrentMove, Mode, StateSample};
 pub use validate::{validate_gains_for_step, validate_request};
 
 use self::clock::Pacer;
@@ -171,6 +174,10 @@ impl Session {
             fault: None,
             clamped: false,
             backend_time: None,
+            manipulability: crate::kinematics::jacobian(&config.model, &q).determinant().abs(),
+            sigma_min: crate::kinematics::jacobian(&config.model, &q).singular_values().min(),
+            damping: crate::motion::Gains::default().damping,
+            speed_fraction: 1.0,
         };
         let (state_tx, state_rx) = watch::channel(initial);
         let shared = Arc::new(Shared {
@@ -324,8 +331,10 @@ impl Session {
     ) -> Result<(Prediction, Result<(), SessionError>), SessionError> {
         let model = self.model();
         validate::validate_move(&model, request, self.inner.info.dt)?;
-        let (q, dt) = (self.state().joints, self.inner.info.dt);
-        let prediction = prediction::predict(&model, request, &q, dt)?;
+        let state = self.state();
+        let (q, dt) = (state.joints, self.inner.info.dt);
+        let mut prediction = prediction::predict(&model, request, &q, dt)?;
+        prediction.speed_fraction = state.speed_fraction;
         let verdict = prediction::verdict(&model, request, &q, dt, &prediction);
         Ok((prediction, verdict))
     }
@@ -354,22 +363,19 @@ impl Session {
         let rig = self.admit(Claim::Move { preempt }, |arm, _| Ok(arm.rig))?;
         validate::validate_move(&rig.model, &request, self.inner.info.dt)?;
         let state = self.state();
-        prediction::check(&rig.model, &request, &state.joints, self.inner.info.dt)?;
+        let prediction = prediction::check(&rig.model, &request, &state.joints, self.inner.info.dt)?;
         if let Some(hook) = &self.inner.preflight_hook {
             (hook.0)();
         }
-        let kind = match request.target {
-            MoveTarget::Pose { .. } => MoveKind::Cartesian,
-            MoveTarget::Joints(_) => MoveKind::Joint,
-        };
+        let schedule = prediction.schedule;
         self.admit(Claim::Move { preempt }, |arm, _| {
             // Checked against another TCP than the one now in force: the target means another pose.
             if arm.rig.generation != rig.generation {
                 return Err(SessionError::ToolChanged);
             }
             // Accepted now, after the preflight (which takes a while for a long move).
-            let status = arm.book.accept(kind, request, self.state().time);
-            if let Err(e) = self.inner.outbox.send(LoopCommand::Start { id: status.id, request }) {
+            let status = arm.book.accept(request.clone(), schedule.law.duration(), self.state().time);
+            if let Err(e) = self.inner.outbox.send(LoopCommand::Start { id: status.id, request, schedule }) {
                 arm.book.update(status.id, |s| {
                     s.phase = MovePhase::Failed;
                     s.reason = Some(e.to_string());

@@ -4,11 +4,13 @@
 //! settling `stopping → stopped` (or `preempted`, or `failed` if the backend faults).
 
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 use nalgebra::{Rotation3, Vector3};
 
 use crate::kinematics::Joints;
-use crate::motion::Gains;
+use crate::model::RobotModel;
+use crate::motion::{DampingMode, Gains};
 
 /// A move's id, unique within its session.
 pub type MoveId = u64;
@@ -55,8 +57,17 @@ impl MovePhase {
     }
 }
 
-/// What a move goes to.
+/// One pose of a Cartesian path; `rotation: None` keeps the previous one's orientation.
 #[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Waypoint {
+    /// Effector position, base frame (m).
+    pub position: Vector3<f64>,
+    /// Effector orientation.
+    pub rotation: Option<Rotation3<f64>>,
+}
+
+/// What a move goes to.
+#[derive(Debug, Clone, PartialEq)]
 pub enum MoveTarget {
     /// An effector pose; `rotation: None` keeps the orientation the move starts with.
     Pose {
@@ -67,6 +78,77 @@ pub enum MoveTarget {
     },
     /// Joint positions (rad).
     Joints(Joints),
+    /// A Cartesian path through poses, the last one the target, without stopping at the others.
+    Poses {
+        /// The poses, in order.
+        waypoints: Arc<[Waypoint]>,
+        /// How far from an intermediate waypoint the path may round its corner (m).
+        blend_radius: f64,
+    },
+    /// A joint path through joint positions, the last one the target.
+    JointWaypoints {
+        /// The joints, in order (rad).
+        waypoints: Arc<[Joints]>,
+        /// How far from an intermediate waypoint the path may round its corner (rad, the norm of
+        /// the joint vector).
+        blend_radius: f64,
+    },
+}
+
+impl MoveTarget {
+    /// Cartesian or joint.
+    pub fn kind(&self) -> MoveKind {
+        match self {
+            Self::Pose { .. } | Self::Poses { .. } => MoveKind::Cartesian,
+            Self::Joints(_) | Self::JointWaypoints { .. } => MoveKind::Joint,
+        }
+    }
+
+    /// How many waypoints the path has (1 for a single target).
+    pub fn waypoint_count(&self) -> usize {
+        match self {
+            Self::Pose { .. } | Self::Joints(_) => 1,
+            Self::Poses { waypoints, .. } => waypoints.len(),
+            Self::JointWaypoints { waypoints, .. } => waypoints.len(),
+        }
+    }
+
+    /// The joints a joint move ends at.
+    pub fn final_joints(&self) -> Option<Joints> {
+        match self {
+            Self::Joints(q) => Some(*q),
+            Self::JointWaypoints { waypoints, .. } => waypoints.last().copied(),
+            _ => None,
+        }
+    }
+}
+
+/// How a move is timed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Timing {
+    /// In `t_f` seconds: the seed's quintic for one target; for a path, its time-optimal
+    /// profile slowed to last `t_f`.
+    Duration(f64),
+    /// The fastest the joint speed and acceleration limits allow, times `s ∈ (0, 1]`.
+    SpeedScale(f64),
+}
+
+impl Timing {
+    /// From the two fields every face has: exactly one of them.
+    pub fn from_fields(duration: Option<f64>, speed_scale: Option<f64>) -> Result<Self, super::SessionError> {
+        match (duration, speed_scale) {
+            (Some(d), None) => Ok(Self::Duration(d)),
+            (None, Some(s)) => Ok(Self::SpeedScale(s)),
+            (Some(_), Some(_)) => Err(super::SessionError::invalid(
+                "speed_scale",
+                "give `duration` (s) or `speed_scale` (a fraction in (0, 1] of the fastest timing), not both",
+            )),
+            (None, None) => Err(super::SessionError::invalid(
+                "duration",
+                "missing; give `duration` (s) or `speed_scale` (a fraction in (0, 1] of the fastest timing the joint limits allow)",
+            )),
+        }
+    }
 }
 
 /// When a move counts as arrived.
@@ -80,9 +162,13 @@ pub struct Tolerance {
     pub joint: f64,
 }
 
-impl Default for Tolerance {
-    fn default() -> Self {
-        Self { position: 2e-4, orientation: 2e-3, joint: 1e-3 }
+impl Tolerance {
+    /// The default of `model`: its repeatability in position (data sheet), the same at the end
+    /// of a 0.1 m lever in orientation and in each joint.
+    pub fn of_model(model: &RobotModel) -> Self {
+        let spec = model.spec();
+        let angle = spec.orientation_repeatability();
+        Self { position: spec.repeatability_m, orientation: angle, joint: angle }
     }
 }
 
@@ -94,12 +180,12 @@ pub const MAX_DURATION: f64 = 600.0;
 pub const MAX_SETTLE_TIMEOUT: f64 = 60.0;
 
 /// A move as the session runs it.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct MoveRequest {
     /// Where it goes.
     pub target: MoveTarget,
-    /// `t_f` (s).
-    pub duration: f64,
+    /// How fast.
+    pub timing: Timing,
     /// Controller gains (joint moves use `kp` on the joint error).
     pub gains: Gains,
     /// When it has arrived.
@@ -137,11 +223,13 @@ pub struct MoveOptions {
     pub ko: Option<f64>,
     /// Damping of the least-squares inverse, default 0.01.
     pub damping: Option<f64>,
-    /// Position tolerance (m), default 0.2 mm.
+    /// Constant (default) or adaptive damping.
+    pub damping_mode: Option<DampingMode>,
+    /// Position tolerance (m), default the model's repeatability.
     pub position_tolerance: Option<f64>,
-    /// Orientation tolerance (rad), default 2 mrad.
+    /// Orientation tolerance (rad), default [`Tolerance::of_model`].
     pub orientation_tolerance: Option<f64>,
-    /// Joint tolerance (rad), default 1 mrad.
+    /// Joint tolerance (rad), default [`Tolerance::of_model`].
     pub joint_tolerance: Option<f64>,
     /// Settle timeout (s), default [`DEFAULT_SETTLE_TIMEOUT`].
     pub settle_timeout: Option<f64>,
@@ -155,12 +243,13 @@ impl MoveOptions {
             kp: self.kp.unwrap_or(g.kp),
             ko: self.ko.unwrap_or(g.ko),
             damping: self.damping.unwrap_or(g.damping),
+            damping_mode: self.damping_mode.unwrap_or(g.damping_mode),
         }
     }
 
-    /// The tolerance, defaults filled in.
-    pub fn tolerance(&self) -> Tolerance {
-        let t = Tolerance::default();
+    /// The tolerance, `model`'s defaults filled in.
+    pub fn tolerance(&self, model: &RobotModel) -> Tolerance {
+        let t = Tolerance::of_model(model);
         Tolerance {
             position: self.position_tolerance.unwrap_or(t.position),
             orientation: self.orientation_tolerance.unwrap_or(t.orientation),
@@ -170,13 +259,13 @@ impl MoveOptions {
 }
 
 impl MoveRequest {
-    /// A move to `target` in `duration` seconds, with `options` or the defaults.
-    pub fn new(target: MoveTarget, duration: f64, options: MoveOptions) -> Self {
+    /// A move to `target` timed by `timing`, with `options` or `model`'s defaults.
+    pub fn new(target: MoveTarget, timing: Timing, options: MoveOptions, model: &RobotModel) -> Self {
         Self {
             target,
-            duration,
+            timing,
             gains: options.gains(),
-            tolerance: options.tolerance(),
+            tolerance: options.tolerance(model),
             settle_timeout: options.settle_timeout.unwrap_or(DEFAULT_SETTLE_TIMEOUT),
         }
     }
@@ -193,6 +282,8 @@ pub struct MoveStatus {
     pub request: MoveRequest,
     /// Where it is now.
     pub phase: MovePhase,
+    /// The planned `t_f` (s): the given duration, or what the time-optimal timing found.
+    pub duration: f64,
     /// Session time it was accepted (s).
     pub accepted_at: f64,
     /// Session time the loop started it (s).
@@ -239,13 +330,14 @@ impl MoveBook {
     }
 
     /// Records a newly accepted move and makes it the active one.
-    pub fn accept(&mut self, kind: MoveKind, request: MoveRequest, now: f64) -> MoveStatus {
+    pub fn accept(&mut self, request: MoveRequest, duration: f64, now: f64) -> MoveStatus {
         self.next_id += 1;
         let status = MoveStatus {
             id: self.next_id,
-            kind,
+            kind: request.target.kind(),
             request,
             phase: MovePhase::Accepted,
+            duration,
             accepted_at: now,
             started_at: None,
             ended_at: None,

@@ -1,27 +1,62 @@
-//! A move turned into something the loop can step: the Cartesian law or a joint quintic.
+//! A move turned into something the loop can step: the Cartesian law along a path, or a joint
+//! path tracked with proportional feedback, each with its time law.
+
+use std::sync::Arc;
 
 use nalgebra::Matrix6;
 
+use super::moves::{MoveRequest, MoveTarget, Tolerance};
+use super::schedule::Schedule;
 use crate::kinematics::{EffectorPose, Joints, forward, forward_and_jacobian};
 use crate::model::RobotModel;
-use crate::motion::{AxisAngle, CartesianController, CartesianTrajectory, ControlError, JointTrajectory};
+use crate::motion::{
+    AxisAngle, BlendedCartesianPath, CartesianController, CartesianLine, CartesianPath, CartesianTrajectory,
+    Conditioning, ControlError, DesiredPose, Gains, JointPath, JointSample, JointTrajectory, PathSamples,
+    SmallestSingularValue, TimeLaw,
+};
 
-use super::moves::{MoveRequest, MoveTarget, Tolerance};
+/// The joint path a time-optimal Cartesian move was timed on, used as its feedforward: the
+/// secant `(q(r(t + h)) − q(r(t)))/h` over the loop's step `h` moves the joints exactly to the
+/// planned point of the next tick (no Euler lag), leaving the error to the feedback.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Feedforward {
+    /// The planned joints along `r`.
+    pub samples: Arc<PathSamples>,
+    /// The loop's step (s).
+    pub step: f64,
+}
 
 /// The law that drives one move.
 // The controller carries its model by value (no allocation, no shared state).
 #[allow(clippy::large_enum_variant)]
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Plan {
-    /// The seed's Cartesian controller along a straight line.
-    Cartesian(CartesianController),
-    /// A joint-space quintic tracked with proportional feedback of gain `kp`.
+    /// The seed's Cartesian controller along a path.
+    Cartesian {
+        /// The controller and its trajectory.
+        controller: CartesianController,
+        /// Time-optimal moves: the planned joint path as the feedforward.
+        feedforward: Option<Feedforward>,
+    },
+    /// A joint path tracked with proportional feedback of gain `gains.kp`.
     Joint {
         /// The joint trajectory.
         trajectory: JointTrajectory,
-        /// Feedback gain (1/s).
-        kp: f64,
+        /// Feedback gain `kp` (1/s); the damping settings only for the reported conditioning.
+        gains: Gains,
+        /// Time-optimal moves: the loop's step (s), for a secant feedforward
+        /// `(q_d(t + h) − q_d(t))/h` instead of `q̇_d(t)`.
+        secant: Option<f64>,
     },
+}
+
+/// Where a plan wants the arm at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Desired {
+    /// A pose and twist (Cartesian plans).
+    Pose(DesiredPose),
+    /// Joints and their speeds (joint plans).
+    Joints(JointSample),
 }
 
 /// What one step of a plan computed.
@@ -41,29 +76,85 @@ pub struct PlanStep {
     pub joint_error: f64,
     /// The Jacobian at the effector point, at the measured joints.
     pub jacobian: Matrix6<f64>,
+    /// Its conditioning.
+    pub conditioning: Conditioning,
+    /// The damping `λ` of the least-squares inverse (Cartesian), or the one it would use.
+    pub damping: f64,
+    /// The waypoint being approached.
+    pub segment: usize,
+}
+
+/// The Cartesian path of `target` for an arm whose TCP is at `start`.
+pub fn cartesian_path(target: &MoveTarget, start: &EffectorPose, blend: f64) -> Option<CartesianPath> {
+    match target {
+        MoveTarget::Pose { position, rotation } => {
+            let goal = EffectorPose { position: *position, rotation: rotation.unwrap_or(start.rotation) };
+            Some(CartesianPath::Line(CartesianLine::new(*start, goal)))
+        }
+        MoveTarget::Poses { waypoints, .. } => {
+            let mut poses = Vec::with_capacity(waypoints.len() + 1);
+            poses.push(*start);
+            for w in waypoints.iter() {
+                let previous = poses[poses.len() - 1].rotation;
+                poses.push(EffectorPose { position: w.position, rotation: w.rotation.unwrap_or(previous) });
+            }
+            Some(CartesianPath::Blended(std::sync::Arc::new(BlendedCartesianPath::new(&poses, blend))))
+        }
+        _ => None,
+    }
+}
+
+/// The joint path of `target` for an arm at `q`.
+pub fn joint_path(target: &MoveTarget, q: &Joints) -> Option<JointPath> {
+    match target {
+        MoveTarget::Joints(goal) => Some(JointPath::new(&[*q, *goal], 0.0)),
+        MoveTarget::JointWaypoints { waypoints, blend_radius } => {
+            let mut points = Vec::with_capacity(waypoints.len() + 1);
+            points.push(*q);
+            points.extend(waypoints.iter().copied());
+            Some(JointPath::new(&points, *blend_radius))
+        }
+        _ => None,
+    }
+}
+
+/// The blend radius of a target (0 for single targets).
+pub fn blend_radius(target: &MoveTarget) -> f64 {
+    match target {
+        MoveTarget::Poses { blend_radius, .. } | MoveTarget::JointWaypoints { blend_radius, .. } => {
+            *blend_radius
+        }
+        _ => 0.0,
+    }
 }
 
 impl Plan {
-    /// The plan of `request` for an arm now at `q`.
-    pub fn new(model: &RobotModel, request: &MoveRequest, q: &Joints) -> Self {
-        match request.target {
-            MoveTarget::Pose { position, rotation } => {
-                let start = forward(model, q);
-                let target = EffectorPose { position, rotation: rotation.unwrap_or(start.rotation) };
-                let trajectory = CartesianTrajectory::new(start, target, request.duration);
-                Self::Cartesian(CartesianController::new(*model, trajectory, request.gains))
-            }
-            MoveTarget::Joints(target) => Self::Joint {
-                trajectory: JointTrajectory::new(*q, target, request.duration),
-                kp: request.gains.kp,
-            },
+    /// The plan of `request` on `schedule`, for an arm now at `q` and a loop of step `dt` (s).
+    /// The seed's quintic runs the seed's law exactly; time-optimal timings add the feedforward.
+    pub fn new(model: &RobotModel, request: &MoveRequest, q: &Joints, schedule: &Schedule, dt: f64) -> Self {
+        let law = schedule.law.clone();
+        let optimal = matches!(law, TimeLaw::Profile(_));
+        let blend = blend_radius(&request.target);
+        if let Some(path) = joint_path(&request.target, q) {
+            return Self::Joint {
+                trajectory: JointTrajectory::timed(path, law),
+                gains: request.gains,
+                secant: optimal.then_some(dt),
+            };
         }
+        let start = forward(model, q);
+        let path = cartesian_path(&request.target, &start, blend)
+            .unwrap_or_else(|| CartesianPath::Line(CartesianLine::new(start, start)));
+        let controller =
+            CartesianController::new(*model, CartesianTrajectory::timed(path, law), request.gains);
+        let feedforward = schedule.samples.clone().map(|samples| Feedforward { samples, step: dt });
+        Self::Cartesian { controller, feedforward }
     }
 
     /// The Cartesian trajectory, for a Cartesian plan.
     pub fn cartesian_trajectory(&self) -> Option<&CartesianTrajectory> {
         match self {
-            Self::Cartesian(c) => Some(c.trajectory()),
+            Self::Cartesian { controller, .. } => Some(controller.trajectory()),
             Self::Joint { .. } => None,
         }
     }
@@ -71,50 +162,118 @@ impl Plan {
     /// `t_f` (s).
     pub fn duration(&self) -> f64 {
         match self {
-            Self::Cartesian(c) => c.trajectory().duration(),
+            Self::Cartesian { controller, .. } => controller.trajectory().duration(),
             Self::Joint { trajectory, .. } => trajectory.duration(),
         }
     }
 
-    /// One step at measured joints `q`, `t` seconds into the move.
-    pub fn step(&self, model: &RobotModel, q: &Joints, t: f64) -> Result<PlanStep, ControlError> {
+    /// Whether two plans track in the same space (so their desired states can be blended).
+    pub fn same_kind(&self, other: &Self) -> bool {
+        matches!(
+            (self, other),
+            (Self::Cartesian { .. }, Self::Cartesian { .. }) | (Self::Joint { .. }, Self::Joint { .. })
+        )
+    }
+
+    /// Where the plan wants the arm `t` seconds into the move.
+    pub fn desired(&self, t: f64) -> Desired {
         match self {
-            Self::Cartesian(controller) => {
-                let step = controller.step(q, t)?;
-                Ok(PlanStep {
-                    qdot: step.joint_velocity,
-                    actual: step.actual,
-                    desired: EffectorPose {
-                        position: step.desired.position,
-                        rotation: step.desired.rotation,
-                    },
-                    position_error: step.error.position_norm(),
-                    orientation_error: step.error.orientation_norm(),
-                    joint_error: 0.0,
-                    jacobian: step.jacobian,
-                })
-            }
-            Self::Joint { trajectory, kp } => {
-                let (desired_joints, qdot) = trajectory.command(q, t, *kp);
-                let (actual, jacobian) = forward_and_jacobian(model, q);
-                let desired = forward(model, &desired_joints.position);
-                Ok(PlanStep {
-                    qdot,
-                    actual,
-                    desired,
-                    position_error: (desired.position - actual.position).norm(),
-                    orientation_error: AxisAngle::between(&actual.rotation, &desired.rotation).angle,
-                    joint_error: (desired_joints.position - q).amax(),
-                    jacobian,
-                })
-            }
+            Self::Cartesian { controller, .. } => Desired::Pose(controller.trajectory().sample(t)),
+            Self::Joint { trajectory, .. } => Desired::Joints(trajectory.sample(t)),
         }
+    }
+
+    /// One step at measured joints `q`, `t` seconds into the move.
+    pub fn step(
+        &self,
+        model: &RobotModel,
+        q: &Joints,
+        t: f64,
+        estimate: &mut SmallestSingularValue,
+    ) -> Result<PlanStep, ControlError> {
+        match self {
+            Self::Cartesian { controller, feedforward: Some(ff) } => {
+                let trajectory = controller.trajectory();
+                let desired = trajectory.sample(t);
+                let (now, next) = (trajectory.law().sample(t).r, trajectory.law().sample(t + ff.step).r);
+                let qdot_ff = (ff.samples.joints_at(next) - ff.samples.joints_at(now)) / ff.step;
+                let step = controller.track_with_feedforward(q, &desired, &qdot_ff, estimate)?;
+                Ok(Self::cartesian_step(&step, desired.segment))
+            }
+            Self::Joint { trajectory, gains, secant: Some(h) } => {
+                let mut sample = trajectory.sample(t);
+                sample.velocity = (trajectory.sample(t + h).position - sample.position) / *h;
+                Self::joint_step(model, q, &sample, gains, estimate)
+            }
+            _ => self.track(model, q, &self.desired(t), estimate),
+        }
+    }
+
+    fn cartesian_step(step: &crate::motion::ControlStep, segment: usize) -> PlanStep {
+        PlanStep {
+            qdot: step.joint_velocity,
+            actual: step.actual,
+            desired: EffectorPose { position: step.desired.position, rotation: step.desired.rotation },
+            position_error: step.error.position_norm(),
+            orientation_error: step.error.orientation_norm(),
+            joint_error: 0.0,
+            jacobian: step.jacobian,
+            conditioning: step.conditioning,
+            damping: step.damping,
+            segment,
+        }
+    }
+
+    /// The command that tracks `desired` (of this plan's kind) from joints `q`.
+    pub fn track(
+        &self,
+        model: &RobotModel,
+        q: &Joints,
+        desired: &Desired,
+        estimate: &mut SmallestSingularValue,
+    ) -> Result<PlanStep, ControlError> {
+        match (self, desired) {
+            (Self::Cartesian { controller, .. }, Desired::Pose(pose)) => {
+                let step = controller.track(q, pose, estimate)?;
+                Ok(Self::cartesian_step(&step, pose.segment))
+            }
+            (Self::Joint { gains, .. }, Desired::Joints(sample)) => {
+                Self::joint_step(model, q, sample, gains, estimate)
+            }
+            // A desired state of the other kind: track this plan's own at its start.
+            _ => self.step(model, q, 0.0, estimate),
+        }
+    }
+
+    fn joint_step(
+        model: &RobotModel,
+        q: &Joints,
+        sample: &JointSample,
+        gains: &Gains,
+        estimate: &mut SmallestSingularValue,
+    ) -> Result<PlanStep, ControlError> {
+        let qdot = sample.velocity + (sample.position - q) * gains.kp;
+        let (actual, jacobian) = forward_and_jacobian(model, q);
+        let conditioning = Conditioning::of(&jacobian, estimate);
+        let desired = forward(model, &sample.position);
+        Ok(PlanStep {
+            qdot,
+            actual,
+            desired,
+            position_error: (desired.position - actual.position).norm(),
+            orientation_error: AxisAngle::between(&actual.rotation, &desired.rotation).angle,
+            joint_error: (sample.position - q).amax(),
+            jacobian,
+            conditioning,
+            damping: gains.damping_at(conditioning.sigma_min),
+            segment: sample.segment,
+        })
     }
 
     /// Whether a step taken after `t_f` is on target.
     pub fn arrived(&self, step: &PlanStep, tolerance: &Tolerance) -> bool {
         match self {
-            Self::Cartesian(_) => {
+            Self::Cartesian { .. } => {
                 step.position_error <= tolerance.position && step.orientation_error <= tolerance.orientation
             }
             Self::Joint { .. } => step.joint_error <= tolerance.joint,
@@ -126,8 +285,8 @@ impl Plan {
     pub fn final_errors(&self, model: &RobotModel, q: &Joints) -> (f64, f64, Option<f64>) {
         let actual = forward(model, q);
         match self {
-            Self::Cartesian(c) => {
-                let target = c.trajectory().target();
+            Self::Cartesian { controller, .. } => {
+                let target = controller.trajectory().target();
                 (
                     (target.position - actual.position).norm(),
                     AxisAngle::between(&actual.rotation, &target.rotation).angle,

@@ -23,12 +23,12 @@
 //! is always the full-rate one.
 
 use super::error::SessionError;
-use super::moves::{MAX_DURATION, MoveRequest, MoveTarget};
+use super::moves::{MAX_DURATION, MoveKind, MoveRequest, Timing};
 use super::plan::Plan;
 use super::rollout::Rollout;
+use super::schedule::{Schedule, schedule};
 use crate::kinematics::Joints;
 use crate::model::RobotModel;
-use crate::motion::SmallestSingularValue;
 
 /// Longest step the preflight takes when the loop's is shorter (s): the CB3 cycle, the
 /// seed's own step.
@@ -51,6 +51,7 @@ pub const ARRIVAL_BOUND: f64 = 0.1;
 
 /// How long before `t_f` the preflight goes to the loop's own step: three time constants of the
 /// slower feedback gain, so the coarse step's extra lag is down to e⁻³ of itself by `t_f`.
+/// A time-optimal move is rolled out at the loop's step throughout (`u` changes fast).
 pub fn settling_time(request: &MoveRequest) -> f64 {
     3.0 / request.gains.kp.min(request.gains.ko)
 }
@@ -69,13 +70,22 @@ pub struct PathPoint {
     pub joint_velocities: [f64; 6],
     /// Effector position (m).
     pub position: [f64; 3],
+    /// The waypoint being approached.
+    pub segment: usize,
 }
 
 /// What the dry run predicts.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Prediction {
-    /// `t_f` (s).
+    /// `t_f` (s), as planned.
     pub duration: f64,
+    /// The time law and what the timing found.
+    pub schedule: Schedule,
+    /// `duration` or `speed_scale`.
+    pub timing: &'static str,
+    /// The controller's speed fraction when the dry run was made (the session fills it in):
+    /// the move lasts `duration / speed_fraction` in real time at that fraction.
+    pub speed_fraction: f64,
     /// Step used (s).
     pub dt: f64,
     /// Ticks rolled out.
@@ -86,16 +96,26 @@ pub struct Prediction {
     pub peak_joint_speed: [f64; 6],
     /// When each peak comes (s).
     pub peak_time: [f64; 6],
+    /// The waypoint being approached at each peak.
+    pub peak_segment: [usize; 6],
+    /// Largest `|q̈|` per joint (rad/s²), from the commanded speeds tick to tick.
+    pub peak_joint_acceleration: [f64; 6],
+    /// The model's acceleration limits (rad/s²).
+    pub acceleration_limit: [f64; 6],
     /// The model's speed limits (rad/s).
     pub speed_limit: [f64; 6],
     /// Lowest and highest position per joint along the path (rad).
     pub position_range: [(f64, f64); 6],
-    /// The first position-limit crossing, if any: joint index, bound, value, time.
-    pub position_violation: Option<(usize, &'static str, f64, f64)>,
+    /// The first position-limit crossing, if any: joint index, bound, value, time, waypoint.
+    pub position_violation: Option<(usize, &'static str, f64, f64, usize)>,
     /// Smallest singular value of `J` along the path.
     pub min_singular_value: f64,
     /// When the move is predicted on target (s), if it gets there.
     pub arrival_time: Option<f64>,
+    /// Largest `|e_p|` along the move (m).
+    pub peak_position_error: f64,
+    /// Largest `|e_o|` along the move (rad).
+    pub peak_orientation_error: f64,
     /// Predicted final position error (m).
     pub final_position_error: f64,
     /// Predicted final orientation error (rad).
@@ -125,7 +145,7 @@ impl Prediction {
         let speed =
             (0..6).any(|j| (self.peak_joint_speed[j] / self.speed_limit[j] - 1.0).abs() <= SPEED_BOUND);
         let position = self.position_margin(model).iter().any(|m| m.abs() <= POSITION_BOUND);
-        let deadline = request.duration + request.settle_timeout;
+        let deadline = self.duration + request.settle_timeout;
         let arrival = self.arrival_time.is_none_or(|t| t >= deadline - ARRIVAL_BOUND);
         speed || position || arrival
     }
@@ -141,6 +161,9 @@ impl Prediction {
 
 /// How many loop steps one preflight step spans for a loop of step `dt` (s).
 pub fn prediction_stride(request: &MoveRequest, dt: f64) -> usize {
+    if !matches!(request.timing, Timing::Duration(_)) || request.target.waypoint_count() > 1 {
+        return 1;
+    }
     let k = request.gains.kp.max(request.gains.ko);
     let by_step = (MAX_PREDICTION_STEP / dt + 1e-9).floor();
     let by_gain = (MAX_COARSE_GAIN_STEP / (k * dt)).floor();
@@ -155,12 +178,13 @@ pub fn predict(
     q0: &Joints,
     dt: f64,
 ) -> Result<Prediction, SessionError> {
+    let plan = schedule(model, request, q0)?;
     let stride = prediction_stride(request, dt);
-    let prediction = roll_out(model, request, q0, dt * stride as f64, dt)?;
+    let prediction = roll_out(model, request, &plan, q0, dt * stride as f64, dt)?;
     if stride == 1 || !prediction.too_close_to_call(model, request) {
         return Ok(prediction);
     }
-    roll_out(model, request, q0, dt, dt)
+    roll_out(model, request, &plan, q0, dt, dt)
 }
 
 /// Rolls `request` out from joints `q0`: with step `coarse` (s) until [`settling_time`] before
@@ -168,13 +192,14 @@ pub fn predict(
 pub fn roll_out(
     model: &RobotModel,
     request: &MoveRequest,
+    schedule: &Schedule,
     q0: &Joints,
     coarse: f64,
     fine: f64,
 ) -> Result<Prediction, SessionError> {
-    let mut rollout = Rollout::new(*model, Plan::new(model, request, q0), *q0, coarse);
+    let mut rollout = Rollout::new(*model, Plan::new(model, request, q0, schedule, fine), *q0, coarse);
     let limits = model.limits();
-    let t_f = request.duration;
+    let t_f = schedule.law.duration();
     let switch = (t_f - settling_time(request)).max(0.0);
     let coarse_ticks = if coarse == fine { 0 } else { (switch / coarse).ceil() as usize };
     let fine_ticks = ((t_f + request.settle_timeout - coarse_ticks as f64 * coarse) / fine).ceil() as usize;
@@ -186,10 +211,13 @@ pub fn roll_out(
     let mut path = Vec::with_capacity(PATH_POINTS + 1);
     let mut peak = [0.0f64; 6];
     let mut peak_time = [0.0f64; 6];
+    let mut peak_segment = [0usize; 6];
+    let mut peak_acceleration = [0.0f64; 6];
+    let mut previous_qdot: Option<(Joints, f64)> = None;
     let mut range: [(f64, f64); 6] = std::array::from_fn(|j| (q0[j], q0[j]));
     let mut position_violation = None;
-    let mut conditioning = SmallestSingularValue::default();
     let mut min_singular_value = f64::INFINITY;
+    let (mut peak_position_error, mut peak_orientation_error) = (0.0f64, 0.0f64);
     let mut arrival_time = None;
     let mut ticks = 0;
     for _ in 0..max_ticks {
@@ -205,22 +233,30 @@ pub fn roll_out(
                 ),
             ));
         }
-        min_singular_value = min_singular_value.min(conditioning.update(&step.jacobian));
+        min_singular_value = min_singular_value.min(step.conditioning.sigma_min);
+        peak_position_error = peak_position_error.max(step.position_error);
+        peak_orientation_error = peak_orientation_error.max(step.orientation_error);
+        let step_dt = rollout.dt();
         for j in 0..6 {
             let speed = step.qdot[j].abs();
             if speed > peak[j] {
                 peak[j] = speed;
                 peak_time[j] = t;
+                peak_segment[j] = step.segment;
+            }
+            if let Some((previous, h)) = previous_qdot {
+                peak_acceleration[j] = peak_acceleration[j].max((step.qdot[j] - previous[j]).abs() / h);
             }
             range[j] = (range[j].0.min(q[j]), range[j].1.max(q[j]));
             if position_violation.is_none() {
                 if q[j] < limits.position_min[j] {
-                    position_violation = Some((j, "lower", q[j], t));
+                    position_violation = Some((j, "lower", q[j], t, step.segment));
                 } else if q[j] > limits.position_max[j] {
-                    position_violation = Some((j, "upper", q[j], t));
+                    position_violation = Some((j, "upper", q[j], t, step.segment));
                 }
             }
         }
+        previous_qdot = Some((step.qdot, step_dt));
         let done = t >= t_f && rollout.plan().arrived(&step, &request.tolerance);
         if tick % stride == 0 || done || tick + 1 == max_ticks {
             path.push(PathPoint {
@@ -228,6 +264,7 @@ pub fn roll_out(
                 joints: q.into(),
                 joint_velocities: step.qdot.into(),
                 position: step.actual.position.into(),
+                segment: step.segment,
             });
         }
         if done {
@@ -243,16 +280,27 @@ pub fn roll_out(
         rollout.plan().final_errors(model, rollout.joints());
     Ok(Prediction {
         duration: t_f,
+        schedule: schedule.clone(),
+        timing: match request.timing {
+            Timing::Duration(_) => "duration",
+            Timing::SpeedScale(_) => "speed_scale",
+        },
+        speed_fraction: 1.0,
         dt: fine,
         ticks,
         path,
         peak_joint_speed: peak,
         peak_time,
+        peak_segment,
+        peak_joint_acceleration: peak_acceleration,
+        acceleration_limit: limits.acceleration_max,
         speed_limit: limits.speed_max,
         position_range: range,
         position_violation,
         min_singular_value,
         arrival_time,
+        peak_position_error,
+        peak_orientation_error,
         final_position_error,
         final_orientation_error,
         final_joint_error,
@@ -284,8 +332,10 @@ pub fn verdict(
     prediction: &Prediction,
 ) -> Result<(), SessionError> {
     let limits = model.limits();
-    if let Some((j, bound, value, time)) = prediction.position_violation {
+    let waypoints = request.target.waypoint_count() > 1;
+    if let Some((j, bound, value, time, segment)) = prediction.position_violation {
         return Err(SessionError::JointLimit {
+            waypoint: waypoints.then_some(segment),
             joint: j + 1,
             bound,
             limit: if bound == "lower" { limits.position_min[j] } else { limits.position_max[j] },
@@ -296,20 +346,20 @@ pub fn verdict(
         });
     }
     if prediction.arrival_time.is_none() {
-        let what = match request.target {
-            MoveTarget::Pose { .. } => format!(
+        let what = match request.target.kind() {
+            MoveKind::Cartesian => format!(
                 "the dry run ends {:.4} m and {:.4} rad from the target after t_f + settle_timeout = {:.2} s \
                  (tolerance {} m, {} rad)",
                 prediction.final_position_error,
                 prediction.final_orientation_error,
-                request.duration + request.settle_timeout,
+                prediction.duration + request.settle_timeout,
                 request.tolerance.position,
                 request.tolerance.orientation
             ),
-            MoveTarget::Joints(_) => format!(
+            MoveKind::Joint => format!(
                 "the dry run ends {:.5} rad from the target joints after {:.2} s (tolerance {} rad)",
                 prediction.final_joint_error.unwrap_or(f64::NAN),
-                request.duration + request.settle_timeout,
+                prediction.duration + request.settle_timeout,
                 request.tolerance.joint
             ),
         };
@@ -322,11 +372,15 @@ pub fn verdict(
     }
     if let Some((j, _)) = prediction.worst_speed_ratio() {
         return Err(SessionError::JointSpeedLimit {
+            waypoint: waypoints.then_some(prediction.peak_segment[j]),
             joint: j + 1,
             peak: prediction.peak_joint_speed[j],
             limit: limits.speed_max[j],
             time: prediction.peak_time[j],
-            shortest_duration: shortest_duration(model, request, q0, dt, prediction),
+            shortest_duration: match request.timing {
+                Timing::Duration(_) if !waypoints => shortest_duration(model, request, q0, dt, prediction),
+                _ => None,
+            },
         });
     }
     Ok(())
@@ -343,14 +397,14 @@ fn shortest_duration(
     dt: f64,
     first: &Prediction,
 ) -> Option<f64> {
-    let mut duration = request.duration;
+    let mut duration = first.duration;
     let mut ratio = first.worst_speed_ratio().map_or(1.0, |(_, r)| r);
     for _ in 0..4 {
         duration = ((duration * ratio * 1.01) * 100.0).ceil() / 100.0;
         if duration > MAX_DURATION {
             return None;
         }
-        let longer = MoveRequest { duration, ..*request };
+        let longer = MoveRequest { timing: Timing::Duration(duration), ..request.clone() };
         match predict(model, &longer, q0, dt) {
             Ok(p) => match p.worst_speed_ratio() {
                 None => return Some(duration),

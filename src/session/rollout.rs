@@ -6,13 +6,14 @@
 use super::plan::{Plan, PlanStep};
 use crate::kinematics::Joints;
 use crate::model::RobotModel;
-use crate::motion::ControlError;
+use crate::motion::{ControlError, SmallestSingularValue};
 
 /// A plan being rolled out on the model.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Rollout {
     model: RobotModel,
     plan: Plan,
+    estimate: SmallestSingularValue,
     q: Joints,
     dt: f64,
     tick: usize,
@@ -37,7 +38,16 @@ pub struct RolloutTick {
 impl Rollout {
     /// `plan` from joints `q0`, with step `dt` (s).
     pub fn new(model: RobotModel, plan: Plan, q0: Joints, dt: f64) -> Self {
-        Self { model, plan, q: q0, dt, tick: 0, since: 0.0, ticks_since: 0 }
+        Self {
+            model,
+            plan,
+            estimate: SmallestSingularValue::default(),
+            q: q0,
+            dt,
+            tick: 0,
+            since: 0.0,
+            ticks_since: 0,
+        }
     }
 
     /// The time of the current tick (s): `n·dt` while the step has not changed.
@@ -68,9 +78,9 @@ impl Rollout {
     }
 
     /// This tick's step, at the current joints.
-    pub fn step(&self) -> Result<RolloutTick, ControlError> {
+    pub fn step(&mut self) -> Result<RolloutTick, ControlError> {
         let t = self.time();
-        let step = self.plan.step(&self.model, &self.q, t)?;
+        let step = self.plan.step(&self.model, &self.q, t, &mut self.estimate)?;
         Ok(RolloutTick { tick: self.tick, t, q: self.q, step })
     }
 

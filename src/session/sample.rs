@@ -37,6 +37,17 @@ impl Mode {
     }
 }
 
+/// The move being executed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CurrentMove {
+    /// Its id.
+    pub id: MoveId,
+    /// Its phase.
+    pub phase: MovePhase,
+    /// The waypoint it is approaching (0 for a single target).
+    pub segment: usize,
+}
+
 /// One tick's state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StateSample {
@@ -63,7 +74,7 @@ pub struct StateSample {
     /// Session mode.
     pub mode: Mode,
     /// The move being executed, and its phase.
-    pub current_move: Option<(MoveId, MovePhase)>,
+    pub current_move: Option<CurrentMove>,
     /// Measured wall-clock period of this tick (s).
     pub loop_period: f64,
     /// Why the session is in fault.
@@ -73,4 +84,13 @@ pub struct StateSample {
     /// The arm's own clock when it was read (s): the simulation time of CoppeliaSim, the
     /// controller's timestamp over RTDE; `None` for the built-in integrator.
     pub backend_time: Option<f64>,
+    /// `√det(J·Jᵀ)` at the measured joints: 0 at a singularity.
+    pub manipulability: f64,
+    /// Smallest singular value of `J` (the loop's running estimate, an upper bound).
+    pub sigma_min: f64,
+    /// The damping `λ` of the least-squares inverse in use.
+    pub damping: f64,
+    /// The fraction of planned speed the arm runs at: the controller's speed slider times its
+    /// speed scaling over RTDE, 1 otherwise.
+    pub speed_fraction: f64,
 }

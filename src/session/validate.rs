@@ -2,8 +2,13 @@
 //! and the loop's step before any preflight. `serve` (both faces) and `simulate` call it.
 
 use super::error::SessionError;
-use super::moves::{MAX_DURATION, MAX_SETTLE_TIMEOUT, MoveRequest, MoveTarget};
+use super::moves::{MAX_DURATION, MAX_SETTLE_TIMEOUT, MoveRequest, MoveTarget, Timing};
+use crate::kinematics::Joints;
 use crate::model::RobotModel;
+use crate::motion::path::{MAX_WAYPOINTS, ROTATION_LENGTH};
+
+/// Largest blend radius accepted (m for poses, rad for joints).
+pub const MAX_BLEND_RADIUS: f64 = 1.0;
 
 /// Everything checked before a preflight: [`validate_request`] against the model, then
 /// [`validate_gains_for_step`] against the loop's step `dt` (s).
@@ -46,7 +51,10 @@ pub fn validate_gains_for_step(request: &MoveRequest, dt: f64) -> Result<(), Ses
 
 /// Checks a request's numbers, ranges and reach against `model`.
 pub fn validate_request(model: &RobotModel, request: &MoveRequest) -> Result<(), SessionError> {
-    finite_in("duration", request.duration, 0.0, MAX_DURATION, "s")?;
+    match request.timing {
+        Timing::Duration(d) => finite_in("duration", d, 0.0, MAX_DURATION, "s")?,
+        Timing::SpeedScale(s) => finite_in("speed_scale", s, 0.0, 1.0, "(a fraction of the fastest timing)")?,
+    }
     if !(request.settle_timeout.is_finite() && (0.0..=MAX_SETTLE_TIMEOUT).contains(&request.settle_timeout)) {
         return Err(SessionError::invalid(
             "settle_timeout",
@@ -66,49 +74,108 @@ pub fn validate_request(model: &RobotModel, request: &MoveRequest) -> Result<(),
     finite_in("tolerance.position", t.position, 0.0, 1.0, "m")?;
     finite_in("tolerance.orientation", t.orientation, 0.0, std::f64::consts::PI, "rad")?;
     finite_in("tolerance.joint", t.joint, 0.0, std::f64::consts::PI, "rad")?;
-    match request.target {
-        MoveTarget::Pose { position, .. } => {
-            if !position.iter().all(|x| x.is_finite()) {
-                return Err(SessionError::invalid(
-                    "target.position",
-                    "must be three finite numbers [x, y, z] in metres",
-                ));
-            }
-            let shoulder = nalgebra::Vector3::new(0.0, 0.0, model.spec().geometry.d1);
-            // No pose of the arm is farther from the shoulder than the sum of its links.
-            let reach = model.reach();
-            let distance = (position - shoulder).norm();
-            if distance > reach {
-                return Err(SessionError::UnreachableTarget {
-                    detail: format!(
-                        "target.position is {distance:.3} m from the shoulder; no pose of the {} reaches farther than {reach:.3} m",
-                        model.name()
-                    ),
-                });
+    // When a joint target is reached, for the message: the end of the move when it is known.
+    let end_time = match request.timing {
+        Timing::Duration(d) => d,
+        Timing::SpeedScale(_) => 0.0,
+    };
+    match &request.target {
+        MoveTarget::Pose { position, .. } => check_position(model, "target.position", position)?,
+        MoveTarget::Joints(q) => check_joints(model, "joints", q, end_time)?,
+        MoveTarget::Poses { waypoints, blend_radius } => {
+            check_path(waypoints.len(), *blend_radius, "m")?;
+            let mut previous: Option<&super::moves::Waypoint> = None;
+            for (i, w) in waypoints.iter().enumerate() {
+                check_position(model, &format!("waypoints[{i}].position"), &w.position)?;
+                if let Some(p) = previous {
+                    let turn = match (p.rotation, w.rotation) {
+                        (Some(a), Some(b)) => a.rotation_to(&b).angle(),
+                        (None, Some(_)) => 1.0,
+                        _ => 0.0,
+                    };
+                    if (w.position - p.position).norm().max(ROTATION_LENGTH * turn) < 1e-6 {
+                        return Err(SessionError::invalid(
+                            format!("waypoints[{i}]"),
+                            format!("is the same pose as waypoints[{}]; remove one of them", i - 1),
+                        ));
+                    }
+                }
+                previous = Some(w);
             }
         }
-        MoveTarget::Joints(q) => {
-            let limits = model.limits();
-            for j in 0..6 {
-                if !q[j].is_finite() {
+        MoveTarget::JointWaypoints { waypoints, blend_radius } => {
+            check_path(waypoints.len(), *blend_radius, "rad")?;
+            for (i, q) in waypoints.iter().enumerate() {
+                check_joints(model, &format!("waypoints[{i}]"), q, end_time)?;
+                if i > 0 && (q - waypoints[i - 1]).norm() < 1e-9 {
                     return Err(SessionError::invalid(
-                        format!("joints[{j}]"),
-                        "must be a finite number of radians",
+                        format!("waypoints[{i}]"),
+                        format!("is the same as waypoints[{}]; remove one of them", i - 1),
                     ));
                 }
-                if !limits.contains_position(j, q[j]) {
-                    let bound = if q[j] < limits.position_min[j] { "lower" } else { "upper" };
-                    return Err(SessionError::JointLimit {
-                        joint: j + 1,
-                        bound,
-                        limit: if bound == "lower" { limits.position_min[j] } else { limits.position_max[j] },
-                        value: q[j],
-                        time: request.duration,
-                        min: limits.position_min[j],
-                        max: limits.position_max[j],
-                    });
-                }
             }
+        }
+    }
+    Ok(())
+}
+
+fn check_path(count: usize, blend_radius: f64, unit: &str) -> Result<(), SessionError> {
+    if count == 0 || count > MAX_WAYPOINTS {
+        return Err(SessionError::invalid(
+            "waypoints",
+            format!("must hold 1 to {MAX_WAYPOINTS} waypoints, got {count}"),
+        ));
+    }
+    if !(blend_radius.is_finite() && (0.0..=MAX_BLEND_RADIUS).contains(&blend_radius)) {
+        return Err(SessionError::invalid(
+            "blend_radius",
+            format!("must be a finite number in [0, {MAX_BLEND_RADIUS}] {unit}, got {blend_radius}"),
+        ));
+    }
+    Ok(())
+}
+
+fn check_position(
+    model: &RobotModel,
+    field: &str,
+    position: &nalgebra::Vector3<f64>,
+) -> Result<(), SessionError> {
+    if !position.iter().all(|x| x.is_finite()) {
+        return Err(SessionError::invalid(field, "must be three finite numbers [x, y, z] in metres"));
+    }
+    let shoulder = nalgebra::Vector3::new(0.0, 0.0, model.spec().geometry.d1);
+    // No pose of the arm is farther from the shoulder than the sum of its links.
+    let reach = model.reach();
+    let distance = (position - shoulder).norm();
+    if distance > reach {
+        return Err(SessionError::UnreachableTarget {
+            detail: format!(
+                "{field} is {distance:.3} m from the shoulder; no pose of the {} reaches farther than {reach:.3} m",
+                model.name()
+            ),
+        });
+    }
+    Ok(())
+}
+
+fn check_joints(model: &RobotModel, field: &str, q: &Joints, time: f64) -> Result<(), SessionError> {
+    let limits = model.limits();
+    for j in 0..6 {
+        if !q[j].is_finite() {
+            return Err(SessionError::invalid(format!("{field}[{j}]"), "must be a finite number of radians"));
+        }
+        if !limits.contains_position(j, q[j]) {
+            let bound = if q[j] < limits.position_min[j] { "lower" } else { "upper" };
+            return Err(SessionError::JointLimit {
+                waypoint: None,
+                joint: j + 1,
+                bound,
+                limit: if bound == "lower" { limits.position_min[j] } else { limits.position_max[j] },
+                value: q[j],
+                time,
+                min: limits.position_min[j],
+                max: limits.position_max[j],
+            });
         }
     }
     Ok(())

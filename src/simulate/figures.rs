@@ -98,9 +98,10 @@ pub fn draw_figures(sim: &Simulation, dir: &Path) -> Result<Vec<PathBuf>, Figure
     }
 
     let model = sim.request.model;
-    let target = *sim.trajectory.target();
+    let target = sim.trajectory.target();
     let start_distance = (target.position - sim.trajectory.start().position).norm();
-    let start_angle = sim.trajectory.rotation().angle;
+    let start_angle =
+        crate::motion::AxisAngle::between(&sim.trajectory.start().rotation, &target.rotation).angle;
     let mut remaining = Vec::new();
     let mut remaining_legend = Vec::new();
     if start_distance > 1e-9 {

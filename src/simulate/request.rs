@@ -9,7 +9,7 @@ use crate::model::{RobotModel, known_model_names};
 use crate::motion::Gains;
 use crate::motion::target::FieldError;
 use crate::session::validate::validate_move;
-use crate::session::{MoveRequest, MoveTarget, SessionError, Tolerance};
+use crate::session::{MoveRequest, MoveTarget, SessionError, Timing, Tolerance};
 
 /// Most ticks one simulation may run (memory for the trace and the figures stays bounded).
 pub const MAX_TICKS: usize = 2_000_000;
@@ -97,9 +97,9 @@ impl SimulationRequest {
     pub fn move_request(&self) -> MoveRequest {
         MoveRequest {
             target: MoveTarget::Pose { position: self.target.position, rotation: self.target.rotation },
-            duration: self.duration,
+            timing: Timing::Duration(self.duration),
             gains: self.gains,
-            tolerance: Tolerance::default(),
+            tolerance: Tolerance::of_model(&self.model),
             settle_timeout: self.settle,
         }
     }

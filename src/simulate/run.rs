@@ -68,6 +68,9 @@ pub enum SimulationError {
         /// Cause.
         source: ControlError,
     },
+    /// The request cannot be timed.
+    #[error("{0}")]
+    Schedule(String),
     /// The request's plan is not a Cartesian move (simulate runs Cartesian moves).
     #[error("simulate runs Cartesian moves only")]
     NotCartesian,
@@ -84,8 +87,11 @@ pub enum SimulationError {
 /// Runs the request with the arm commanded in `mode` (both give the same motion).
 pub fn run(request: &SimulationRequest, mode: CommandMode) -> Result<Simulation, SimulationError> {
     let model = request.model;
-    let plan = Plan::new(&model, &request.move_request(), &request.initial_joints);
-    let trajectory = *plan.cartesian_trajectory().ok_or(SimulationError::NotCartesian)?;
+    let move_request = request.move_request();
+    let schedule = crate::session::schedule::schedule(&model, &move_request, &request.initial_joints)
+        .map_err(|e| SimulationError::Schedule(e.to_string()))?;
+    let plan = Plan::new(&model, &move_request, &request.initial_joints, &schedule, request.dt);
+    let trajectory = plan.cartesian_trajectory().ok_or(SimulationError::NotCartesian)?.clone();
     let mut rollout = Rollout::new(model, plan, request.initial_joints, request.dt);
     let mut arm = SimulatedArm::new(request.initial_joints, request.dt, mode);
     let ticks = request.ticks();

@@ -12,10 +12,11 @@ use crate::kinematics::IkSolutions;
 use crate::kinematics::inverse::Configuration;
 use crate::kinematics::{EffectorPose, Joints};
 use crate::model::RobotModel;
+use crate::motion::DampingMode;
 use crate::session::Goal;
 use crate::session::prediction::Prediction;
 use crate::session::servo::{ServoTarget, TwistFrame};
-use crate::session::{MoveOptions, MoveRequest, MoveStatus, MoveTarget, SessionError, StateSample};
+use crate::session::{MoveOptions, MoveRequest, MoveStatus, MoveTarget, SessionError, StateSample, Timing};
 
 /// The gRPC status of a problem: the same detail as HTTP, its `code` in the `urmotion-code`
 /// metadata, the gRPC code from the one error table.
@@ -78,8 +79,20 @@ pub fn pose_input(pose: Option<&pb::PoseInput>, field: &str) -> Result<PoseInput
 
 /// The goal of a `Move` call.
 pub fn cartesian_goal(r: &pb::MoveRequest) -> Result<Goal, Status> {
-    let target = pose_input(r.target.as_ref(), "target")?;
-    Ok(Goal::Pose(target.to_goal("target").map_err(|e| session_status(e.into()))?))
+    let target = r.target.as_ref().map(|t| pose_input(Some(t), "target")).transpose()?;
+    let waypoints = if r.waypoints.is_empty() {
+        None
+    } else {
+        Some(
+            r.waypoints
+                .iter()
+                .enumerate()
+                .map(|(i, w)| pose_input(Some(w), &format!("waypoints[{i}]")))
+                .collect::<Result<Vec<_>, _>>()?,
+        )
+    };
+    crate::api::wire::cartesian_goal(target.as_ref(), waypoints.as_deref(), r.blend_radius)
+        .map_err(session_status)
 }
 
 /// An IK branch by name, as over HTTP.
@@ -97,12 +110,34 @@ pub fn configuration(c: &pb::Configuration) -> Result<Configuration, Status> {
 
 /// The goal of a `JointMove` call.
 pub fn joint_goal(r: &pb::JointMoveRequest) -> Result<Goal, Status> {
-    let joints =
-        if r.joints.is_empty() && r.pose.is_some() { None } else { Some(fixed::<6>("joints", &r.joints)?) };
+    let joints = if r.joints.is_empty() && (r.pose.is_some() || !r.waypoints.is_empty()) {
+        None
+    } else {
+        Some(fixed::<6>("joints", &r.joints)?)
+    };
     let pose = r.pose.as_ref().map(|p| pose_input(Some(p), "pose")).transpose()?;
     let branch = r.configuration.as_ref().map(configuration).transpose()?;
-    crate::api::wire::joint_goal(joints, pose.as_ref(), branch, r.solution.map(|i| i as usize), r.relative)
-        .map_err(session_status)
+    let waypoints = if r.waypoints.is_empty() {
+        None
+    } else {
+        Some(
+            r.waypoints
+                .iter()
+                .enumerate()
+                .map(|(i, w)| fixed::<6>(&format!("waypoints[{i}]"), &w.joints))
+                .collect::<Result<Vec<_>, _>>()?,
+        )
+    };
+    crate::api::wire::joint_goal(
+        joints,
+        pose.as_ref(),
+        waypoints.as_deref(),
+        r.blend_radius,
+        branch,
+        r.solution.map(|i| i as usize),
+        r.relative,
+    )
+    .map_err(session_status)
 }
 
 /// Robot `id` as the service describes it (the fields of HTTP's `RobotView`).
@@ -121,6 +156,13 @@ pub fn robot(id: &str, session: &crate::session::Session) -> pb::Robot {
         tcp: view.tcp.to_vec(),
         payload: Some(pb::Payload { mass: view.payload.mass, cog: view.payload.cog.to_vec() }),
         rated_payload_kg: view.rated_payload_kg,
+        acceleration_limits: view.acceleration_limits.to_vec(),
+        repeatability: view.repeatability,
+        default_tolerance: Some(pb::Tolerance {
+            position: Some(view.default_tolerance.position),
+            orientation: Some(view.default_tolerance.orientation),
+            joint: Some(view.default_tolerance.joint),
+        }),
         calibration: Some(pb::Calibration {
             source: view.calibration.source,
             checksum: view.calibration.checksum,
@@ -155,30 +197,62 @@ pub fn inverse(model: &str, solutions: &IkSolutions, near_given: bool) -> pb::In
 
 /// The options a move message gives.
 pub fn move_options(
-    gains: Option<pb::Gains>,
+    gains: Option<&pb::Gains>,
     tolerance: Option<pb::Tolerance>,
     settle_timeout: Option<f64>,
-) -> MoveOptions {
-    let (g, t) = (gains.unwrap_or_default(), tolerance.unwrap_or_default());
-    MoveOptions {
+) -> Result<MoveOptions, Status> {
+    let (g, t) = (gains.cloned().unwrap_or_default(), tolerance.unwrap_or_default());
+    let damping_mode = match g.damping_mode.as_deref() {
+        None => None,
+        Some("constant") => Some(DampingMode::Constant),
+        Some("adaptive") => Some(DampingMode::Adaptive),
+        Some(other) => {
+            return Err(invalid(
+                "gains.damping_mode",
+                format!("unknown damping mode `{other}`; use `constant` or `adaptive`"),
+            ));
+        }
+    };
+    Ok(MoveOptions {
         kp: g.kp,
         ko: g.ko,
         damping: g.damping,
+        damping_mode,
         position_tolerance: t.position,
         orientation_tolerance: t.orientation,
         joint_tolerance: t.joint,
         settle_timeout,
-    }
+    })
 }
 
-/// The domain move of a `Move` call to `target` (its resolved goal).
-pub fn cartesian_move(r: &pb::MoveRequest, target: MoveTarget) -> MoveRequest {
-    MoveRequest::new(target, r.duration, move_options(r.gains, r.tolerance, r.settle_timeout))
+/// The domain move of a `Move` call to `target` (its resolved goal), `model`'s defaults.
+pub fn cartesian_move(
+    r: &pb::MoveRequest,
+    target: MoveTarget,
+    model: &RobotModel,
+) -> Result<MoveRequest, Status> {
+    let timing = Timing::from_fields(r.duration, r.speed_scale).map_err(session_status)?;
+    Ok(MoveRequest::new(
+        target,
+        timing,
+        move_options(r.gains.as_ref(), r.tolerance, r.settle_timeout)?,
+        model,
+    ))
 }
 
-/// The domain move of a `JointMove` call to `target` (its resolved goal).
-pub fn joint_move(r: &pb::JointMoveRequest, target: MoveTarget) -> MoveRequest {
-    MoveRequest::new(target, r.duration, move_options(r.gains, r.tolerance, r.settle_timeout))
+/// The domain move of a `JointMove` call to `target` (its resolved goal), `model`'s defaults.
+pub fn joint_move(
+    r: &pb::JointMoveRequest,
+    target: MoveTarget,
+    model: &RobotModel,
+) -> Result<MoveRequest, Status> {
+    let timing = Timing::from_fields(r.duration, r.speed_scale).map_err(session_status)?;
+    Ok(MoveRequest::new(
+        target,
+        timing,
+        move_options(r.gains.as_ref(), r.tolerance, r.settle_timeout)?,
+        model,
+    ))
 }
 
 /// A servo command's target; an unknown frame is refused, not read as the base frame.
@@ -234,13 +308,19 @@ pub fn state(robot: &str, s: &StateSample) -> pb::State {
         desired: s.desired.as_ref().map(pose),
         position_error: s.position_error,
         orientation_error: s.orientation_error,
-        current_move: s
-            .current_move
-            .map(|(id, phase)| pb::CurrentMove { id, phase: phase.as_str().to_owned() }),
+        current_move: s.current_move.map(|m| pb::CurrentMove {
+            id: m.id,
+            phase: m.phase.as_str().to_owned(),
+            segment: m.segment as u32,
+        }),
         loop_period: s.loop_period,
         fault: s.fault.as_deref().map(str::to_owned),
         clamped: s.clamped,
         backend_time: s.backend_time,
+        manipulability: s.manipulability,
+        sigma_min: s.sigma_min,
+        damping: s.damping,
+        speed_fraction: s.speed_fraction,
     }
 }
 
@@ -255,6 +335,8 @@ pub fn progress(s: &StateSample, phase: crate::session::MovePhase) -> pb::Progre
         position_error: s.position_error,
         orientation_error: s.orientation_error,
         phase: phase.as_str().to_owned(),
+        segment: s.current_move.map_or(0, |m| m.segment as u32),
+        speed_fraction: s.speed_fraction,
     }
 }
 
@@ -266,7 +348,7 @@ pub fn move_status(robot: &str, m: &MoveStatus) -> pb::MoveStatus {
         kind: m.kind.as_str().to_owned(),
         phase: m.phase.as_str().to_owned(),
         ended: m.phase.is_terminal(),
-        duration: m.request.duration,
+        duration: m.duration,
         accepted_at: m.accepted_at,
         started_at: m.started_at,
         ended_at: m.ended_at,
@@ -295,6 +377,7 @@ pub fn prediction(p: &Prediction, verdict: &Result<(), SessionError>, model: &Ro
                 joints: pt.joints.to_vec(),
                 joint_velocities: pt.joint_velocities.to_vec(),
                 position: pt.position.to_vec(),
+                segment: pt.segment as u32,
             })
             .collect(),
         peak_joint_speed: p.peak_joint_speed.to_vec(),
@@ -307,6 +390,13 @@ pub fn prediction(p: &Prediction, verdict: &Result<(), SessionError>, model: &Ro
         final_orientation_error: p.final_orientation_error,
         final_joint_error: p.final_joint_error,
         shortest_duration: problem.as_ref().and_then(|x| x.shortest_duration),
+        timing: p.timing.to_owned(),
+        optimal_duration: p.schedule.optimal_duration,
+        peak_jerk: p.schedule.peak_jerk,
+        peak_joint_acceleration: p.peak_joint_acceleration.to_vec(),
+        acceleration_limit: p.acceleration_limit.to_vec(),
+        speed_fraction: p.speed_fraction,
+        peak_segment: p.peak_segment.iter().map(|&s| s as u32).collect(),
     }
 }
 
@@ -332,12 +422,13 @@ mod tests {
 
     #[test]
     fn absent_fields_take_the_same_defaults_as_http() {
-        let r = pb::JointMoveRequest { joints: vec![0.0; 6], duration: 2.0, ..Default::default() };
+        let r = pb::JointMoveRequest { joints: vec![0.0; 6], duration: Some(2.0), ..Default::default() };
         let http: crate::api::wire::JointMoveBody =
             serde_json::from_str(r#"{"joints": [0, 0, 0, 0, 0, 0], "duration": 2}"#).unwrap();
         assert_eq!(joint_goal(&r).unwrap(), http.goal().unwrap());
         let target = MoveTarget::Joints(Joints::zeros());
-        assert_eq!(joint_move(&r, target), http.to_request(target));
+        let model = RobotModel::ur10();
+        assert_eq!(joint_move(&r, target.clone(), &model).unwrap(), http.to_request(target, &model).unwrap());
     }
 
     #[test]
@@ -355,7 +446,7 @@ mod tests {
                 elbow: "up".into(),
                 wrist: "flipped".into(),
             }),
-            duration: 2.0,
+            duration: Some(2.0),
             ..Default::default()
         };
         let http: crate::api::wire::JointMoveBody = serde_json::from_str(
@@ -370,7 +461,7 @@ mod tests {
         };
         let status = joint_goal(&bad).unwrap_err();
         assert!(status.message().contains("left|right"), "{}", status.message());
-        let m = pb::MoveRequest { target: Some(pose), duration: 1.0, ..Default::default() };
+        let m = pb::MoveRequest { target: Some(pose), duration: Some(1.0), ..Default::default() };
         let Goal::Pose(goal) = cartesian_goal(&m).unwrap() else { panic!("a pose goal") };
         assert!(goal.relative && goal.frame == crate::session::Frame::Tool);
     }

@@ -89,8 +89,8 @@ impl MotionService {
             while let Some(item) = items.recv().await {
                 let feedback = match item {
                     Feed::State(s) => match s.current_move {
-                        Some((move_id, phase)) if move_id == id => {
-                            pb::move_feedback::Kind::Progress(convert::progress(&s, phase))
+                        Some(current) if current.id == id => {
+                            pb::move_feedback::Kind::Progress(convert::progress(&s, current.phase))
                         }
                         _ => continue,
                     },
@@ -173,7 +173,7 @@ impl Motion for MotionService {
         // An unknown robot is NOT_FOUND whatever the target says.
         let session = self.robot(&r.robot_id)?;
         let target = session.resolve(&convert::cartesian_goal(&r)?).map_err(session_status)?;
-        let request = convert::cartesian_move(&r, target);
+        let request = convert::cartesian_move(&r, target, &session.model())?;
         self.run_move(r.robot_id, request, r.preempt, r.dry_run, r.rate).await
     }
 
@@ -187,7 +187,7 @@ impl Motion for MotionService {
         let r = request.into_inner();
         let session = self.robot(&r.robot_id)?;
         let target = session.resolve(&convert::joint_goal(&r)?).map_err(session_status)?;
-        let request = convert::joint_move(&r, target);
+        let request = convert::joint_move(&r, target, &session.model())?;
         self.run_move(r.robot_id, request, r.preempt, r.dry_run, r.rate).await
     }
 

@@ -8,10 +8,14 @@ use utoipa::ToSchema;
 
 use crate::kinematics::Joints;
 use crate::kinematics::inverse::{Configuration, Elbow, Shoulder, Wrist};
+use crate::model::RobotModel;
+use crate::motion::DampingMode;
 use crate::motion::target::{
     FieldError, rotation_from_matrix, rotation_from_quaternion, rotation_from_vector,
 };
-use crate::session::{Branch, Frame, Goal, MoveOptions, MoveRequest, MoveTarget, PoseGoal, SessionError};
+use crate::session::{
+    Branch, Frame, Goal, MoveOptions, MoveRequest, MoveTarget, PoseGoal, SessionError, Timing,
+};
 
 /// A unit quaternion `{w, x, y, z}` as JSON writes it.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, ToSchema)]
@@ -145,19 +149,41 @@ pub struct Gains {
     /// Damping `k` of the least-squares inverse (dimensionless, scales with `J`), default 0.01.
     #[schema(minimum = 0.0, maximum = 10.0)]
     pub damping: Option<f64>,
+    /// `constant` (default: the seed's `k`) or `adaptive` (λ rises as σ_min falls below 0.05).
+    pub damping_mode: Option<DampingModeInput>,
 }
 
-/// When a move counts as arrived; an absent field takes the default.
+/// How the damping of the least-squares inverse is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum DampingModeInput {
+    /// The seed's constant `k`.
+    Constant,
+    /// `λ² = k² + (1 − (σ_min/0.05)²)·0.08²` below σ_min = 0.05.
+    Adaptive,
+}
+
+impl From<DampingModeInput> for DampingMode {
+    fn from(m: DampingModeInput) -> Self {
+        match m {
+            DampingModeInput::Constant => Self::Constant,
+            DampingModeInput::Adaptive => Self::Adaptive,
+        }
+    }
+}
+
+/// When a move counts as arrived; an absent field takes the model's default (its repeatability:
+/// `GET /v1/robots` shows them as `default_tolerance`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Tolerance {
-    /// Largest final position error (m), default 0.2 mm.
+    /// Largest final position error (m), default the model's repeatability (CB3 0.1 mm).
     #[schema(exclusive_minimum = 0.0, maximum = 1.0)]
     pub position: Option<f64>,
-    /// Largest final orientation error (rad), default 2 mrad.
+    /// Largest final orientation error (rad), default the repeatability over 0.1 m (CB3 1 mrad).
     #[schema(exclusive_minimum = 0.0)]
     pub orientation: Option<f64>,
-    /// Largest final joint error, joint moves (rad), default 1 mrad.
+    /// Largest final joint error, joint moves (rad), default as orientation.
     #[schema(exclusive_minimum = 0.0)]
     pub joint: Option<f64>,
 }
@@ -168,6 +194,7 @@ pub fn move_options(gains: &Gains, tolerance: &Tolerance, settle_timeout: Option
         kp: gains.kp,
         ko: gains.ko,
         damping: gains.damping,
+        damping_mode: gains.damping_mode.map(Into::into),
         position_tolerance: tolerance.position,
         orientation_tolerance: tolerance.orientation,
         joint_tolerance: tolerance.joint,
@@ -178,17 +205,31 @@ pub fn move_options(gains: &Gains, tolerance: &Tolerance, settle_timeout: Option
 /// `POST /v1/robots/{id}/moves`: a straight-line move of the effector.
 #[derive(Debug, Clone, PartialEq, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
-#[schema(example = json!({"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 3.0}))]
+#[schema(example = json!({"target": {"position": [-0.5, -0.3, 0.6]}, "speed_scale": 0.5}))]
 pub struct MoveBody {
     /// Where the TCP goes (or by how much, `relative`); no orientation keeps the current one.
-    pub target: PoseInput,
-    /// `t_f` (s), in (0, 600].
+    /// Give this or `waypoints`.
+    pub target: Option<PoseInput>,
+    /// A path through these poses without stopping, the last one the target (each absolute,
+    /// or `relative` to the TCP at submission); no orientation keeps the previous one's.
+    #[schema(max_items = 64)]
+    pub waypoints: Option<Vec<PoseInput>>,
+    /// With `waypoints`: how far from each intermediate waypoint the path may round its corner
+    /// (m, default 0: through it, slowing to rest there).
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub blend_radius: Option<f64>,
+    /// `t_f` (s), in (0, 600]: the seed's quintic (for a path: its fastest timing, slowed to
+    /// last this long). Give this or `speed_scale`.
     #[schema(exclusive_minimum = 0.0, maximum = 600.0)]
-    pub duration: f64,
+    pub duration: Option<f64>,
+    /// The fastest timing the joint speed and acceleration limits allow, times this fraction
+    /// in (0, 1]. The accepted move says the planned `duration`.
+    #[schema(exclusive_minimum = 0.0, maximum = 1.0)]
+    pub speed_scale: Option<f64>,
     /// Controller gains (default the seed's `kp = ko = 1.5`, `damping = 0.01`).
     #[serde(default)]
     pub gains: Gains,
-    /// When the move counts as arrived (defaults 0.2 mm, 2 mrad, 1 mrad).
+    /// When the move counts as arrived (default the model's repeatability).
     #[serde(default)]
     pub tolerance: Tolerance,
     /// How long it may hold the target after `t_f` before it fails (s, default 3).
@@ -302,9 +343,20 @@ pub struct JointMoveBody {
     /// With `joints`: add them to the current joints.
     #[serde(default)]
     pub relative: bool,
-    /// `t_f` (s), in (0, 600].
+    /// A joint path through these joints without stopping, the last one the target (offsets
+    /// from the current joints when `relative`); give this, `joints` or `pose`.
+    #[schema(max_items = 64, schema_with = crate::api::schema::joint_waypoints)]
+    pub waypoints: Option<Vec<[f64; 6]>>,
+    /// With `waypoints`: how far from each intermediate waypoint the path may round its corner
+    /// (rad, the norm of the joint vector; default 0).
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub blend_radius: Option<f64>,
+    /// `t_f` (s), in (0, 600]; give this or `speed_scale`.
     #[schema(exclusive_minimum = 0.0, maximum = 600.0)]
-    pub duration: f64,
+    pub duration: Option<f64>,
+    /// The fastest timing the joint limits allow, times this fraction in (0, 1].
+    #[schema(exclusive_minimum = 0.0, maximum = 1.0)]
+    pub speed_scale: Option<f64>,
     /// Gains; `kp` is the joint-error feedback gain.
     #[serde(default)]
     pub gains: Gains,
@@ -331,16 +383,46 @@ impl From<FieldError> for SessionError {
 impl MoveBody {
     /// What the move goes to, before it is pinned to the arm.
     pub fn goal(&self) -> Result<Goal, SessionError> {
-        Ok(Goal::Pose(self.target.to_goal("target")?))
+        cartesian_goal(self.target.as_ref(), self.waypoints.as_deref(), self.blend_radius)
     }
 
-    /// The domain request, to `target` (the resolved goal).
-    pub fn to_request(&self, target: MoveTarget) -> MoveRequest {
-        MoveRequest::new(
+    /// The domain request, to `target` (the resolved goal), with `model`'s defaults.
+    pub fn to_request(&self, target: MoveTarget, model: &RobotModel) -> Result<MoveRequest, SessionError> {
+        Ok(MoveRequest::new(
             target,
-            self.duration,
+            Timing::from_fields(self.duration, self.speed_scale)?,
             move_options(&self.gains, &self.tolerance, self.settle_timeout),
-        )
+            model,
+        ))
+    }
+}
+
+/// The goal of a Cartesian move, from its parts as both faces give them.
+pub fn cartesian_goal(
+    target: Option<&PoseInput>,
+    waypoints: Option<&[PoseInput]>,
+    blend_radius: Option<f64>,
+) -> Result<Goal, SessionError> {
+    match (target, waypoints) {
+        (Some(target), None) => {
+            if blend_radius.is_some() {
+                return Err(SessionError::invalid("blend_radius", "goes with `waypoints`"));
+            }
+            Ok(Goal::Pose(target.to_goal("target")?))
+        }
+        (None, Some(waypoints)) => {
+            let waypoints = waypoints
+                .iter()
+                .enumerate()
+                .map(|(i, w)| w.to_goal(&format!("waypoints[{i}]")))
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(Goal::Poses { waypoints, blend_radius: blend_radius.unwrap_or(0.0) })
+        }
+        (Some(_), Some(_)) => Err(SessionError::invalid(
+            "waypoints",
+            "give `target` or `waypoints`, not both (the last waypoint is the target)",
+        )),
+        (None, None) => Err(SessionError::invalid("target", "missing; give a `target` pose or `waypoints`")),
     }
 }
 
@@ -348,10 +430,34 @@ impl MoveBody {
 pub fn joint_goal(
     joints: Option<[f64; 6]>,
     pose: Option<&PoseInput>,
+    waypoints: Option<&[[f64; 6]]>,
+    blend_radius: Option<f64>,
     configuration: Option<Configuration>,
     solution: Option<usize>,
     relative: bool,
 ) -> Result<Goal, SessionError> {
+    if let Some(waypoints) = waypoints {
+        if joints.is_some() || pose.is_some() {
+            return Err(SessionError::invalid(
+                "waypoints",
+                "give `joints`, `pose` or `waypoints`, one of them (the last waypoint is the target)",
+            ));
+        }
+        if configuration.is_some() || solution.is_some() {
+            return Err(SessionError::invalid(
+                "configuration",
+                "`configuration` and `solution` go with `pose`",
+            ));
+        }
+        return Ok(Goal::JointWaypoints {
+            waypoints: waypoints.iter().map(|w| Joints::from(*w)).collect(),
+            relative,
+            blend_radius: blend_radius.unwrap_or(0.0),
+        });
+    }
+    if blend_radius.is_some() {
+        return Err(SessionError::invalid("blend_radius", "goes with `waypoints`"));
+    }
     match (joints, pose) {
         (Some(joints), None) => {
             if configuration.is_some() || solution.is_some() {
@@ -395,19 +501,22 @@ impl JointMoveBody {
         joint_goal(
             self.joints,
             self.pose.as_ref(),
+            self.waypoints.as_deref(),
+            self.blend_radius,
             self.configuration.map(Into::into),
             self.solution,
             self.relative,
         )
     }
 
-    /// The domain request, to `target` (the resolved goal).
-    pub fn to_request(&self, target: MoveTarget) -> MoveRequest {
-        MoveRequest::new(
+    /// The domain request, to `target` (the resolved goal), with `model`'s defaults.
+    pub fn to_request(&self, target: MoveTarget, model: &RobotModel) -> Result<MoveRequest, SessionError> {
+        Ok(MoveRequest::new(
             target,
-            self.duration,
+            Timing::from_fields(self.duration, self.speed_scale)?,
             move_options(&self.gains, &self.tolerance, self.settle_timeout),
-        )
+            model,
+        ))
     }
 }
 

@@ -123,11 +123,19 @@ pub struct PathPoint {
     pub joint_velocities: [f64; 6],
     /// Effector position (m).
     pub position: [f64; 3],
+    /// The waypoint being approached.
+    pub segment: usize,
 }
 
 impl From<&session::prediction::PathPoint> for PathPoint {
     fn from(p: &session::prediction::PathPoint) -> Self {
-        Self { t: p.t, joints: p.joints, joint_velocities: p.joint_velocities, position: p.position }
+        Self {
+            t: p.t,
+            joints: p.joints,
+            joint_velocities: p.joint_velocities,
+            position: p.position,
+            segment: p.segment,
+        }
     }
 }
 
@@ -163,6 +171,12 @@ pub struct MoveTargetView {
     /// Target joints (rad), joint moves.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub joints: Option<[f64; 6]>,
+    /// How many waypoints the path has (paths only; the target is the last).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub waypoints: Option<usize>,
+    /// The path's blend radius (m or rad), paths only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub blend_radius: Option<f64>,
 }
 
 /// A move and where it is in its lifecycle.
@@ -203,15 +217,36 @@ pub struct MoveView {
 impl MoveView {
     /// The view of a move of robot `robot`.
     pub fn new(robot: &str, status: &MoveStatus) -> Self {
-        let target = match status.request.target {
+        let none = MoveTargetView {
+            position: None,
+            rotation: None,
+            joints: None,
+            waypoints: None,
+            blend_radius: None,
+        };
+        let target = match &status.request.target {
             MoveTarget::Pose { position, rotation } => MoveTargetView {
-                position: Some(position.into()),
+                position: Some((*position).into()),
                 rotation: rotation.as_ref().map(matrix_rows),
-                joints: None,
+                ..none
             },
-            MoveTarget::Joints(q) => {
-                MoveTargetView { position: None, rotation: None, joints: Some(q.into()) }
+            MoveTarget::Joints(q) => MoveTargetView { joints: Some((*q).into()), ..none },
+            MoveTarget::Poses { waypoints, blend_radius } => {
+                let last = waypoints.last();
+                MoveTargetView {
+                    position: last.map(|w| w.position.into()),
+                    rotation: last.and_then(|w| w.rotation.as_ref().map(matrix_rows)),
+                    waypoints: Some(waypoints.len()),
+                    blend_radius: Some(*blend_radius),
+                    ..none
+                }
             }
+            MoveTarget::JointWaypoints { waypoints, blend_radius } => MoveTargetView {
+                joints: waypoints.last().map(|q| (*q).into()),
+                waypoints: Some(waypoints.len()),
+                blend_radius: Some(*blend_radius),
+                ..none
+            },
         };
         Self {
             id: status.id,
@@ -220,7 +255,7 @@ impl MoveView {
             phase: status.phase.into(),
             ended: status.phase.is_terminal(),
             target,
-            duration: status.request.duration,
+            duration: status.duration,
             accepted_at: status.accepted_at,
             started_at: status.started_at,
             ended_at: status.ended_at,
@@ -262,6 +297,19 @@ pub struct CurrentMoveView {
     pub id: u64,
     /// Its phase.
     pub phase: MovePhase,
+    /// The index of the waypoint being approached (0 for a single target).
+    pub segment: usize,
+}
+
+/// How well conditioned the arm is and how the inverse is damped, this tick.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, ToSchema)]
+pub struct ConditioningView {
+    /// `√det(J·Jᵀ)`: 0 at a singularity.
+    pub manipulability: f64,
+    /// Smallest singular value of `J` (a running estimate, never below the true value).
+    pub sigma_min: f64,
+    /// The damping `λ` of the least-squares inverse in use.
+    pub damping: f64,
 }
 
 /// One state sample.
@@ -294,6 +342,11 @@ pub struct StateView {
     /// The arm's own clock when it was read (s): CoppeliaSim's simulation time, the UR
     /// controller's timestamp; null for the built-in simulated arm.
     pub backend_time: Option<f64>,
+    /// Manipulability, smallest singular value and damping.
+    pub conditioning: ConditioningView,
+    /// The fraction of planned speed the arm runs at (the controller's speed slider times its
+    /// speed scaling over RTDE; 1 otherwise): a move's clock advances at this rate.
+    pub speed_fraction: f64,
 }
 
 impl StateView {
@@ -313,11 +366,21 @@ impl StateView {
             pose: PoseView::from(&s.pose),
             desired: s.desired.as_ref().map(PoseView::from),
             errors: ErrorsView { position: s.position_error, orientation: s.orientation_error },
-            current_move: s.current_move.map(|(id, phase)| CurrentMoveView { id, phase: phase.into() }),
+            current_move: s.current_move.map(|m| CurrentMoveView {
+                id: m.id,
+                phase: m.phase.into(),
+                segment: m.segment,
+            }),
             loop_period: s.loop_period,
             fault: s.fault.as_deref().map(str::to_owned),
             clamped: s.clamped,
             backend_time: s.backend_time,
+            conditioning: ConditioningView {
+                manipulability: s.manipulability,
+                sigma_min: s.sigma_min,
+                damping: s.damping,
+            },
+            speed_fraction: s.speed_fraction,
         }
     }
 }
@@ -337,6 +400,14 @@ pub struct RobotView {
     pub mode: Mode,
     /// Joint speed limits (rad/s).
     pub speed_limits: [f64; 6],
+    /// Joint accelerations the time-optimal timing plans to (rad/s²): Universal Robots'
+    /// MoveIt figures unless the config sets `acceleration_limits`.
+    pub acceleration_limits: [f64; 6],
+    /// The model's pose repeatability (m, data sheet).
+    pub repeatability: f64,
+    /// A move's tolerance when it gives none: the repeatability, and over a 0.1 m lever in
+    /// orientation and joints.
+    pub default_tolerance: ToleranceView,
     /// Joint position limits, lower (rad).
     pub position_min: [f64; 6],
     /// Joint position limits, upper (rad).
@@ -368,6 +439,9 @@ impl RobotView {
             rate_hz: session.info().rate_hz,
             mode: session.state().mode.into(),
             speed_limits: limits.speed_max,
+            acceleration_limits: limits.acceleration_max,
+            repeatability: rig.model.spec().repeatability_m,
+            default_tolerance: ToleranceView::from(&crate::session::Tolerance::of_model(&rig.model)),
             position_min: limits.position_min,
             position_max: limits.position_max,
             mdh: MdhView::from(rig.model.table()),
@@ -377,6 +451,23 @@ impl RobotView {
             calibration: CalibrationView::of(&rig.model),
             href: format!("/v1/robots/{id}/state"),
         }
+    }
+}
+
+/// A tolerance.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, ToSchema)]
+pub struct ToleranceView {
+    /// Position (m).
+    pub position: f64,
+    /// Orientation (rad).
+    pub orientation: f64,
+    /// Each joint (rad).
+    pub joint: f64,
+}
+
+impl From<&crate::session::Tolerance> for ToleranceView {
+    fn from(t: &crate::session::Tolerance) -> Self {
+        Self { position: t.position, orientation: t.orientation, joint: t.joint }
     }
 }
 
@@ -534,6 +625,21 @@ pub struct PredictionView {
     pub final_orientation_error: f64,
     /// Predicted final largest joint error (rad), joint moves.
     pub final_joint_error: Option<f64>,
+    /// `duration` (the seed's quintic, or a path slowed to it) or `speed_scale` (time-optimal).
+    pub timing: &'static str,
+    /// The unsmoothed time-optimal duration of the path at this speed (s): TOPP-RA's answer on
+    /// the same grid; null for the seed's quintic.
+    pub optimal_duration: Option<f64>,
+    /// Largest joint jerk of the planned motion (rad/s³); null for the seed's quintic.
+    pub peak_jerk: Option<f64>,
+    /// Peak `|q̈|` per joint of the rolled-out commands (rad/s²).
+    pub peak_joint_acceleration: [f64; 6],
+    /// Acceleration limits (rad/s²).
+    pub acceleration_limit: [f64; 6],
+    /// The waypoint approached at each joint's speed peak.
+    pub peak_segment: [usize; 6],
+    /// The controller's speed fraction now: at it the move takes `duration / speed_fraction`.
+    pub speed_fraction: f64,
 }
 
 impl PredictionView {
@@ -555,6 +661,13 @@ impl PredictionView {
             final_position_error: p.final_position_error,
             final_orientation_error: p.final_orientation_error,
             final_joint_error: p.final_joint_error,
+            timing: p.timing,
+            optimal_duration: p.schedule.optimal_duration,
+            peak_jerk: p.schedule.peak_jerk,
+            peak_joint_acceleration: p.peak_joint_acceleration,
+            acceleration_limit: p.acceleration_limit,
+            peak_segment: p.peak_segment,
+            speed_fraction: p.speed_fraction,
         }
     }
 }
@@ -607,6 +720,8 @@ pub struct HealthView {
 
 /// The `200` answer of a move submission: the ended move (`?wait=true`) or the dry run
 /// (`"dry_run": true`).
+// Only a schema for the OpenAPI document; never built.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
 #[serde(untagged)]
 pub enum MoveOrPrediction {

@@ -264,7 +264,7 @@ impl Backend for CoppeliaSimBackend {
         // lands during the reads must void them, not pass them on as the arm's position.
         self.ready()?;
         self.time = Some(time);
-        Ok(JointState { position: q, velocity: None, time: self.time })
+        Ok(JointState { position: q, velocity: None, time: self.time, speed_fraction: None })
     }
 
     fn command(&mut self, command: &JointCommand) -> Result<(), BackendError> {

@@ -21,10 +21,6 @@ pub const OUTPUTS: [&str; 13] = [
     "target_speed_fraction",
 ];
 
-/// Below this speed scaling (or slider fraction) `speedj` no longer realises the commanded
-/// velocities and the Cartesian loop would fight it.
-pub const MIN_SPEED_SCALING: f64 = 0.99;
-
 /// One output package, decoded.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ControllerState {
@@ -194,21 +190,11 @@ impl ControllerState {
         self.runtime_state == 2 && matches!(self.program_state, state::STREAMING | state::HELD)
     }
 
-    /// Whether `speedj` runs at the commanded speeds; otherwise why not.
-    pub fn speed_obstacle(&self) -> Option<String> {
-        if self.speed_scaling < MIN_SPEED_SCALING {
-            return Some(format!(
-                "speed scaling is {:.2}: the controller slows the arm (reduced mode or its trajectory limiter), so it no longer follows the commanded velocities",
-                self.speed_scaling
-            ));
-        }
-        if self.target_speed_fraction < MIN_SPEED_SCALING {
-            return Some(format!(
-                "the speed slider is at {:.0} %: set it to 100 % on the teach pendant so the arm follows the commanded velocities",
-                self.target_speed_fraction * 100.0
-            ));
-        }
-        None
+    /// The fraction of commanded speed the controller realises: the speed slider times the
+    /// trajectory limiter's scaling (what the UR ROS 2 driver calls `speed_scaling_combined`).
+    /// `speedj` is slowed by it, so the session slows its trajectory's clock by it too.
+    pub fn speed_fraction(&self) -> f64 {
+        (self.speed_scaling * self.target_speed_fraction).clamp(0.0, 1.0)
     }
 
     /// Everything that prevents streaming velocities now, as one reason.
@@ -222,6 +208,6 @@ impl ControllerState {
                 runtime_state_name(self.runtime_state)
             ));
         }
-        self.speed_obstacle()
+        None
     }
 }

@@ -456,9 +456,6 @@ impl Backend for RtdeBackend {
             }
         }
         self.sent_since_start = 0;
-        if let Some(reason) = self.read_fresh()?.speed_obstacle() {
-            return Err(BackendError::NotReady { reason });
-        }
         Ok(())
     }
 
@@ -493,6 +490,7 @@ impl Backend for RtdeBackend {
             position: Joints::from(state.actual_q),
             velocity: Some(Joints::from(state.actual_qd)),
             time: Some(state.timestamp),
+            speed_fraction: Some(state.speed_fraction()),
         })
     }
 

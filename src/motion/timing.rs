@@ -1,0 +1,623 @@
+//! Time-optimal timing of a path under joint speed and acceleration limits, with bounded jerk
+//! (docs/control-law.md, "Time-optimal timing").
+//!
+//! The path is known through its joint-space derivatives `q'(r)`, `q''(r)` on a grid of `r`
+//! (exact for joint paths; from the closed-form IK of the Cartesian path otherwise, the grid
+//! refined where the joints turn fast). With `x = ṙ²` and `u = r̈`, the limits are, at each grid
+//! point and for each joint `j`, `|q'_j|·√x ≤ v_j` and `|q'_j·u + q''_j·x| ≤ a_j`: linear in
+//! `(u, x)`, so the feasible `u` for a given `x` is an interval found in closed form. The
+//! parameterisation is TOPP-RA's (Pham & Pham 2018): a backward pass computes, at each grid
+//! point, the largest `x` from which the end can still be reached at rest (the controllable
+//! set), and a forward pass takes the largest feasible `u` that stays inside it. Between grid
+//! points `u` is constant, so `ṙ(t)` is piecewise linear and `r̈` piecewise constant.
+//!
+//! A bang-bang `r̈` has unbounded jerk. The profile is resampled in time and `ṙ(t)` is averaged
+//! over a window `τ` (a box filter): `r̈` becomes continuous with `|d r̈/dt| ≤ 2·max|r̈|/τ`, and
+//! the move lasts `τ` longer. The smoothed profile is then checked against the limits at every
+//! sample and slowed uniformly by the smallest factor that keeps every joint within them, so
+//! the planned joint motion never exceeds a limit.
+
+use std::sync::Arc;
+
+use super::path::{CartesianPath, JointPath};
+use super::quintic::{QuinticScaling, Scaling};
+use crate::kinematics::inverse::{inverse, wrap_to_pi};
+use crate::kinematics::{EffectorPose, Joints};
+use crate::model::{JointLimits, RobotModel};
+
+/// Grid intervals per path segment before refinement.
+pub const GRID_PER_SEGMENT: usize = 400;
+/// Largest joint step (rad) between neighbouring grid points of a Cartesian path; larger steps
+/// are halved (near a singularity the joints turn fast for a short stretch of the path).
+pub const MAX_GRID_JOINT_STEP: f64 = 0.01;
+/// How many times an interval may be halved.
+const MAX_REFINEMENT: u32 = 14;
+/// Time step of the resampled profile (s).
+pub const PROFILE_STEP: f64 = 0.001;
+/// Most samples a profile holds; a longer move takes a coarser step.
+const MAX_PROFILE_SAMPLES: usize = 200_000;
+/// The smoothing window, as a fraction of the time-optimal duration, and its bounds (s).
+const SMOOTHING_FRACTION: f64 = 0.05;
+const SMOOTHING_MIN: f64 = 0.01;
+const SMOOTHING_MAX: f64 = 0.04;
+/// Bisection steps when looking for the largest feasible `x`.
+const BISECTION_STEPS: usize = 60;
+/// Longest time-optimal duration (s); a path that would take longer passes through a
+/// singularity the arm cannot cross at any speed.
+pub const MAX_TIMED_DURATION: f64 = 600.0;
+
+/// Why a path cannot be timed.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum TimingError {
+    /// The IK has no solution at some point of the path.
+    #[error("the path leaves the arm's reach at {fraction:.0} % of its length (waypoint {segment})")]
+    Unreachable {
+        /// Where along the path (0..100 %).
+        fraction: f64,
+        /// The waypoint being approached there.
+        segment: usize,
+    },
+    /// The joints would have to move infinitely fast: the path crosses a singularity.
+    #[error(
+        "the path needs {duration:.1} s or more: near {fraction:.0} % of its length (waypoint {segment}) it crosses a singularity where the joints would have to turn without bound"
+    )]
+    Singular {
+        /// Time found before giving up (s).
+        duration: f64,
+        /// Where along the path (0..100 %).
+        fraction: f64,
+        /// The waypoint being approached there.
+        segment: usize,
+    },
+}
+
+/// Joint-space derivatives of a path on a grid of `r`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathSamples {
+    r: Vec<f64>,
+    q: Vec<Joints>,
+    dq: Vec<Joints>,
+    ddq: Vec<Joints>,
+    segment: Vec<usize>,
+}
+
+impl PathSamples {
+    /// A joint path's exact derivatives on a grid of `GRID_PER_SEGMENT` per segment.
+    pub fn of_joint_path(path: &JointPath, segments: usize) -> Self {
+        let n = GRID_PER_SEGMENT * segments.max(1);
+        let mut samples = Self::with_capacity(n + 1);
+        for i in 0..=n {
+            let r = i as f64 / n as f64;
+            let p = path.sample(r);
+            samples.r.push(r);
+            samples.q.push(p.position);
+            samples.dq.push(p.derivative);
+            samples.ddq.push(p.second_derivative);
+            samples.segment.push(p.segment);
+        }
+        samples
+    }
+
+    /// A Cartesian path's joints from the closed-form IK (nearest solution to the previous
+    /// point, from `q0`), the grid halved where a joint steps more than [`MAX_GRID_JOINT_STEP`],
+    /// derivatives by finite differences.
+    pub fn of_cartesian_path(
+        model: &RobotModel,
+        path: &CartesianPath,
+        q0: &Joints,
+        segments: usize,
+    ) -> Result<Self, TimingError> {
+        let n = GRID_PER_SEGMENT * segments.max(1);
+        let mut samples = Self::with_capacity(n + 1);
+        samples.r.push(0.0);
+        samples.q.push(*q0);
+        samples.segment.push(0);
+        for i in 1..=n {
+            let (r_a, q_a) = (samples.r[samples.r.len() - 1], samples.q[samples.q.len() - 1]);
+            let r_b = i as f64 / n as f64;
+            let q_b = ik_near(model, path, r_b, &q_a)?;
+            samples.refine(model, path, (r_a, q_a), (r_b, q_b), 0)?;
+        }
+        samples.differentiate();
+        Ok(samples)
+    }
+
+    fn with_capacity(n: usize) -> Self {
+        Self {
+            r: Vec::with_capacity(n),
+            q: Vec::with_capacity(n),
+            dq: Vec::with_capacity(n),
+            ddq: Vec::with_capacity(n),
+            segment: Vec::with_capacity(n),
+        }
+    }
+
+    /// Pushes the points after `a` up to `b`, halving the interval while a joint steps too far.
+    fn refine(
+        &mut self,
+        model: &RobotModel,
+        path: &CartesianPath,
+        a: (f64, Joints),
+        b: (f64, Joints),
+        depth: u32,
+    ) -> Result<(), TimingError> {
+        if (b.1 - a.1).amax() > MAX_GRID_JOINT_STEP && depth < MAX_REFINEMENT {
+            let mid_r = 0.5 * (a.0 + b.0);
+            let mid = (mid_r, ik_near(model, path, mid_r, &a.1)?);
+            self.refine(model, path, a, mid, depth + 1)?;
+            // Continue from the midpoint actually pushed, so the branch follows the path.
+            let last = (self.r[self.r.len() - 1], self.q[self.q.len() - 1]);
+            let b = (b.0, unwrap_near(&b.1, &last.1));
+            return self.refine(model, path, last, b, depth + 1);
+        }
+        self.r.push(b.0);
+        self.q.push(b.1);
+        self.segment.push(path.sample(b.0).segment);
+        Ok(())
+    }
+
+    /// Second-order differences on the (non-uniform) grid (the three-point formulas, exact for
+    /// quadratics); one-sided at the ends.
+    fn differentiate(&mut self) {
+        let n = self.r.len();
+        self.dq = vec![Joints::zeros(); n];
+        self.ddq = vec![Joints::zeros(); n];
+        if n < 3 {
+            if n == 2 {
+                let slope = (self.q[1] - self.q[0]) / (self.r[1] - self.r[0]);
+                self.dq = vec![slope; 2];
+            }
+            return;
+        }
+        for i in 1..n - 1 {
+            let (h0, h1) = (self.r[i] - self.r[i - 1], self.r[i + 1] - self.r[i]);
+            let (a, b, c) = (self.q[i - 1], self.q[i], self.q[i + 1]);
+            self.dq[i] = (c * (h0 * h0) - a * (h1 * h1) + b * (h1 * h1 - h0 * h0)) / (h0 * h1 * (h0 + h1));
+            self.ddq[i] = ((c - b) / h1 - (b - a) / h0) * (2.0 / (h0 + h1));
+        }
+        // The ends: the quadratic through the first (last) three points.
+        let (h0, h1) = (self.r[1] - self.r[0], self.r[2] - self.r[1]);
+        self.dq[0] = self.dq[1] - self.ddq[1] * h0;
+        self.ddq[0] = self.ddq[1];
+        let m = n - 1;
+        let (g0, g1) = (self.r[m - 1] - self.r[m - 2], self.r[m] - self.r[m - 1]);
+        self.dq[m] = self.dq[m - 1] + self.ddq[m - 1] * g1;
+        self.ddq[m] = self.ddq[m - 1];
+        let _ = (h1, g0);
+    }
+
+    /// How many grid points.
+    pub fn len(&self) -> usize {
+        self.r.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.r.is_empty()
+    }
+
+    /// The grid's `r` values.
+    pub fn grid(&self) -> &[f64] {
+        &self.r
+    }
+
+    /// The joints at each grid point (rad).
+    pub fn joints(&self) -> &[Joints] {
+        &self.q
+    }
+
+    /// `q'`, `q''` at `r`, interpolated linearly between grid points.
+    pub fn derivatives_at(&self, r: f64) -> (Joints, Joints) {
+        let i = self.r.partition_point(|&x| x <= r).clamp(1, self.r.len() - 1);
+        let (r0, r1) = (self.r[i - 1], self.r[i]);
+        let w = if r1 > r0 { ((r - r0) / (r1 - r0)).clamp(0.0, 1.0) } else { 0.0 };
+        (self.dq[i - 1] * (1.0 - w) + self.dq[i] * w, self.ddq[i - 1] * (1.0 - w) + self.ddq[i] * w)
+    }
+
+    /// `q(r)`, cubic Hermite between grid points with the grid's `q'` (rad): continuous in
+    /// `q'`, so a secant over one tick does not jump where it crosses a grid point.
+    pub fn joints_at(&self, r: f64) -> Joints {
+        let i = self.r.partition_point(|&x| x <= r).clamp(1, self.r.len() - 1);
+        let (r0, r1) = (self.r[i - 1], self.r[i]);
+        let h = r1 - r0;
+        if h <= 0.0 {
+            return self.q[i];
+        }
+        let w = ((r - r0) / h).clamp(0.0, 1.0);
+        let (w2, w3) = (w * w, w * w * w);
+        self.q[i - 1] * (2.0 * w3 - 3.0 * w2 + 1.0)
+            + self.dq[i - 1] * ((w3 - 2.0 * w2 + w) * h)
+            + self.q[i] * (-2.0 * w3 + 3.0 * w2)
+            + self.dq[i] * ((w3 - w2) * h)
+    }
+
+    fn segment_at(&self, r: f64) -> usize {
+        let i = self.r.partition_point(|&x| x <= r).min(self.r.len() - 1);
+        self.segment[i]
+    }
+}
+
+fn unwrap_near(q: &Joints, near: &Joints) -> Joints {
+    Joints::from_fn(|i, _| near[i] + wrap_to_pi(q[i] - near[i]))
+}
+
+fn ik_near(model: &RobotModel, path: &CartesianPath, r: f64, near: &Joints) -> Result<Joints, TimingError> {
+    let p = path.sample(r);
+    let pose = EffectorPose { position: p.position, rotation: p.rotation };
+    let unreachable = TimingError::Unreachable { fraction: 100.0 * r, segment: p.segment };
+    let solutions = inverse(model, &pose, Some(near)).map_err(|_| unreachable)?;
+    let first = solutions.as_slice().first().ok_or(unreachable)?;
+    Ok(unwrap_near(&first.joints, near))
+}
+
+/// The interval of `u` that keeps every joint's acceleration within `a` at `x = ṙ²`, or `None`.
+fn acceleration_bounds(dq: &Joints, ddq: &Joints, x: f64, a: &[f64; 6]) -> Option<(f64, f64)> {
+    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    for j in 0..6 {
+        let (d, dd) = (dq[j], ddq[j]);
+        if d.abs() < 1e-12 {
+            if dd.abs() * x > a[j] {
+                return None;
+            }
+            continue;
+        }
+        let (l, h) = ((-a[j] - dd * x) / d, (a[j] - dd * x) / d);
+        let (l, h) = if d > 0.0 { (l, h) } else { (h, l) };
+        lo = lo.max(l);
+        hi = hi.min(h);
+    }
+    (lo <= hi).then_some((lo, hi))
+}
+
+/// The largest `x ∈ [0, top]` for which `feasible` holds, knowing it holds at 0 and that the
+/// set where it holds is an interval from 0.
+fn largest_feasible(top: f64, feasible: impl Fn(f64) -> bool) -> f64 {
+    if feasible(top) {
+        return top;
+    }
+    let (mut lo, mut hi) = (0.0, top);
+    for _ in 0..BISECTION_STEPS {
+        let mid = 0.5 * (lo + hi);
+        if feasible(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+/// A time law sampled at a fixed step: `r`, `ṙ`, `r̈` at `t = k·step`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimingProfile {
+    step: f64,
+    samples: Vec<[f64; 3]>,
+    /// The time-optimal duration before smoothing and slowing (s), for reports.
+    optimal: f64,
+}
+
+impl TimingProfile {
+    /// `t_f` (s).
+    pub fn duration(&self) -> f64 {
+        self.step * (self.samples.len() - 1) as f64
+    }
+
+    /// The unsmoothed time-optimal duration (s): TOPP-RA's answer on the same grid.
+    pub fn optimal_duration(&self) -> f64 {
+        self.optimal
+    }
+
+    /// `r, ṙ, r̈` at `t`: cubic Hermite in `r` between samples (matching `ṙ` at both), linear in
+    /// `ṙ` and `r̈`; at rest before the start and after the end.
+    pub fn sample(&self, t: f64) -> Scaling {
+        let last = self.samples.len() - 1;
+        if t <= 0.0 {
+            return Scaling { r: 0.0, r_dot: 0.0, r_ddot: 0.0 };
+        }
+        let k = t / self.step;
+        if k >= last as f64 {
+            return Scaling { r: 1.0, r_dot: 0.0, r_ddot: 0.0 };
+        }
+        let i = k as usize;
+        let w = k - i as f64;
+        let ([r0, v0, a0], [r1, v1, a1]) = (self.samples[i], self.samples[i + 1]);
+        let h = self.step;
+        let (w2, w3) = (w * w, w * w * w);
+        let r = (2.0 * w3 - 3.0 * w2 + 1.0) * r0
+            + (w3 - 2.0 * w2 + w) * h * v0
+            + (-2.0 * w3 + 3.0 * w2) * r1
+            + (w3 - w2) * h * v1;
+        Scaling { r, r_dot: v0 + (v1 - v0) * w, r_ddot: a0 + (a1 - a0) * w }
+    }
+
+    /// Every sample, `[r, ṙ, r̈]`, `step` apart.
+    pub fn samples(&self) -> (&[[f64; 3]], f64) {
+        (&self.samples, self.step)
+    }
+}
+
+/// What the time-optimal timing of a path found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimedPath {
+    /// The smoothed profile at full speed.
+    pub profile: TimingProfile,
+    /// Largest joint jerk of the planned motion (rad/s³), at full speed.
+    pub peak_jerk: f64,
+}
+
+/// The time-optimal, jerk-bounded timing of `samples` under `limits`' speed and acceleration
+/// limits, each multiplied by `margin ∈ (0, 1]`.
+pub fn time_optimal(
+    samples: &PathSamples,
+    limits: &JointLimits,
+    margin: f64,
+) -> Result<TimedPath, TimingError> {
+    let v: [f64; 6] = std::array::from_fn(|j| limits.speed_max[j] * margin);
+    let a: [f64; 6] = std::array::from_fn(|j| limits.acceleration_max[j] * margin);
+    let n = samples.len();
+    // The largest x each grid point allows on its own: speed, then acceleration feasibility.
+    let x_max: Vec<f64> = (0..n)
+        .map(|i| {
+            let dq = &samples.dq[i];
+            let speed = (0..6)
+                .filter(|&j| dq[j].abs() > 1e-12)
+                .map(|j| (v[j] / dq[j].abs()).powi(2))
+                .fold(1e12, f64::min);
+            largest_feasible(speed, |x| acceleration_bounds(dq, &samples.ddq[i], x, &a).is_some())
+        })
+        .collect();
+    // Smoothing lets the speed overshoot a narrow dip (near a singularity) and the path's
+    // curvature adds to the accelerations: the smallest uniform slow-down that keeps every
+    // sample within the limits removes both. (Lowering the caps only where a limit breaks and
+    // timing again was tried: the backward pass spreads a lowered cap far, and the moves came
+    // out longer.)
+    let (profile, step, optimal) = parameterize(samples, &a, &x_max)?;
+    let (speeds, accelerations) = limit_ratios(samples, &profile, step, &v, &a);
+    let worst = speeds.iter().chain(accelerations.iter()).copied().fold(1.0, f64::max);
+    let slow = TimingProfile { step, samples: profile, optimal }.stretched(worst);
+    let peak_jerk = peak_jerk(samples, &slow);
+    Ok(TimedPath { profile: slow, peak_jerk })
+}
+
+/// `max_j |q̇_j|/v_j` and `max_j √(|q̈_j|/a_j)` at each sample (the factors by which time must
+/// stretch there), by differences of the joints the arm will be sent (the interpolated path at
+/// each sample), so nothing between grid points escapes.
+fn limit_ratios(
+    samples: &PathSamples,
+    profile: &[[f64; 3]],
+    step: f64,
+    v: &[f64; 6],
+    a: &[f64; 6],
+) -> (Vec<f64>, Vec<f64>) {
+    let joints: Vec<Joints> = profile.iter().map(|s| samples.joints_at(s[0])).collect();
+    let mut speeds = vec![0.0; joints.len()];
+    let mut accelerations = vec![0.0; joints.len()];
+    for k in 1..joints.len() {
+        let speed = (joints[k] - joints[k - 1]) / step;
+        speeds[k] = (0..6).map(|j| speed[j].abs() / v[j]).fold(0.0, f64::max);
+        if k + 1 < joints.len() {
+            let accel = (joints[k + 1] - joints[k] * 2.0 + joints[k - 1]) / (step * step);
+            accelerations[k] = (0..6).map(|j| (accel[j].abs() / a[j]).sqrt()).fold(0.0, f64::max);
+        }
+    }
+    (speeds, accelerations)
+}
+
+/// TOPP-RA's passes under the caps `x_max`, resampled in time and smoothed: the profile, its
+/// step (s) and the unsmoothed duration (s).
+fn parameterize(
+    samples: &PathSamples,
+    a: &[f64; 6],
+    x_max: &[f64],
+) -> Result<(Vec<[f64; 3]>, f64, f64), TimingError> {
+    let a = *a;
+    let n = samples.len();
+    // Backward pass: the largest x from which the end is still reached at rest.
+    let mut reachable = vec![0.0; n];
+    for i in (0..n - 1).rev() {
+        let delta = samples.r[i + 1] - samples.r[i];
+        let next = reachable[i + 1];
+        reachable[i] = largest_feasible(x_max[i], |x| {
+            acceleration_bounds(&samples.dq[i], &samples.ddq[i], x, &a)
+                .is_some_and(|(lo, _)| x + 2.0 * delta * lo <= next)
+        });
+    }
+    // Forward pass: from rest, the largest feasible acceleration that stays controllable.
+    let mut x = vec![0.0; n];
+    let mut u = vec![0.0; n];
+    for i in 0..n - 1 {
+        let delta = samples.r[i + 1] - samples.r[i];
+        let (lo, hi) = acceleration_bounds(&samples.dq[i], &samples.ddq[i], x[i], &a).unwrap_or((0.0, 0.0));
+        let ui = hi.min((reachable[i + 1] - x[i]) / (2.0 * delta)).max(lo);
+        x[i + 1] = (x[i] + 2.0 * delta * ui).clamp(0.0, reachable[i + 1]);
+        u[i] = (x[i + 1] - x[i]) / (2.0 * delta);
+    }
+    // Times of the grid points.
+    let mut t = vec![0.0; n];
+    for i in 0..n - 1 {
+        let delta = samples.r[i + 1] - samples.r[i];
+        let speed = x[i].sqrt() + x[i + 1].sqrt();
+        let dt = if speed > 0.0 { 2.0 * delta / speed } else { f64::INFINITY };
+        t[i + 1] = t[i] + dt;
+        if !t[i + 1].is_finite() || t[i + 1] > MAX_TIMED_DURATION {
+            return Err(TimingError::Singular {
+                duration: t[i].min(MAX_TIMED_DURATION),
+                fraction: 100.0 * samples.r[i],
+                segment: samples.segment_at(samples.r[i]),
+            });
+        }
+    }
+    let optimal = t[n - 1];
+    let step = PROFILE_STEP.max(optimal / MAX_PROFILE_SAMPLES as f64);
+    // ṙ at every step: linear within each grid interval (constant u).
+    let count = (optimal / step).ceil() as usize + 1;
+    let mut rate = Vec::with_capacity(count);
+    let mut i = 0;
+    for k in 0..count {
+        let tk = k as f64 * step;
+        while i + 1 < n - 1 && t[i + 1] <= tk {
+            i += 1;
+        }
+        rate.push((x[i].sqrt() + u[i] * (tk - t[i])).clamp(0.0, f64::INFINITY));
+    }
+    rate.push(0.0);
+    // Box filter of ṙ over the window (zero before and after): continuous r̈, bounded jerk.
+    let window = (SMOOTHING_FRACTION * optimal).clamp(SMOOTHING_MIN, SMOOTHING_MAX);
+    let m = ((window / step).round() as usize).max(1);
+    let total = rate.len() + m;
+    let mut smoothed = Vec::with_capacity(total);
+    let mut sum = 0.0;
+    for k in 0..total {
+        sum += rate.get(k).copied().unwrap_or(0.0);
+        if k >= m {
+            sum -= rate[k - m];
+        }
+        smoothed.push(sum / m as f64);
+    }
+    // Integrate, normalised so that r ends at 1 exactly.
+    let mut r = Vec::with_capacity(total);
+    let mut acc = 0.0;
+    r.push(0.0);
+    for k in 1..total {
+        acc += 0.5 * (smoothed[k - 1] + smoothed[k]) * step;
+        r.push(acc);
+    }
+    let end = acc.max(f64::MIN_POSITIVE);
+    let mut profile: Vec<[f64; 3]> = (0..total)
+        .map(|k| {
+            let (prev, next) = (smoothed[k.saturating_sub(1)], smoothed[(k + 1).min(total - 1)]);
+            let span = if k == 0 || k + 1 == total { step } else { 2.0 * step };
+            [r[k] / end, smoothed[k] / end, (next - prev) / span / end]
+        })
+        .collect();
+    if let Some(first) = profile.first_mut() {
+        *first = [0.0, 0.0, first[2]];
+    }
+    if let Some(last) = profile.last_mut() {
+        *last = [1.0, 0.0, last[2]];
+    }
+    Ok((profile, step, optimal))
+}
+
+/// Largest joint jerk (rad/s³) along a timed path, by differences of the joint accelerations.
+fn peak_jerk(samples: &PathSamples, profile: &TimingProfile) -> f64 {
+    let mut previous: Option<Joints> = None;
+    let mut peak: f64 = 0.0;
+    for &[rk, vk, ak] in &profile.samples {
+        let (dq, ddq) = samples.derivatives_at(rk);
+        let acceleration = dq * ak + ddq * (vk * vk);
+        if let Some(p) = previous {
+            peak = peak.max((acceleration - p).amax() / profile.step);
+        }
+        previous = Some(acceleration);
+    }
+    peak
+}
+
+impl TimingProfile {
+    /// The same profile `factor ≥ 1` times slower: `ṙ/k`, `r̈/k²`.
+    pub fn stretched(&self, factor: f64) -> Self {
+        if factor == 1.0 {
+            return self.clone();
+        }
+        let samples = self.samples.iter().map(|&[r, v, a]| [r, v / factor, a / (factor * factor)]).collect();
+        Self { step: self.step * factor, samples, optimal: self.optimal }
+    }
+}
+
+/// How `r` advances with time along a move.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TimeLaw {
+    /// The seed's quintic over a given duration.
+    Quintic(QuinticScaling),
+    /// A time-optimal profile.
+    Profile(Arc<TimingProfile>),
+}
+
+impl TimeLaw {
+    /// `t_f` (s).
+    pub fn duration(&self) -> f64 {
+        match self {
+            Self::Quintic(q) => q.duration(),
+            Self::Profile(p) => p.duration(),
+        }
+    }
+
+    /// `r, ṙ, r̈` at `t` (s).
+    pub fn sample(&self, t: f64) -> Scaling {
+        match self {
+            Self::Quintic(q) => q.sample(t),
+            Self::Profile(p) => p.sample(t),
+        }
+    }
+
+    /// The largest `ṙ` over the move (1/s).
+    pub fn peak_rate(&self) -> f64 {
+        match self {
+            Self::Quintic(q) => q.peak_rate(),
+            Self::Profile(p) => p.samples.iter().map(|s| s[1]).fold(0.0, f64::max),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::RobotModel;
+
+    fn joint_line(delta: Joints) -> PathSamples {
+        PathSamples::of_joint_path(&JointPath::new(&[Joints::zeros(), delta], 0.0), 1)
+    }
+
+    #[test]
+    fn a_joint_line_is_a_smoothed_trapezoid_within_the_limits() {
+        let limits = *RobotModel::ur10().limits();
+        let delta = Joints::new(2.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let timed = time_optimal(&joint_line(delta), &limits, 1.0).unwrap();
+        // Trapezoid: accelerate at a to v, cruise, decelerate. v = 2.094 rad/s, a = 5 rad/s².
+        let (v, a) = (limits.speed_max[0], limits.acceleration_max[0]);
+        let trapezoid = 2.0 / v + v / a;
+        let p = &timed.profile;
+        assert!((p.optimal_duration() - trapezoid).abs() < 0.01, "{} vs {trapezoid}", p.optimal_duration());
+        assert!(p.duration() >= trapezoid && p.duration() <= trapezoid + 0.06, "{}", p.duration());
+        let (samples, step) = p.samples();
+        let mut previous_accel = 0.0;
+        for s in samples {
+            assert!(s[1] * 2.0 <= v * (1.0 + 1e-9), "speed {}", s[1] * 2.0);
+            assert!((s[2] * 2.0).abs() <= a * (1.0 + 1e-9), "acceleration {}", s[2] * 2.0);
+            let jerk = (s[2] * 2.0 - previous_accel) / step;
+            assert!(jerk.abs() <= 2.0 * a / 0.05 * 1.01, "jerk {jerk}");
+            previous_accel = s[2] * 2.0;
+        }
+        assert_eq!(p.sample(p.duration() + 1.0).r, 1.0);
+        let half = p.sample(p.duration() * 0.5).r;
+        assert!((half - 0.5).abs() < 3e-3, "symmetric: r = {half} half-way");
+    }
+
+    #[test]
+    fn a_short_joint_move_never_reaches_full_speed() {
+        let limits = *RobotModel::ur10().limits();
+        let timed = time_optimal(&joint_line(Joints::repeat(0.01)), &limits, 1.0).unwrap();
+        // Triangle: 2·√(d/a).
+        let triangle = 2.0 * (0.01f64 / 5.0).sqrt();
+        assert!((timed.profile.optimal_duration() - triangle).abs() < 2e-3);
+    }
+
+    #[test]
+    fn the_cartesian_samples_follow_the_arm_from_its_joints() {
+        let model = RobotModel::ur10();
+        let q0 = Joints::new(-0.6, -1.4, 1.6, -1.8, -0.9, 0.4);
+        let start = crate::kinematics::forward(&model, &q0);
+        let target =
+            EffectorPose { position: start.position + nalgebra::Vector3::new(0.1, 0.1, -0.1), ..start };
+        let path = CartesianPath::Line(super::super::path::CartesianLine::new(start, target));
+        let samples = PathSamples::of_cartesian_path(&model, &path, &q0, 1).unwrap();
+        assert_eq!(samples.joints()[0], q0);
+        for (i, q) in samples.joints().iter().enumerate() {
+            let p = crate::kinematics::forward(&model, q);
+            assert!((p.position - path.sample(samples.grid()[i]).position).norm() < 1e-9);
+        }
+        let timed = time_optimal(&samples, model.limits(), 1.0).unwrap();
+        assert!(timed.profile.duration() > 0.2 && timed.profile.duration() < 2.0);
+    }
+}
