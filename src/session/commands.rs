@@ -30,10 +30,8 @@ pub enum LoopCommand {
     Start {
         /// Its id in the book.
         id: MoveId,
-        /// What to do.
-        request: MoveRequest,
-        /// Its timing, from the preflight.
-        schedule: super::schedule::Schedule,
+        /// What to do, and its timing from the preflight (boxed: the channel's slots stay small).
+        request: Box<(MoveRequest, super::schedule::Schedule)>,
     },
     /// Leave `fault` if the backend can command the arm again; the reply says why not.
     ClearFault {
@@ -226,19 +224,22 @@ mod tests {
     fn start(id: MoveId) -> LoopCommand {
         LoopCommand::Start {
             id,
-            request: MoveRequest {
-                target: super::super::moves::MoveTarget::Joints(Joints::zeros()),
-                timing: super::super::moves::Timing::Duration(1.0),
-                gains: crate::motion::Gains::default(),
-                tolerance: super::super::moves::Tolerance::of_model(&crate::model::RobotModel::ur10()),
-                settle_timeout: 1.0,
-            },
-            schedule: super::super::schedule::Schedule {
-                law: crate::motion::TimeLaw::Quintic(crate::motion::QuinticScaling::new(1.0)),
-                optimal_duration: None,
-                peak_jerk: None,
-                samples: None,
-            },
+            request: Box::new((
+                MoveRequest {
+                    target: super::super::moves::MoveTarget::Joints(Joints::zeros()),
+                    timing: super::super::moves::Timing::Duration(1.0),
+                    gains: crate::motion::Gains::default(),
+                    tolerance: super::super::moves::Tolerance::of_model(&crate::model::RobotModel::ur10()),
+                    settle_timeout: 1.0,
+                },
+                super::super::schedule::Schedule {
+                    law: crate::motion::TimeLaw::Quintic(crate::motion::QuinticScaling::new(1.0)),
+                    optimal_duration: None,
+                    peak_jerk: None,
+                    samples: None,
+                    start: Joints::zeros(),
+                },
+            )),
         }
     }
 

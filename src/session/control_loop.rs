@@ -20,7 +20,7 @@ use super::ownership::Arm;
 use super::plan::{Plan, PlanStep};
 use super::relay::Publisher;
 use super::retarget::{Leg, retarget_window};
-use super::safety::{SafetyConfig, scale_to_speed_limits};
+use super::safety::{SafetyConfig, limit_velocity_step, scale_to_speed_limits};
 use super::sample::{CurrentMove, Mode, StateSample};
 use super::servo::{ServoTarget, servo_command};
 use crate::backend::{Backend, BackendError, JointCommand, JointState};
@@ -52,6 +52,8 @@ enum Activity {
         leg: Leg,
         request: MoveRequest,
         phase: MovePhase,
+        /// The move's time when it began settling (past `t_f`, no blend left).
+        settling_since: Option<f64>,
     },
     Stopping {
         id: Option<MoveId>,
@@ -254,7 +256,10 @@ impl ControlLoop {
     /// (a shutdown while in fault: the arm cannot be commanded, so there is no stop to wait for).
     fn take_commands(&mut self, inbox: &mut Inbox) -> bool {
         let signal = inbox.take(|command| match command {
-            Command::Loop(LoopCommand::Start { id, request, schedule }) => self.start(id, request, schedule),
+            Command::Loop(LoopCommand::Start { id, request }) => {
+                let (request, schedule) = *request;
+                self.start(id, request, schedule)
+            }
             Command::Loop(LoopCommand::ClearFault { reply }) => self.clear_fault(reply),
             Command::Loop(LoopCommand::Configure { model, tooling, reply }) => {
                 self.configure(model, tooling, reply)
@@ -303,16 +308,37 @@ impl ControlLoop {
                 return;
             }
         };
-        let plan = Plan::new(&self.model, &request, &q, &schedule, self.dt);
-        // A move taking over from a running one blends out of it (`retarget.rs`).
+        // A move taking over from a running one blends out of it (`retarget.rs`); a
+        // time-optimal one runs the path it was timed on, from the joints of its dry run.
         let leg = match std::mem::replace(&mut self.activity, Activity::Idle) {
             Activity::Moving { leg: old, .. } => {
+                let from = if schedule.is_quintic() { q } else { schedule.start };
+                let plan = Plan::new(&self.model, &request, &from, &schedule, self.dt);
                 Leg::taking_over(plan, old, retarget_window(&self.last_command, self.model.limits()))
             }
-            _ => Leg::new(plan),
+            previous => {
+                self.activity = previous;
+                let moved = (q - schedule.start).amax();
+                let plan = Plan::new(&self.model, &request, &q, &schedule, self.dt);
+                if schedule.is_quintic() || moved <= 1e-9 {
+                    Leg::new(plan)
+                } else if moved <= super::schedule::STALE_START {
+                    Leg::new(plan.without_feedforward())
+                } else {
+                    let reason = format!(
+                        "the arm moved {moved:.3} rad between the dry run and the start (the move it was to take over from had ended); submit it again"
+                    );
+                    self.end_move(id, MovePhase::Failed, Some(reason), None);
+                    return;
+                }
+            }
         };
+        if matches!(self.activity, Activity::Stopping { .. }) {
+            self.activity = Activity::Idle;
+        }
         self.transition(id, MovePhase::Running, None, None);
-        self.activity = Activity::Moving { id, leg, request, phase: MovePhase::Running };
+        self.activity =
+            Activity::Moving { id, leg, request, phase: MovePhase::Running, settling_since: None };
     }
 
     /// Ramps the arm down to rest from the last command, starting this tick; `id` is the move
@@ -647,9 +673,21 @@ impl ControlLoop {
                 }
             }
             Activity::Moving { id, leg, .. } => {
-                let (id, t) = (*id, leg.elapsed);
-                match leg.step(&self.model, &q, &mut self.estimate) {
-                    Ok(step) => {
+                let (id, t, blending) = (*id, leg.elapsed, leg.blending());
+                match leg.step(&self.model, &q, self.dt, &mut self.estimate) {
+                    Ok(mut step) => {
+                        // While one move takes over from another, the command's step from the
+                        // last tick is held within the acceleration limits (retarget.rs).
+                        if blending {
+                            let (limited, was) = limit_velocity_step(
+                                self.model.limits(),
+                                &self.last_command,
+                                &step.qdot,
+                                self.dt,
+                            );
+                            step.qdot = limited;
+                            clamped |= was;
+                        }
                         desired = Some(step.desired);
                         actual = Some(step.actual);
                         errors = (step.position_error, step.orientation_error);
@@ -741,13 +779,14 @@ impl ControlLoop {
     /// Phase bookkeeping of a running move after its step at time `t`, then on by `advance`
     /// seconds of its clock.
     fn advance_move(&mut self, q: &Joints, t: f64, step: &PlanStep, advance: f64) {
-        let Activity::Moving { id, leg, request, phase } = &mut self.activity else { return };
+        let Activity::Moving { id, leg, request, phase, settling_since } = &mut self.activity else { return };
         leg.advance(advance);
         let (id, duration, timeout) = (*id, leg.plan.duration(), request.settle_timeout);
-        // Settled only once the move it took over from has let go.
+        // Settling only once the move it took over from has let go; its timeout from then.
         if t < duration || leg.blending() {
             return;
         }
+        let since = *settling_since.get_or_insert(t);
         let arrived = leg.plan.arrived(step, &request.tolerance);
         if *phase == MovePhase::Running {
             *phase = MovePhase::Settling;
@@ -756,7 +795,7 @@ impl ControlLoop {
         if arrived {
             self.end_move(id, MovePhase::Succeeded, None, Some(q));
             self.activity = Activity::Idle;
-        } else if t >= duration + timeout {
+        } else if t >= since + timeout {
             self.end_move(
                 id,
                 MovePhase::Failed,

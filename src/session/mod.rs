@@ -375,7 +375,11 @@ impl Session {
             }
             // Accepted now, after the preflight (which takes a while for a long move).
             let status = arm.book.accept(request.clone(), schedule.law.duration(), self.state().time);
-            if let Err(e) = self.inner.outbox.send(LoopCommand::Start { id: status.id, request, schedule }) {
+            if let Err(e) = self
+                .inner
+                .outbox
+                .send(LoopCommand::Start { id: status.id, request: Box::new((request, schedule)) })
+            {
                 arm.book.update(status.id, |s| {
                     s.phase = MovePhase::Failed;
                     s.reason = Some(e.to_string());

@@ -2,21 +2,26 @@
 //! "Retargeting").
 //!
 //! The new move's path starts where the arm is, from rest; the arm is not at rest. For a window
-//! `T_b` the desired state is a blend of the old move's (which runs on along its own
-//! trajectory) and the new one's, `x_d = (1 − w)·x_old + w·x_new` with `w(t)` the quintic
-//! from 0 to 1 over `T_b`: `ẇ = ẅ = 0` at both ends, so the desired velocity and acceleration
-//! are continuous when the new move takes over and when the old one drops out. Orientation is
-//! blended along the axis-angle from the old rotation to the new one. The blended acceleration
-//! is bounded by about `5·|q̇|/T_b` (the terms `2·ẇ·(v_new − v_old)` and `ẅ·(x_new − x_old)`),
-//! so `T_b = 5·max_j |q̇_j|/a_j` keeps it near the acceleration limits.
+//! `T_b` the desired state blends the two moves, `x_d = (1 − w)·x_old(τ_old) + w·x_new(τ_new)`,
+//! with `w(t)` the quintic from 0 to 1 over `T_b` (`ẇ = ẅ = 0` at both ends) and each move's
+//! clock warped by its weight, `τ̇_old = 1 − w`, `τ̇_new = w`: the old move slows to rest along
+//! its own path while the new one starts along its own, so the two never race apart. The
+//! desired velocity `(1 − w)²·ẋ_old + w²·ẋ_new + ẇ·(x_new − x_old)` and acceleration are
+//! continuous when the new move takes over and when the old one drops out. Orientation is
+//! blended along the axis-angle from the old rotation to the new one. The window grows with the
+//! speed the arm has, `T_b = RETARGET_FACTOR·max_j |q̇_j|/a_j`.
+//!
+//! How each pair is followed: two joint moves follow the blended joints with the secant
+//! `(q_d(t + h) − q_d(t))/h` over the loop's step `h`, two Cartesian moves the blended pose
+//! with the secant twist to the next tick's blended pose through the damped inverse (no Euler
+//! lag either way; the moves' own joint feedforwards belong to their own paths, which the arm
+//! is between). Moves of different kinds blend their commands,
+//! `q̇ = (1 − w)·q̇_old + w·q̇_new`.
 //!
 //! Why not Ruckig (`rsruckig`): it plans point-to-point in joint space from any state, but a
 //! Cartesian move must stay on its straight line (or its path through waypoints) once the
 //! blend is over, and Ruckig's joint-space transition would leave it. The blend reuses the two
 //! trajectories the moves already have and needs no second planner.
-//!
-//! Moves of different kinds (a joint move taking over from a Cartesian one) have no common
-//! desired state; their commands are blended instead, `q̇ = (1 − w)·q̇_old + w·q̇_new`.
 
 use super::plan::{Desired, Plan, PlanStep};
 use crate::kinematics::Joints;
@@ -27,7 +32,7 @@ use crate::motion::{
 use nalgebra::Rotation3;
 
 /// `T_b = RETARGET_FACTOR · max_j |q̇_j| / a_j` (s).
-pub const RETARGET_FACTOR: f64 = 5.0;
+pub const RETARGET_FACTOR: f64 = 10.0;
 /// Shortest blend window (s).
 pub const MIN_RETARGET_WINDOW: f64 = 0.05;
 
@@ -42,7 +47,8 @@ pub fn retarget_window(qdot: &Joints, limits: &JointLimits) -> f64 {
 pub struct Leg {
     /// The plan.
     pub plan: Plan,
-    /// Time along the plan (s): the trajectory's clock, which the speed fraction slows.
+    /// Time along the plan (s): the trajectory's clock, which the speed fraction and a blend
+    /// slow.
     pub elapsed: f64,
     blend: Option<Box<Blend>>,
 }
@@ -52,6 +58,12 @@ struct Blend {
     from: Leg,
     window: QuinticScaling,
     elapsed: f64,
+}
+
+impl Blend {
+    fn weight(&self, ahead: f64) -> Scaling {
+        self.window.sample(self.elapsed + ahead)
+    }
 }
 
 impl Leg {
@@ -71,52 +83,92 @@ impl Leg {
         self.blend.is_some()
     }
 
-    /// Moves every clock on by `dt` (s); a finished blend lets go of the old move.
+    /// Moves the clocks on by `dt` (s) of real time at full speed: the plan's by `w·dt` while a
+    /// blend lasts, the old move's by `(1 − w)·dt`. A finished blend lets go of the old move.
     pub fn advance(&mut self, dt: f64) {
-        self.elapsed += dt;
-        if let Some(blend) = &mut self.blend {
-            blend.elapsed += dt;
-            blend.from.advance(dt);
-            if blend.elapsed >= blend.window.duration() {
-                self.blend = None;
-            }
+        let Some(blend) = &mut self.blend else {
+            self.elapsed += dt;
+            return;
+        };
+        let w = blend.weight(0.0).r;
+        self.elapsed += w * dt;
+        blend.from.advance((1.0 - w) * dt);
+        blend.elapsed += dt;
+        if blend.elapsed >= blend.window.duration() {
+            self.blend = None;
         }
     }
 
-    /// The desired state now, blended with the old move's while the window lasts (when both
-    /// are of the same kind).
-    pub fn desired(&self) -> Desired {
-        let own = self.plan.desired(self.elapsed);
-        let Some(blend) = &self.blend else { return own };
+    /// Desired state `ahead` seconds of real time from now, velocities in real time.
+    fn desired_ahead(&self, ahead: f64) -> Desired {
+        let Some(blend) = &self.blend else { return self.plan.desired(self.elapsed + ahead) };
+        let w = blend.weight(ahead);
+        // First order in `ahead`: each clock moves at its weight's rate.
+        let own = scaled(self.plan.desired(self.elapsed + w.r * ahead), w.r);
         if !blend.from.plan.same_kind(&self.plan) {
             return own;
         }
-        let w = blend.window.sample(blend.elapsed);
-        match (blend.from.desired(), own) {
+        let old = scaled(blend.from.desired_ahead((1.0 - w.r) * ahead), 1.0 - w.r);
+        match (old, own) {
             (Desired::Pose(old), Desired::Pose(new)) => Desired::Pose(mix_poses(&old, &new, &w)),
             (Desired::Joints(old), Desired::Joints(new)) => Desired::Joints(mix_joints(&old, &new, &w)),
             (_, own) => own,
         }
     }
 
-    /// This tick's step at measured joints `q`.
+    /// The desired state now, blended with the old move's while the window lasts (when both
+    /// are of the same kind).
+    pub fn desired(&self) -> Desired {
+        self.desired_ahead(0.0)
+    }
+
+    /// This tick's step at measured joints `q`, for a loop of step `dt` (s).
     pub fn step(
         &self,
         model: &RobotModel,
         q: &Joints,
+        dt: f64,
         estimate: &mut SmallestSingularValue,
     ) -> Result<PlanStep, ControlError> {
-        match &self.blend {
-            Some(blend) if !blend.from.plan.same_kind(&self.plan) => {
-                let w = blend.window.sample(blend.elapsed).r;
-                let old = blend.from.step(model, q, &mut estimate.clone())?;
-                let mut new = self.plan.step(model, q, self.elapsed, estimate)?;
-                new.qdot = old.qdot * (1.0 - w) + new.qdot * w;
-                Ok(new)
-            }
-            Some(_) => self.plan.track(model, q, &self.desired(), estimate),
-            None => self.plan.step(model, q, self.elapsed, estimate),
+        let Some(blend) = &self.blend else { return self.plan.step(model, q, self.elapsed, estimate) };
+        if !blend.from.plan.same_kind(&self.plan) {
+            let w = blend.weight(0.0).r;
+            let old = blend.from.step(model, q, dt, &mut estimate.clone())?;
+            let mut new = self.plan.step(model, q, self.elapsed, estimate)?;
+            new.qdot = old.qdot * (1.0 - w) + new.qdot * w;
+            return Ok(new);
         }
+        match (self.desired_ahead(0.0), self.desired_ahead(dt)) {
+            // Two joint moves: the blended joints, followed by their secant.
+            (Desired::Joints(now), Desired::Joints(next)) => {
+                let sample = JointSample { velocity: (next.position - now.position) / dt, ..now };
+                self.plan.track(model, q, &Desired::Joints(sample), estimate)
+            }
+            // Two Cartesian moves: the blended pose, its twist the secant to the next tick's
+            // blended pose (no Euler lag), through the damped inverse with the feedback.
+            (Desired::Pose(now), Desired::Pose(next)) => {
+                let turn = AxisAngle::between(&now.rotation, &next.rotation);
+                let secant = DesiredPose {
+                    velocity: (next.position - now.position) / dt,
+                    angular_velocity: now.rotation * turn.rotation_vector() / dt,
+                    ..now
+                };
+                self.plan.track(model, q, &Desired::Pose(secant), estimate)
+            }
+            (desired, _) => self.plan.track(model, q, &desired, estimate),
+        }
+    }
+}
+
+/// A desired state with its velocities times `rate` (a warped clock's).
+fn scaled(desired: Desired, rate: f64) -> Desired {
+    match desired {
+        Desired::Pose(p) => Desired::Pose(DesiredPose {
+            velocity: p.velocity * rate,
+            angular_velocity: p.angular_velocity * rate,
+            ..p
+        }),
+        Desired::Joints(j) => Desired::Joints(JointSample { velocity: j.velocity * rate, ..j }),
     }
 }
 

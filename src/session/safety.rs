@@ -33,10 +33,36 @@ pub fn scale_to_speed_limits(limits: &JointLimits, qdot: &Joints) -> (Joints, f6
     if ratio > 1.0 { (qdot / ratio, 1.0 / ratio) } else { (*qdot, 1.0) }
 }
 
+/// Limits the change from `previous` to `qdot` (rad/s) so that no joint's commanded velocity
+/// steps by more than its acceleration limit times `dt` (s), scaling the change uniformly (the
+/// joints keep changing together). Returns the limited command and whether it was limited.
+pub fn limit_velocity_step(
+    limits: &JointLimits,
+    previous: &Joints,
+    qdot: &Joints,
+    dt: f64,
+) -> (Joints, bool) {
+    let change = qdot - previous;
+    let ratio = (0..6).map(|i| change[i].abs() / (limits.acceleration_max[i] * dt)).fold(0.0, f64::max);
+    if ratio > 1.0 { (previous + change / ratio, true) } else { (*qdot, false) }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::model::RobotModel;
+
+    #[test]
+    fn a_velocity_step_is_limited_to_the_acceleration_limit() {
+        let limits = *RobotModel::ur10().limits();
+        let previous = Joints::repeat(0.5);
+        let wanted = Joints::new(0.9, 0.5, 0.3, 0.5, 0.5, 0.5);
+        let (limited, was) = limit_velocity_step(&limits, &previous, &wanted, 0.008);
+        assert!(was);
+        assert!((limited - previous).amax() <= 5.0 * 0.008 + 1e-12);
+        assert!(((limited - previous).normalize() - (wanted - previous).normalize()).norm() < 1e-12);
+        assert_eq!(limit_velocity_step(&limits, &previous, &previous, 0.008), (previous, false));
+    }
 
     #[test]
     fn scaling_keeps_the_direction_and_puts_the_worst_joint_at_its_limit() {

@@ -26,6 +26,21 @@ pub struct Schedule {
     pub peak_jerk: Option<f64>,
     /// The joint path a time-optimal Cartesian move was timed on (its feedforward).
     pub samples: Option<std::sync::Arc<PathSamples>>,
+    /// The joints it was planned from (rad).
+    pub start: Joints,
+}
+
+/// How far (rad, any joint) the arm may have moved between the dry run and the start of a
+/// time-optimal move that takes over from none: within it, the move runs from where the arm is
+/// under the seed's law (its timing was planned for a path this close); beyond it, it fails and
+/// must be submitted again.
+pub const STALE_START: f64 = 0.01;
+
+impl Schedule {
+    /// Whether it is the seed's quintic (which the loop plans from wherever the arm is).
+    pub fn is_quintic(&self) -> bool {
+        matches!(self.law, TimeLaw::Quintic(_))
+    }
 }
 
 /// The schedule of `request` for an arm at `q0`.
@@ -39,6 +54,7 @@ pub fn schedule(model: &RobotModel, request: &MoveRequest, q0: &Joints) -> Resul
                 optimal_duration: None,
                 peak_jerk: None,
                 samples: None,
+                start: *q0,
             });
         }
     }
@@ -83,6 +99,7 @@ pub fn schedule(model: &RobotModel, request: &MoveRequest, q0: &Joints) -> Resul
         peak_jerk: Some(timed.peak_jerk / factor.powi(3)),
         law: TimeLaw::Profile(std::sync::Arc::new(profile)),
         samples: cartesian.then(|| std::sync::Arc::new(samples)),
+        start: *q0,
     })
 }
 
