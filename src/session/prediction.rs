@@ -345,6 +345,18 @@ pub fn verdict(
             max: limits.position_max[j],
         });
     }
+    // A move too fast for its joints may also fail to settle; when the same move slowed to
+    // the speed limits does arrive, the speed is what to fix.
+    let too_fast = prediction.worst_speed_ratio().is_some();
+    let quintic = matches!(request.timing, Timing::Duration(_)) && !waypoints;
+    if prediction.arrival_time.is_none() && too_fast && quintic {
+        if let Some(d) = shortest_duration(model, request, q0, dt, prediction) {
+            let slower = MoveRequest { timing: Timing::Duration(d), ..request.clone() };
+            if predict(model, &slower, q0, dt).is_ok_and(|p| p.arrival_time.is_some()) {
+                return speed_refusal(model, request, prediction, Some(d));
+            }
+        }
+    }
     if prediction.arrival_time.is_none() {
         let what = match request.target.kind() {
             MoveKind::Cartesian => format!(
@@ -370,20 +382,31 @@ pub fn verdict(
             ),
         });
     }
-    if let Some((j, _)) = prediction.worst_speed_ratio() {
-        return Err(SessionError::JointSpeedLimit {
-            waypoint: waypoints.then_some(prediction.peak_segment[j]),
-            joint: j + 1,
-            peak: prediction.peak_joint_speed[j],
-            limit: limits.speed_max[j],
-            time: prediction.peak_time[j],
-            shortest_duration: match request.timing {
-                Timing::Duration(_) if !waypoints => shortest_duration(model, request, q0, dt, prediction),
-                _ => None,
-            },
-        });
+    if prediction.worst_speed_ratio().is_some() {
+        let shortest = if quintic { shortest_duration(model, request, q0, dt, prediction) } else { None };
+        return speed_refusal(model, request, prediction, shortest);
     }
     Ok(())
+}
+
+/// The refusal of a move that breaks a joint's speed limit, with the shortest duration that
+/// would not.
+fn speed_refusal(
+    model: &RobotModel,
+    request: &MoveRequest,
+    prediction: &Prediction,
+    shortest_duration: Option<f64>,
+) -> Result<(), SessionError> {
+    let Some((j, _)) = prediction.worst_speed_ratio() else { return Ok(()) };
+    let waypoints = request.target.waypoint_count() > 1;
+    Err(SessionError::JointSpeedLimit {
+        waypoint: waypoints.then_some(prediction.peak_segment[j]),
+        joint: j + 1,
+        peak: prediction.peak_joint_speed[j],
+        limit: model.limits().speed_max[j],
+        time: prediction.peak_time[j],
+        shortest_duration,
+    })
 }
 
 /// The shortest duration, to 0.01 s, at which the dry run keeps every joint under its speed

@@ -409,6 +409,9 @@ impl Backend for RtdeBackend {
         if self.link.is_none() {
             self.reconnect()?;
         }
+        // The first package may have left the controller before a just-made change (a
+        // protective stop unlocked on the dashboard server a moment ago): judge by the next.
+        self.read_fresh()?;
         let state = self.read_fresh()?;
         if let Some(reason) = state.safety_obstacle() {
             return Err(BackendError::NotReady { reason });

@@ -79,6 +79,11 @@ class State:
     fault: Optional[str]
     clamped: bool
     backend_time: Optional[float] = None  # the arm's clock: simulation time, controller timestamp
+    move_segment: Optional[int] = None  # the waypoint the move approaches
+    manipulability: float = 0.0  # sqrt(det(J J^T)) at the measured joints
+    sigma_min: float = 0.0  # smallest singular value of J (an upper-bound estimate)
+    damping: float = 0.0  # the damping of the least-squares inverse in use
+    speed_fraction: float = 1.0  # the controller's speed slider x speed scaling (RTDE), else 1
 
     @classmethod
     def from_pb(cls, s: pb.State) -> "State":
@@ -101,6 +106,11 @@ class State:
             fault=s.fault if s.HasField("fault") else None,
             backend_time=s.backend_time if s.HasField("backend_time") else None,
             clamped=s.clamped,
+            move_segment=s.current_move.segment if has_move else None,
+            manipulability=s.manipulability,
+            sigma_min=s.sigma_min,
+            damping=s.damping,
+            speed_fraction=s.speed_fraction,
         )
 
 
@@ -152,6 +162,8 @@ class Progress:
     desired_position: Optional[np.ndarray]
     position_error: float
     orientation_error: float
+    segment: int = 0  # the index of the waypoint being approached
+    speed_fraction: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -185,6 +197,13 @@ class Prediction:
     final_position_error: float
     final_orientation_error: float
     shortest_duration: Optional[float]
+    timing: str = "duration"  # or "speed_scale" (time-optimal)
+    optimal_duration: Optional[float] = None  # unsmoothed time-optimal duration (s)
+    peak_jerk: Optional[float] = None  # largest planned joint jerk (rad/s^3)
+    peak_joint_acceleration: Optional[np.ndarray] = None
+    acceleration_limit: Optional[np.ndarray] = None
+    path_segments: Optional[np.ndarray] = None  # the waypoint approached at each path point
+    speed_fraction: float = 1.0  # the controller's speed fraction when predicted
 
 
 @dataclass(frozen=True)
@@ -257,12 +276,16 @@ def _robot(r: pb.Robot) -> dict:
             "speed_limits": np.array(r.speed_limits), "tcp": np.array(r.tcp),
             "payload": {"mass": r.payload.mass, "cog": np.array(r.payload.cog)},
             "rated_payload_kg": r.rated_payload_kg,
+            "acceleration_limits": np.array(r.acceleration_limits), "repeatability": r.repeatability,
+            "default_tolerance": {"position": r.default_tolerance.position,
+                                  "orientation": r.default_tolerance.orientation,
+                                  "joint": r.default_tolerance.joint},
             "calibration": {"source": c.source, "checksum": c.checksum,
                             "deltas": {"dh_theta": np.array(c.dh_theta), "dh_a": np.array(c.dh_a),
                                        "dh_d": np.array(c.dh_d), "dh_alpha": np.array(c.dh_alpha)}}}
 
 
-def _gains(gains: Optional[Mapping[str, float]]) -> Optional[pb.Gains]:
+def _gains(gains: Optional[Mapping]) -> Optional[pb.Gains]:
     return pb.Gains(**gains) if gains else None
 
 
@@ -279,6 +302,8 @@ def _feedback(item: pb.MoveFeedback) -> Feedback:
             desired_position=np.array(p.desired.position) if p.HasField("desired") else None,
             position_error=p.position_error,
             orientation_error=p.orientation_error,
+            segment=p.segment,
+            speed_fraction=p.speed_fraction,
         ))
     return Feedback(kind, move=MoveStatus.from_pb(getattr(item, kind)))
 
@@ -301,7 +326,31 @@ def _prediction(p: pb.Prediction) -> Prediction:
         final_position_error=p.final_position_error,
         final_orientation_error=p.final_orientation_error,
         shortest_duration=_optional(p, "shortest_duration"),
+        timing=p.timing,
+        optimal_duration=_optional(p, "optimal_duration"),
+        peak_jerk=_optional(p, "peak_jerk"),
+        peak_joint_acceleration=np.array(p.peak_joint_acceleration),
+        acceleration_limit=np.array(p.acceleration_limit),
+        path_segments=np.array([pt.segment for pt in p.path]),
+        speed_fraction=p.speed_fraction,
     )
+
+
+def _cartesian_request(robot: str, target, duration, speed_scale, waypoints, blend_radius, *,
+                       rotation=None, quaternion=None, rotation_vector=None, frame="base", relative=False,
+                       **fields) -> pb.MoveRequest:
+    request = pb.MoveRequest(robot_id=robot, **fields)
+    if duration is not None:
+        request.duration = duration
+    if speed_scale is not None:
+        request.speed_scale = speed_scale
+    if blend_radius is not None:
+        request.blend_radius = blend_radius
+    if target is not None:
+        request.target.CopyFrom(_pose_input(target, rotation, quaternion, rotation_vector, frame, relative))
+    for waypoint in waypoints or ():
+        request.waypoints.append(_pose_input(waypoint, frame=frame, relative=relative))
+    return request
 
 
 class _BearerToken(grpc.UnaryUnaryClientInterceptor, grpc.UnaryStreamClientInterceptor,
@@ -427,32 +476,47 @@ class Client:
         for s in self._stream(responses):
             yield State.from_pb(s)
 
-    def move(self, target, duration: float, *, rotation=None, quaternion=None, rotation_vector=None,
-             gains: Optional[Mapping[str, float]] = None, preempt: bool = False, rate: float = 25.0,
+    def move(self, target=None, duration: Optional[float] = None, *, speed_scale: Optional[float] = None,
+             waypoints=None, blend_radius: Optional[float] = None, rotation=None, quaternion=None,
+             rotation_vector=None, gains: Optional[Mapping] = None, preempt: bool = False, rate: float = 25.0,
              settle_timeout: Optional[float] = None, frame: str = "base",
              relative: bool = False) -> Iterator[Feedback]:
         """A straight-line move of the TCP to `target` (a position, a `Pose`, or a dict with
         `position` and one orientation), streamed: `accepted`, `progress`..., `ended`.
+        Timed by `duration` (s, the seed's quintic) or `speed_scale` (0 < s <= 1: the fastest
+        the joint speed and acceleration limits allow, times s; the accepted move says the
+        planned duration). `waypoints` (instead of `target`) is a path through poses without
+        stopping, corners rounded within `blend_radius` (m); progress items say the `segment`.
         Without an orientation the current one is kept. `relative=True` makes `target` an
         offset from where the TCP is, in `frame` ("base" or "tool"). Leaving the loop early
         does not stop the move; call `stop()`. Refusals raise `UrmotionError` before anything
         moves."""
-        target = _pose_input(target, rotation, quaternion, rotation_vector, frame, relative)
-        request = pb.MoveRequest(robot_id=self.robot, target=target,
-                                 duration=duration, gains=_gains(gains), preempt=preempt, rate=rate,
-                                 settle_timeout=settle_timeout)
+        request = _cartesian_request(self.robot, target, duration, speed_scale, waypoints, blend_radius,
+                                     rotation=rotation, quaternion=quaternion, rotation_vector=rotation_vector,
+                                     frame=frame, relative=relative, gains=_gains(gains), preempt=preempt,
+                                     rate=rate, settle_timeout=settle_timeout)
         return self._move_stream(self._stub.Move, request)
 
-    def joint_move(self, joints: Optional[ArrayLike], duration: float, *, preempt: bool = False,
-                   rate: float = 25.0, gains: Optional[Mapping[str, float]] = None, relative: bool = False,
-                   pose=None, configuration: Optional[Mapping[str, str]] = None,
+    def joint_move(self, joints: Optional[ArrayLike] = None, duration: Optional[float] = None, *,
+                   speed_scale: Optional[float] = None, waypoints=None, blend_radius: Optional[float] = None,
+                   preempt: bool = False, rate: float = 25.0, gains: Optional[Mapping] = None,
+                   relative: bool = False, pose=None, configuration: Optional[Mapping[str, str]] = None,
                    solution: Optional[int] = None) -> Iterator[Feedback]:
-        """A quintic move in joint space, streamed like `move`: to `joints` (added to the
-        current ones with `relative=True`), or with `joints=None` to the joints that put the
+        """A move in joint space, streamed like `move` and timed the same way: to `joints`
+        (added to the current ones with `relative=True`), through joint `waypoints` (corners
+        rounded within `blend_radius`, rad), or with `joints=None` to the joints that put the
         TCP at `pose` (ur_rtde's moveJ_IK; a position, `Pose` or dict), on the IK solution
         nearest the current joints unless `configuration` or `solution` says which."""
-        request = pb.JointMoveRequest(robot_id=self.robot, duration=duration, preempt=preempt, rate=rate,
+        request = pb.JointMoveRequest(robot_id=self.robot, preempt=preempt, rate=rate,
                                       gains=_gains(gains), relative=relative)
+        if duration is not None:
+            request.duration = duration
+        if speed_scale is not None:
+            request.speed_scale = speed_scale
+        if blend_radius is not None:
+            request.blend_radius = blend_radius
+        for waypoint in waypoints or ():
+            request.waypoints.append(pb.JointWaypoint(joints=_vector(waypoint, 6, "waypoint")))
         if joints is not None:
             request.joints.extend(_vector(joints, 6, "joints"))
         if pose is not None:
@@ -463,7 +527,8 @@ class Client:
             request.solution = solution
         return self._move_stream(self._stub.JointMove, request)
 
-    def joint_move_and_wait(self, joints: Optional[ArrayLike], duration: float, **kwargs) -> MoveStatus:
+    def joint_move_and_wait(self, joints: Optional[ArrayLike] = None, duration: Optional[float] = None,
+                            **kwargs) -> MoveStatus:
         """Runs `joint_move` to its end and returns the ended move."""
         last = None
         for feedback in self.joint_move(joints, duration, **kwargs):
@@ -485,7 +550,7 @@ class Client:
 
         return items()
 
-    def move_and_wait(self, target, duration: float, **kwargs) -> MoveStatus:
+    def move_and_wait(self, target=None, duration: Optional[float] = None, **kwargs) -> MoveStatus:
         """Runs `move` to its end and returns the ended move."""
         last = None
         for feedback in self.move(target, duration, **kwargs):
@@ -493,11 +558,14 @@ class Client:
         assert last is not None and last.move is not None
         return last.move
 
-    def dry_run(self, target, duration: float, *, rotation=None, quaternion=None, rotation_vector=None,
-                gains: Optional[Mapping[str, float]] = None) -> Prediction:
-        """Predicts a move without moving: path, peak joint speeds against limits, margins."""
-        request = pb.MoveRequest(robot_id=self.robot, target=_pose_input(target, rotation, quaternion, rotation_vector),
-                                 duration=duration, gains=_gains(gains), dry_run=True)
+    def dry_run(self, target=None, duration: Optional[float] = None, *, speed_scale: Optional[float] = None,
+                waypoints=None, blend_radius: Optional[float] = None, rotation=None, quaternion=None,
+                rotation_vector=None, gains: Optional[Mapping] = None) -> Prediction:
+        """Predicts a move without moving: the planned duration, path, peak joint speeds and
+        accelerations against limits, margins; takes the same timing and path as `move`."""
+        request = _cartesian_request(self.robot, target, duration, speed_scale, waypoints, blend_radius,
+                                     rotation=rotation, quaternion=quaternion, rotation_vector=rotation_vector,
+                                     gains=_gains(gains), dry_run=True)
         try:
             reply = next(self._stub.Move(request, timeout=self.timeout))
         except grpc.RpcError as error:

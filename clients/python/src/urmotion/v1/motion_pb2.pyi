@@ -67,14 +67,16 @@ class Pose(_message.Message):
     def __init__(self, position: _Optional[_Iterable[float]] = ..., rotation: _Optional[_Iterable[float]] = ..., quaternion: _Optional[_Union[Quaternion, _Mapping]] = ..., rotation_vector: _Optional[_Iterable[float]] = ...) -> None: ...
 
 class Gains(_message.Message):
-    __slots__ = ("kp", "ko", "damping")
+    __slots__ = ("kp", "ko", "damping", "damping_mode")
     KP_FIELD_NUMBER: _ClassVar[int]
     KO_FIELD_NUMBER: _ClassVar[int]
     DAMPING_FIELD_NUMBER: _ClassVar[int]
+    DAMPING_MODE_FIELD_NUMBER: _ClassVar[int]
     kp: float
     ko: float
     damping: float
-    def __init__(self, kp: _Optional[float] = ..., ko: _Optional[float] = ..., damping: _Optional[float] = ...) -> None: ...
+    damping_mode: str
+    def __init__(self, kp: _Optional[float] = ..., ko: _Optional[float] = ..., damping: _Optional[float] = ..., damping_mode: _Optional[str] = ...) -> None: ...
 
 class Tolerance(_message.Message):
     __slots__ = ("position", "orientation", "joint")
@@ -87,7 +89,7 @@ class Tolerance(_message.Message):
     def __init__(self, position: _Optional[float] = ..., orientation: _Optional[float] = ..., joint: _Optional[float] = ...) -> None: ...
 
 class Robot(_message.Message):
-    __slots__ = ("id", "model", "backend", "rate_hz", "mode", "speed_limits", "position_min", "position_max", "tcp", "payload", "rated_payload_kg", "calibration")
+    __slots__ = ("id", "model", "backend", "rate_hz", "mode", "speed_limits", "position_min", "position_max", "tcp", "payload", "rated_payload_kg", "calibration", "acceleration_limits", "repeatability", "default_tolerance")
     ID_FIELD_NUMBER: _ClassVar[int]
     MODEL_FIELD_NUMBER: _ClassVar[int]
     BACKEND_FIELD_NUMBER: _ClassVar[int]
@@ -100,6 +102,9 @@ class Robot(_message.Message):
     PAYLOAD_FIELD_NUMBER: _ClassVar[int]
     RATED_PAYLOAD_KG_FIELD_NUMBER: _ClassVar[int]
     CALIBRATION_FIELD_NUMBER: _ClassVar[int]
+    ACCELERATION_LIMITS_FIELD_NUMBER: _ClassVar[int]
+    REPEATABILITY_FIELD_NUMBER: _ClassVar[int]
+    DEFAULT_TOLERANCE_FIELD_NUMBER: _ClassVar[int]
     id: str
     model: str
     backend: str
@@ -112,7 +117,10 @@ class Robot(_message.Message):
     payload: Payload
     rated_payload_kg: float
     calibration: Calibration
-    def __init__(self, id: _Optional[str] = ..., model: _Optional[str] = ..., backend: _Optional[str] = ..., rate_hz: _Optional[float] = ..., mode: _Optional[str] = ..., speed_limits: _Optional[_Iterable[float]] = ..., position_min: _Optional[_Iterable[float]] = ..., position_max: _Optional[_Iterable[float]] = ..., tcp: _Optional[_Iterable[float]] = ..., payload: _Optional[_Union[Payload, _Mapping]] = ..., rated_payload_kg: _Optional[float] = ..., calibration: _Optional[_Union[Calibration, _Mapping]] = ...) -> None: ...
+    acceleration_limits: _containers.RepeatedScalarFieldContainer[float]
+    repeatability: float
+    default_tolerance: Tolerance
+    def __init__(self, id: _Optional[str] = ..., model: _Optional[str] = ..., backend: _Optional[str] = ..., rate_hz: _Optional[float] = ..., mode: _Optional[str] = ..., speed_limits: _Optional[_Iterable[float]] = ..., position_min: _Optional[_Iterable[float]] = ..., position_max: _Optional[_Iterable[float]] = ..., tcp: _Optional[_Iterable[float]] = ..., payload: _Optional[_Union[Payload, _Mapping]] = ..., rated_payload_kg: _Optional[float] = ..., calibration: _Optional[_Union[Calibration, _Mapping]] = ..., acceleration_limits: _Optional[_Iterable[float]] = ..., repeatability: _Optional[float] = ..., default_tolerance: _Optional[_Union[Tolerance, _Mapping]] = ...) -> None: ...
 
 class Payload(_message.Message):
     __slots__ = ("mass", "cog")
@@ -183,15 +191,17 @@ class GetStateRequest(_message.Message):
     def __init__(self, robot_id: _Optional[str] = ...) -> None: ...
 
 class CurrentMove(_message.Message):
-    __slots__ = ("id", "phase")
+    __slots__ = ("id", "phase", "segment")
     ID_FIELD_NUMBER: _ClassVar[int]
     PHASE_FIELD_NUMBER: _ClassVar[int]
+    SEGMENT_FIELD_NUMBER: _ClassVar[int]
     id: int
     phase: str
-    def __init__(self, id: _Optional[int] = ..., phase: _Optional[str] = ...) -> None: ...
+    segment: int
+    def __init__(self, id: _Optional[int] = ..., phase: _Optional[str] = ..., segment: _Optional[int] = ...) -> None: ...
 
 class State(_message.Message):
-    __slots__ = ("robot", "time", "tick", "mode", "joints", "joint_velocities", "commanded_velocities", "commanded_joints", "pose", "desired", "position_error", "orientation_error", "current_move", "loop_period", "fault", "clamped", "backend_time")
+    __slots__ = ("robot", "time", "tick", "mode", "joints", "joint_velocities", "commanded_velocities", "commanded_joints", "pose", "desired", "position_error", "orientation_error", "current_move", "loop_period", "fault", "clamped", "backend_time", "manipulability", "sigma_min", "damping", "speed_fraction")
     ROBOT_FIELD_NUMBER: _ClassVar[int]
     TIME_FIELD_NUMBER: _ClassVar[int]
     TICK_FIELD_NUMBER: _ClassVar[int]
@@ -209,6 +219,10 @@ class State(_message.Message):
     FAULT_FIELD_NUMBER: _ClassVar[int]
     CLAMPED_FIELD_NUMBER: _ClassVar[int]
     BACKEND_TIME_FIELD_NUMBER: _ClassVar[int]
+    MANIPULABILITY_FIELD_NUMBER: _ClassVar[int]
+    SIGMA_MIN_FIELD_NUMBER: _ClassVar[int]
+    DAMPING_FIELD_NUMBER: _ClassVar[int]
+    SPEED_FRACTION_FIELD_NUMBER: _ClassVar[int]
     robot: str
     time: float
     tick: int
@@ -226,7 +240,11 @@ class State(_message.Message):
     fault: str
     clamped: bool
     backend_time: float
-    def __init__(self, robot: _Optional[str] = ..., time: _Optional[float] = ..., tick: _Optional[int] = ..., mode: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., joint_velocities: _Optional[_Iterable[float]] = ..., commanded_velocities: _Optional[_Iterable[float]] = ..., commanded_joints: _Optional[_Iterable[float]] = ..., pose: _Optional[_Union[Pose, _Mapping]] = ..., desired: _Optional[_Union[Pose, _Mapping]] = ..., position_error: _Optional[float] = ..., orientation_error: _Optional[float] = ..., current_move: _Optional[_Union[CurrentMove, _Mapping]] = ..., loop_period: _Optional[float] = ..., fault: _Optional[str] = ..., clamped: _Optional[bool] = ..., backend_time: _Optional[float] = ...) -> None: ...
+    manipulability: float
+    sigma_min: float
+    damping: float
+    speed_fraction: float
+    def __init__(self, robot: _Optional[str] = ..., time: _Optional[float] = ..., tick: _Optional[int] = ..., mode: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., joint_velocities: _Optional[_Iterable[float]] = ..., commanded_velocities: _Optional[_Iterable[float]] = ..., commanded_joints: _Optional[_Iterable[float]] = ..., pose: _Optional[_Union[Pose, _Mapping]] = ..., desired: _Optional[_Union[Pose, _Mapping]] = ..., position_error: _Optional[float] = ..., orientation_error: _Optional[float] = ..., current_move: _Optional[_Union[CurrentMove, _Mapping]] = ..., loop_period: _Optional[float] = ..., fault: _Optional[str] = ..., clamped: _Optional[bool] = ..., backend_time: _Optional[float] = ..., manipulability: _Optional[float] = ..., sigma_min: _Optional[float] = ..., damping: _Optional[float] = ..., speed_fraction: _Optional[float] = ...) -> None: ...
 
 class StreamStateRequest(_message.Message):
     __slots__ = ("robot_id", "rate")
@@ -237,7 +255,7 @@ class StreamStateRequest(_message.Message):
     def __init__(self, robot_id: _Optional[str] = ..., rate: _Optional[float] = ...) -> None: ...
 
 class MoveRequest(_message.Message):
-    __slots__ = ("robot_id", "target", "duration", "gains", "tolerance", "settle_timeout", "preempt", "dry_run", "rate")
+    __slots__ = ("robot_id", "target", "duration", "gains", "tolerance", "settle_timeout", "preempt", "dry_run", "rate", "speed_scale", "waypoints", "blend_radius")
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     TARGET_FIELD_NUMBER: _ClassVar[int]
     DURATION_FIELD_NUMBER: _ClassVar[int]
@@ -247,6 +265,9 @@ class MoveRequest(_message.Message):
     PREEMPT_FIELD_NUMBER: _ClassVar[int]
     DRY_RUN_FIELD_NUMBER: _ClassVar[int]
     RATE_FIELD_NUMBER: _ClassVar[int]
+    SPEED_SCALE_FIELD_NUMBER: _ClassVar[int]
+    WAYPOINTS_FIELD_NUMBER: _ClassVar[int]
+    BLEND_RADIUS_FIELD_NUMBER: _ClassVar[int]
     robot_id: str
     target: PoseInput
     duration: float
@@ -256,10 +277,13 @@ class MoveRequest(_message.Message):
     preempt: bool
     dry_run: bool
     rate: float
-    def __init__(self, robot_id: _Optional[str] = ..., target: _Optional[_Union[PoseInput, _Mapping]] = ..., duration: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., preempt: _Optional[bool] = ..., dry_run: _Optional[bool] = ..., rate: _Optional[float] = ...) -> None: ...
+    speed_scale: float
+    waypoints: _containers.RepeatedCompositeFieldContainer[PoseInput]
+    blend_radius: float
+    def __init__(self, robot_id: _Optional[str] = ..., target: _Optional[_Union[PoseInput, _Mapping]] = ..., duration: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., preempt: _Optional[bool] = ..., dry_run: _Optional[bool] = ..., rate: _Optional[float] = ..., speed_scale: _Optional[float] = ..., waypoints: _Optional[_Iterable[_Union[PoseInput, _Mapping]]] = ..., blend_radius: _Optional[float] = ...) -> None: ...
 
 class JointMoveRequest(_message.Message):
-    __slots__ = ("robot_id", "joints", "duration", "gains", "tolerance", "settle_timeout", "preempt", "dry_run", "rate", "pose", "configuration", "solution", "relative")
+    __slots__ = ("robot_id", "joints", "duration", "gains", "tolerance", "settle_timeout", "preempt", "dry_run", "rate", "pose", "configuration", "solution", "relative", "speed_scale", "waypoints", "blend_radius")
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     JOINTS_FIELD_NUMBER: _ClassVar[int]
     DURATION_FIELD_NUMBER: _ClassVar[int]
@@ -273,6 +297,9 @@ class JointMoveRequest(_message.Message):
     CONFIGURATION_FIELD_NUMBER: _ClassVar[int]
     SOLUTION_FIELD_NUMBER: _ClassVar[int]
     RELATIVE_FIELD_NUMBER: _ClassVar[int]
+    SPEED_SCALE_FIELD_NUMBER: _ClassVar[int]
+    WAYPOINTS_FIELD_NUMBER: _ClassVar[int]
+    BLEND_RADIUS_FIELD_NUMBER: _ClassVar[int]
     robot_id: str
     joints: _containers.RepeatedScalarFieldContainer[float]
     duration: float
@@ -286,7 +313,16 @@ class JointMoveRequest(_message.Message):
     configuration: Configuration
     solution: int
     relative: bool
-    def __init__(self, robot_id: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., duration: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., preempt: _Optional[bool] = ..., dry_run: _Optional[bool] = ..., rate: _Optional[float] = ..., pose: _Optional[_Union[PoseInput, _Mapping]] = ..., configuration: _Optional[_Union[Configuration, _Mapping]] = ..., solution: _Optional[int] = ..., relative: _Optional[bool] = ...) -> None: ...
+    speed_scale: float
+    waypoints: _containers.RepeatedCompositeFieldContainer[JointWaypoint]
+    blend_radius: float
+    def __init__(self, robot_id: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., duration: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., preempt: _Optional[bool] = ..., dry_run: _Optional[bool] = ..., rate: _Optional[float] = ..., pose: _Optional[_Union[PoseInput, _Mapping]] = ..., configuration: _Optional[_Union[Configuration, _Mapping]] = ..., solution: _Optional[int] = ..., relative: _Optional[bool] = ..., speed_scale: _Optional[float] = ..., waypoints: _Optional[_Iterable[_Union[JointWaypoint, _Mapping]]] = ..., blend_radius: _Optional[float] = ...) -> None: ...
+
+class JointWaypoint(_message.Message):
+    __slots__ = ("joints",)
+    JOINTS_FIELD_NUMBER: _ClassVar[int]
+    joints: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, joints: _Optional[_Iterable[float]] = ...) -> None: ...
 
 class MoveStatus(_message.Message):
     __slots__ = ("id", "robot", "kind", "phase", "ended", "duration", "accepted_at", "started_at", "ended_at", "final_position_error", "final_orientation_error", "final_joint_error", "reason")
@@ -319,7 +355,7 @@ class MoveStatus(_message.Message):
     def __init__(self, id: _Optional[int] = ..., robot: _Optional[str] = ..., kind: _Optional[str] = ..., phase: _Optional[str] = ..., ended: _Optional[bool] = ..., duration: _Optional[float] = ..., accepted_at: _Optional[float] = ..., started_at: _Optional[float] = ..., ended_at: _Optional[float] = ..., final_position_error: _Optional[float] = ..., final_orientation_error: _Optional[float] = ..., final_joint_error: _Optional[float] = ..., reason: _Optional[str] = ...) -> None: ...
 
 class Progress(_message.Message):
-    __slots__ = ("time", "joints", "joint_velocities", "pose", "desired", "position_error", "orientation_error", "phase")
+    __slots__ = ("time", "joints", "joint_velocities", "pose", "desired", "position_error", "orientation_error", "phase", "segment", "speed_fraction")
     TIME_FIELD_NUMBER: _ClassVar[int]
     JOINTS_FIELD_NUMBER: _ClassVar[int]
     JOINT_VELOCITIES_FIELD_NUMBER: _ClassVar[int]
@@ -328,6 +364,8 @@ class Progress(_message.Message):
     POSITION_ERROR_FIELD_NUMBER: _ClassVar[int]
     ORIENTATION_ERROR_FIELD_NUMBER: _ClassVar[int]
     PHASE_FIELD_NUMBER: _ClassVar[int]
+    SEGMENT_FIELD_NUMBER: _ClassVar[int]
+    SPEED_FRACTION_FIELD_NUMBER: _ClassVar[int]
     time: float
     joints: _containers.RepeatedScalarFieldContainer[float]
     joint_velocities: _containers.RepeatedScalarFieldContainer[float]
@@ -336,22 +374,26 @@ class Progress(_message.Message):
     position_error: float
     orientation_error: float
     phase: str
-    def __init__(self, time: _Optional[float] = ..., joints: _Optional[_Iterable[float]] = ..., joint_velocities: _Optional[_Iterable[float]] = ..., pose: _Optional[_Union[Pose, _Mapping]] = ..., desired: _Optional[_Union[Pose, _Mapping]] = ..., position_error: _Optional[float] = ..., orientation_error: _Optional[float] = ..., phase: _Optional[str] = ...) -> None: ...
+    segment: int
+    speed_fraction: float
+    def __init__(self, time: _Optional[float] = ..., joints: _Optional[_Iterable[float]] = ..., joint_velocities: _Optional[_Iterable[float]] = ..., pose: _Optional[_Union[Pose, _Mapping]] = ..., desired: _Optional[_Union[Pose, _Mapping]] = ..., position_error: _Optional[float] = ..., orientation_error: _Optional[float] = ..., phase: _Optional[str] = ..., segment: _Optional[int] = ..., speed_fraction: _Optional[float] = ...) -> None: ...
 
 class PathPoint(_message.Message):
-    __slots__ = ("t", "joints", "joint_velocities", "position")
+    __slots__ = ("t", "joints", "joint_velocities", "position", "segment")
     T_FIELD_NUMBER: _ClassVar[int]
     JOINTS_FIELD_NUMBER: _ClassVar[int]
     JOINT_VELOCITIES_FIELD_NUMBER: _ClassVar[int]
     POSITION_FIELD_NUMBER: _ClassVar[int]
+    SEGMENT_FIELD_NUMBER: _ClassVar[int]
     t: float
     joints: _containers.RepeatedScalarFieldContainer[float]
     joint_velocities: _containers.RepeatedScalarFieldContainer[float]
     position: _containers.RepeatedScalarFieldContainer[float]
-    def __init__(self, t: _Optional[float] = ..., joints: _Optional[_Iterable[float]] = ..., joint_velocities: _Optional[_Iterable[float]] = ..., position: _Optional[_Iterable[float]] = ...) -> None: ...
+    segment: int
+    def __init__(self, t: _Optional[float] = ..., joints: _Optional[_Iterable[float]] = ..., joint_velocities: _Optional[_Iterable[float]] = ..., position: _Optional[_Iterable[float]] = ..., segment: _Optional[int] = ...) -> None: ...
 
 class Prediction(_message.Message):
-    __slots__ = ("ok", "code", "detail", "duration", "dt", "ticks", "path", "peak_joint_speed", "speed_limit", "speed_margin", "position_margin", "min_singular_value", "arrival_time", "final_position_error", "final_orientation_error", "final_joint_error", "shortest_duration")
+    __slots__ = ("ok", "code", "detail", "duration", "dt", "ticks", "path", "peak_joint_speed", "speed_limit", "speed_margin", "position_margin", "min_singular_value", "arrival_time", "final_position_error", "final_orientation_error", "final_joint_error", "shortest_duration", "timing", "optimal_duration", "peak_jerk", "peak_joint_acceleration", "acceleration_limit", "speed_fraction", "peak_segment")
     OK_FIELD_NUMBER: _ClassVar[int]
     CODE_FIELD_NUMBER: _ClassVar[int]
     DETAIL_FIELD_NUMBER: _ClassVar[int]
@@ -369,6 +411,13 @@ class Prediction(_message.Message):
     FINAL_ORIENTATION_ERROR_FIELD_NUMBER: _ClassVar[int]
     FINAL_JOINT_ERROR_FIELD_NUMBER: _ClassVar[int]
     SHORTEST_DURATION_FIELD_NUMBER: _ClassVar[int]
+    TIMING_FIELD_NUMBER: _ClassVar[int]
+    OPTIMAL_DURATION_FIELD_NUMBER: _ClassVar[int]
+    PEAK_JERK_FIELD_NUMBER: _ClassVar[int]
+    PEAK_JOINT_ACCELERATION_FIELD_NUMBER: _ClassVar[int]
+    ACCELERATION_LIMIT_FIELD_NUMBER: _ClassVar[int]
+    SPEED_FRACTION_FIELD_NUMBER: _ClassVar[int]
+    PEAK_SEGMENT_FIELD_NUMBER: _ClassVar[int]
     ok: bool
     code: str
     detail: str
@@ -386,7 +435,14 @@ class Prediction(_message.Message):
     final_orientation_error: float
     final_joint_error: float
     shortest_duration: float
-    def __init__(self, ok: _Optional[bool] = ..., code: _Optional[str] = ..., detail: _Optional[str] = ..., duration: _Optional[float] = ..., dt: _Optional[float] = ..., ticks: _Optional[int] = ..., path: _Optional[_Iterable[_Union[PathPoint, _Mapping]]] = ..., peak_joint_speed: _Optional[_Iterable[float]] = ..., speed_limit: _Optional[_Iterable[float]] = ..., speed_margin: _Optional[_Iterable[float]] = ..., position_margin: _Optional[_Iterable[float]] = ..., min_singular_value: _Optional[float] = ..., arrival_time: _Optional[float] = ..., final_position_error: _Optional[float] = ..., final_orientation_error: _Optional[float] = ..., final_joint_error: _Optional[float] = ..., shortest_duration: _Optional[float] = ...) -> None: ...
+    timing: str
+    optimal_duration: float
+    peak_jerk: float
+    peak_joint_acceleration: _containers.RepeatedScalarFieldContainer[float]
+    acceleration_limit: _containers.RepeatedScalarFieldContainer[float]
+    speed_fraction: float
+    peak_segment: _containers.RepeatedScalarFieldContainer[int]
+    def __init__(self, ok: _Optional[bool] = ..., code: _Optional[str] = ..., detail: _Optional[str] = ..., duration: _Optional[float] = ..., dt: _Optional[float] = ..., ticks: _Optional[int] = ..., path: _Optional[_Iterable[_Union[PathPoint, _Mapping]]] = ..., peak_joint_speed: _Optional[_Iterable[float]] = ..., speed_limit: _Optional[_Iterable[float]] = ..., speed_margin: _Optional[_Iterable[float]] = ..., position_margin: _Optional[_Iterable[float]] = ..., min_singular_value: _Optional[float] = ..., arrival_time: _Optional[float] = ..., final_position_error: _Optional[float] = ..., final_orientation_error: _Optional[float] = ..., final_joint_error: _Optional[float] = ..., shortest_duration: _Optional[float] = ..., timing: _Optional[str] = ..., optimal_duration: _Optional[float] = ..., peak_jerk: _Optional[float] = ..., peak_joint_acceleration: _Optional[_Iterable[float]] = ..., acceleration_limit: _Optional[_Iterable[float]] = ..., speed_fraction: _Optional[float] = ..., peak_segment: _Optional[_Iterable[int]] = ...) -> None: ...
 
 class MoveFeedback(_message.Message):
     __slots__ = ("accepted", "progress", "ended", "prediction")
