@@ -485,3 +485,60 @@ async fn the_controllers_calibration_and_tcp_make_urmotions_pose_the_controllers
     assert!(problem["detail"].as_str().unwrap().contains("10 kg"), "{problem}");
     assert_eq!(emulator.state()["payload"]["mass"], 2.5, "a refused payload changes nothing");
 }
+
+/// Time-optimal moves and a preemption over RTDE, checked on every controller cycle the
+/// state stream delivers: the arm's measured joint speeds stay within the limits, the
+/// commanded velocity never steps by more than the acceleration limit times the cycle, and
+/// the moves end on target.
+#[tokio::test(flavor = "multi_thread")]
+async fn time_optimal_moves_and_a_preemption_over_rtde_keep_the_joint_limits() {
+    let emulator = UrEmulator::start(&[]);
+    let server = serve(&emulator, &[]);
+    let client = reqwest::Client::new();
+    let robots = get(&client, &server.url("/v1/robots")).await;
+    let numbers = |v: &Value| v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect::<Vec<f64>>();
+    let (speed, accel) = (numbers(&robots[0]["speed_limits"]), numbers(&robots[0]["acceleration_limits"]));
+    let dt = 1.0 / robots[0]["rate_hz"].as_f64().unwrap();
+    let sse = client.get(server.url("/v1/robots/ur10/events?rate=125")).send().await.unwrap();
+    let reader = tokio::spawn(read_sse(sse, |name, v| name == "move" && v["id"] == 2 && v["ended"] == true));
+
+    let first = post_json(
+        &client,
+        &server.url("/v1/robots/ur10/moves"),
+        &json!({"target": {"position": [-0.45, -0.35, 0.45]}, "speed_scale": 0.6}),
+    )
+    .await;
+    let planned = first["duration"].as_f64().unwrap();
+    assert!(planned > 0.3 && planned < 3.0, "{first}");
+    under_way(&client, &server, planned * 0.4).await;
+    let second = post_json(
+        &client,
+        &server.url("/v1/robots/ur10/moves?wait=true"),
+        &json!({"target": {"position": [-0.65, -0.1, 0.55]}, "speed_scale": 1.0, "preempt": true}),
+    )
+    .await;
+    assert_eq!(second["phase"], "succeeded", "{second}");
+    assert!(second["final_position_error"].as_f64().unwrap() <= 1e-4, "{second}");
+    let events = tokio::time::timeout(Duration::from_secs(10), reader).await.unwrap().unwrap();
+    let states: Vec<&Value> = events.iter().filter(|(n, _)| n == "state").map(|(_, v)| v).collect();
+    let (mut worst_speed, mut worst_step, mut pairs) = (0.0f64, 0.0f64, 0);
+    for pair in states.windows(2) {
+        let (a, b) = (pair[0], pair[1]);
+        if b["tick"].as_u64().unwrap() != a["tick"].as_u64().unwrap() + 1 || b["current_move"].is_null() {
+            continue;
+        }
+        pairs += 1;
+        let (va, vb) =
+            (numbers(&a["joints"]["commanded_velocity"]), numbers(&b["joints"]["commanded_velocity"]));
+        let measured = numbers(&b["joints"]["velocity"]);
+        for j in 0..6 {
+            worst_speed = worst_speed.max(measured[j].abs() / speed[j]);
+            worst_step = worst_step.max((vb[j] - va[j]).abs() / (accel[j] * dt));
+        }
+    }
+    assert!(pairs > 100, "consecutive samples while moving: {pairs}");
+    assert!(worst_speed <= 1.0, "a joint ran at {worst_speed} of its speed limit");
+    assert!(worst_step <= 1.0 + 1e-9, "the commanded velocity stepped by {worst_step} × a·dt");
+    let first = get(&client, &server.url(&format!("/v1/robots/ur10/moves/{}", first["id"]))).await;
+    assert_eq!(first["phase"], "preempted");
+}

@@ -130,6 +130,9 @@ const view = (() => {
   preview.visible = false;
   preview.frustumCulled = false;
   scene.add(preview);
+  // The path's waypoints, as small green balls.
+  const markers = new THREE.Group();
+  scene.add(markers);
 
   function resize() {
     const { clientWidth: w, clientHeight: h } = el;
@@ -188,6 +191,14 @@ const view = (() => {
       preview.geometry.setFromPoints(path.map((p) => new THREE.Vector3(...p.position)));
       preview.visible = path.length > 0;
     },
+    waypoints(points) {
+      markers.clear();
+      points.forEach((p) => {
+        const ball = new THREE.Mesh(new THREE.SphereGeometry(0.015), new THREE.MeshBasicMaterial({ color: 0x2ca02c }));
+        ball.position.set(...p);
+        markers.add(ball);
+      });
+    },
   };
 })();
 
@@ -207,6 +218,8 @@ function makePlots(robot) {
       series: [...COLORS.map((c, j) => ({ label: `q̇${j + 1}`, stroke: c })),
         ...[...new Set(robot.speed_limits)].flatMap((l) => [
           { label: `+${l.toFixed(2)}`, stroke: "#999", dash: [4, 4] }, { label: `−${l.toFixed(2)}`, stroke: "#999", dash: [4, 4] }])] },
+    { el: "plot-conditioning", title: "Singularities: σ_min and manipulability of J, damping λ", label: "",
+      series: [{ label: "σ_min", stroke: COLORS[3] }, { label: "manipulability", stroke: COLORS[4] }, { label: "λ", stroke: COLORS[5], dash: [6, 4] }] },
   ];
   ui.limits = [...new Set(robot.speed_limits)];
   ui.buffers = specs.map((s) => [[], ...s.series.map(() => [])]);
@@ -224,6 +237,7 @@ function pushSample(s) {
     [s.errors.position * 1e3, s.errors.orientation * 1e3],
     s.joints.position,
     [...s.joints.velocity, ...ui.limits.flatMap((l) => [l, -l])],
+    [s.conditioning.sigma_min, s.conditioning.manipulability, s.conditioning.damping],
   ];
   rows.forEach((values, i) => {
     b[i][0].push(s.time);
@@ -255,6 +269,8 @@ function showState(s) {
   const mean = ui.periods.reduce((a, b) => a + b, 0) / ui.periods.length;
   const std = Math.sqrt(ui.periods.reduce((a, b) => a + (b - mean) ** 2, 0) / ui.periods.length);
   $("s-loop").textContent = `${ui.robot.rate_hz} Hz, jitter ${(std * 1e6).toFixed(0)} µs`;
+  $("s-speed").textContent = `${Math.round(s.speed_fraction * 100)} %`;
+  $("s-move").textContent += s.current_move && ui.waypoints?.length ? ` → waypoint ${s.current_move.segment}` : "";
   pushSample(s);
   view.update(s, ui.robot.mdh, ui.robot.tcp);
   if (ui.samples === 1) {
@@ -306,12 +322,17 @@ function rpyRotation(rollDeg, pitchDeg, yawDeg) {
   ];
 }
 
+// The timing every form sends: its duration, or the speed slider's fraction of the fastest.
+function timing(durationId) {
+  return $("timing").value === "speed_scale" ? { speed_scale: Number($("speed").value) / 100 } : { duration: number(durationId) };
+}
+
 function moveBody(dryRun) {
   const position = ["m-x", "m-y", "m-z"].map((id) => number(id));
   const rpy = ["m-roll", "m-pitch", "m-yaw"].map((id) => number(id));
   const target = { position };
   if (rpy.some((v) => v !== null)) target.rotation = rpyRotation(...rpy.map((v) => (typeof v === "number" ? v : 0)));
-  return { target, duration: number("m-duration"), dry_run: dryRun };
+  return { target, ...timing("m-duration"), dry_run: dryRun };
 }
 
 function jointBody(dryRun) {
@@ -319,7 +340,12 @@ function jointBody(dryRun) {
     const v = number(`j-${j}`);
     return typeof v === "number" ? (v * Math.PI) / 180 : v;
   });
-  return { joints, duration: number("j-duration"), dry_run: dryRun };
+  return { joints, ...timing("j-duration"), dry_run: dryRun };
+}
+
+function pathBody(dryRun) {
+  const blend = number("w-blend");
+  return { waypoints: ui.waypoints, blend_radius: typeof blend === "number" ? blend / 1000 : blend, ...timing("m-duration"), dry_run: dryRun };
 }
 
 function showPrediction(p) {
@@ -334,17 +360,18 @@ function showPrediction(p) {
     body.appendChild(tr);
   });
   $("prediction").hidden = false;
-  if (p.ok) say(`preview: reachable, arrives at t = ${p.arrival_time?.toFixed(2)} s, smallest singular value ${p.min_singular_value.toFixed(3)}`);
+  ui.plannedDuration = p.duration;
+  if (p.ok) say(`preview: reachable, planned duration ${p.duration.toFixed(2)} s (${p.timing}), arrives at t = ${p.arrival_time?.toFixed(2)} s, smallest singular value ${p.min_singular_value.toFixed(3)}`);
   else say(`preview: it would be refused: ${p.problem.detail}`, "error");
 }
 
 async function submit(kind, dryRun) {
   const path = `/v1/robots/${encodeURIComponent(ui.robot.id)}/${kind === "joint" ? "joint_moves" : "moves"}`;
-  const body = kind === "joint" ? jointBody(dryRun) : moveBody(dryRun);
+  const body = kind === "joint" ? jointBody(dryRun) : kind === "path" ? pathBody(dryRun) : moveBody(dryRun);
   try {
     const answer = await api("POST", path, body);
     if (dryRun) showPrediction(answer);
-    else say(`move ${answer.id} ${answer.phase}`);
+    else say(`move ${answer.id} ${answer.phase}, planned duration ${answer.duration.toFixed(2)} s`);
   } catch (error) {
     say(error.message, "error");
   }
@@ -354,6 +381,36 @@ $("move-form").addEventListener("submit", (e) => { e.preventDefault(); submit("c
 $("m-preview").addEventListener("click", () => submit("cartesian", true));
 $("joint-form").addEventListener("submit", (e) => { e.preventDefault(); submit("joint", false); });
 $("j-preview").addEventListener("click", () => submit("joint", true));
+$("speed").addEventListener("input", () => ($("speed-out").textContent = `${$("speed").value} %`));
+$("timing").addEventListener("change", () => {
+  const optimal = $("timing").value === "speed_scale";
+  ["m-duration", "j-duration"].forEach((id) => ($(id).disabled = optimal));
+});
+ui.waypoints = [];
+function showWaypoints() {
+  const list = $("w-list");
+  list.innerHTML = "";
+  ui.waypoints.forEach((w, i) => {
+    const item = document.createElement("li");
+    item.textContent = w.position.map((v) => v.toFixed(3)).join(", ");
+    const remove = document.createElement("button");
+    remove.type = "button";
+    remove.textContent = "×";
+    remove.title = "remove this waypoint";
+    remove.addEventListener("click", () => { ui.waypoints.splice(i, 1); showWaypoints(); });
+    item.appendChild(remove);
+    list.appendChild(item);
+  });
+  view.waypoints(ui.waypoints.map((w) => w.position));
+}
+$("w-add").addEventListener("click", () => {
+  if (!ui.last) return;
+  ui.waypoints.push({ position: ui.last.pose.position.slice(), rotation: ui.last.pose.rotation.map((r) => r.slice()) });
+  showWaypoints();
+});
+$("w-clear").addEventListener("click", () => { ui.waypoints = []; showWaypoints(); view.preview([]); });
+$("w-preview").addEventListener("click", () => submit("path", true));
+$("w-go").addEventListener("click", () => submit("path", false));
 $("m-here").addEventListener("click", () => {
   if (!ui.last) return;
   ["m-x", "m-y", "m-z"].forEach((id, k) => ($(id).value = ui.last.pose.position[k].toFixed(4)));
@@ -466,7 +523,7 @@ document.querySelectorAll("#jog button").forEach((button) => {
     const axis = "xyz".indexOf(button.dataset.axis);
     const position = [0, 0, 0];
     position[axis] = button.dataset.sign === "-" ? -step : step;
-    const body = { target: { position, frame: $("jog-frame").value, relative: true }, duration: 0.5, preempt: true };
+    const body = { target: { position, frame: $("jog-frame").value, relative: true }, speed_scale: Number($("speed").value) / 100, preempt: true };
     try {
       const answer = await api("POST", `/v1/robots/${encodeURIComponent(ui.robot.id)}/moves`, body);
       say(`jog ${button.textContent}: move ${answer.id}`);

@@ -69,7 +69,7 @@ after(async () => {
 test("the page loads with no console errors and the plots receive data", async () => {
   await page.waitForFunction(() => window.dashboard?.samples > 20, null, { timeout: 15000 });
   const points = await page.evaluate(() => window.dashboard.plots.map((p) => p.data[0].length));
-  assert.equal(points.length, 4);
+  assert.equal(points.length, 5);
   for (const n of points) assert.ok(n > 10, `plot points ${points}`);
   assert.equal(await page.textContent("#s-mode"), "idle");
   assert.equal(await page.textContent("#s-model"), "ur10");
@@ -158,6 +158,61 @@ test("a joint move from its form, previewed first", async () => {
   });
   assert.ok(arrived);
   await page.screenshot({ path: join(shots, "joint-move.png") });
+});
+
+test("the speed slider times moves, a path of waypoints from the current pose runs, σ_min is plotted", async () => {
+  await page.selectOption("#timing", "speed_scale");
+  await page.fill("#m-x", "-0.55");
+  await page.fill("#m-y", "-0.25");
+  await page.fill("#m-z", "0.45");
+  await page.$eval("#speed", (el) => { el.value = "100"; el.dispatchEvent(new Event("input")); });
+  await page.click("#m-preview");
+  await page.waitForFunction(() => /planned duration .* \(speed_scale\)/.test(document.querySelector("#message").textContent));
+  const full = await page.evaluate(() => window.dashboard.plannedDuration);
+  await page.$eval("#speed", (el) => { el.value = "50"; el.dispatchEvent(new Event("input")); });
+  assert.equal(await page.textContent("#speed-out"), "50 %");
+  await page.click("#m-preview");
+  await page.waitForFunction((f) => Math.abs(window.dashboard.plannedDuration - 2 * f) < 1e-6, full);
+  // Waypoints: here, then after two moves, then back.
+  await page.click("#w-clear");
+  const corners = [[-0.6, -0.3, 0.5], [-0.5, -0.2, 0.55]];
+  for (const [x, y, z] of corners) {
+    await page.fill("#m-x", String(x));
+    await page.fill("#m-y", String(y));
+    await page.fill("#m-z", String(z));
+    await page.click("#m-go");
+    await waitFor(async () => {
+      const s = await state();
+      return s.mode === "idle" && Math.hypot(s.pose.position[0] - x, s.pose.position[1] - y, s.pose.position[2] - z) < 1e-3;
+    });
+    await page.waitForFunction(([x, y, z]) => {
+      const p = window.dashboard.last?.pose.position;
+      return p && Math.hypot(p[0] - x, p[1] - y, p[2] - z) < 1e-3;
+    }, [x, y, z]);
+    await page.click("#w-add");
+  }
+  await page.fill("#m-x", "-0.55");
+  await page.fill("#m-y", "-0.25");
+  await page.fill("#m-z", "0.45");
+  await page.click("#m-go");
+  await waitFor(async () => (await state()).mode === "idle" && Math.abs((await state()).pose.position[2] - 0.45) < 1e-3);
+  assert.equal((await page.$$("#w-list li")).length, 2);
+  await page.click("#w-preview");
+  await page.waitForFunction(() => /preview: reachable/.test(document.querySelector("#message").textContent));
+  await page.screenshot({ path: join(shots, "path-preview.png") });
+  await page.click("#w-go");
+  const arrived = await waitFor(async () => {
+    const s = await state();
+    const [x, y, z] = s.pose.position;
+    return s.mode === "idle" && Math.hypot(x + 0.5, y + 0.2, z - 0.55) < 1e-3 && s;
+  });
+  assert.ok(arrived);
+  await page.waitForFunction(() => /succeeded/.test(document.querySelector("#message").textContent));
+  const sigma = await page.evaluate(() => window.dashboard.plots[4].data[1].filter((v) => v > 0).length);
+  assert.ok(sigma > 10, `σ_min points ${sigma}`);
+  assert.equal(await page.textContent("#s-speed"), "100 %");
+  await page.screenshot({ path: join(shots, "path-run.png") });
+  await page.selectOption("#timing", "duration");
 });
 
 test("the tool panel, the IK ghosts to pick from and the jog buttons", async () => {
