@@ -30,9 +30,17 @@ impl SmallestSingularValue {
     /// Moves the estimate to `j` and returns `σ̂ ≥ σ_min(j)`. Exactly singular: the vector is
     /// kept and `‖J·v‖` is still an upper bound.
     pub fn update(&mut self, j: &Matrix6<f64>) -> f64 {
+        self.update_with_manipulability(j).0
+    }
+
+    /// [`update`](Self::update), and `|det J| = √det(JᵀJ)`, the product of the diagonal of
+    /// `JᵀJ`'s Cholesky factor the iteration computes anyway (0 where it does not exist).
+    pub fn update_with_manipulability(&mut self, j: &Matrix6<f64>) -> (f64, f64) {
         let steps = if self.started { 1 } else { FIRST_STEPS };
         self.started = true;
+        let mut manipulability = 0.0;
         if let Some(factor) = (j.transpose() * j).cholesky() {
+            manipulability = factor.l_dirty().diagonal().iter().product::<f64>().abs();
             for _ in 0..steps {
                 let w = factor.solve(&self.v);
                 let norm = w.norm();
@@ -42,7 +50,7 @@ impl SmallestSingularValue {
                 self.v = w / norm;
             }
         }
-        (j * self.v).norm()
+        ((j * self.v).norm(), manipulability)
     }
 }
 
@@ -65,6 +73,10 @@ mod tests {
             let exact = j.singular_values().min();
             let sigma = estimate.update(&j);
             assert!(sigma >= exact - 1e-12, "an upper bound: {sigma} < {exact}");
+            let (_, manipulability) = estimate.clone().update_with_manipulability(&j);
+            let off = (manipulability - j.determinant().abs()).abs();
+            // At the singular point itself JᵀJ squares the condition: a few 1e-9 of rounding.
+            assert!(off < 1e-8, "manipulability {manipulability} against the LU determinant: off by {off}");
             worst = worst.max(sigma - exact);
         }
         assert!(worst < 2e-3, "largest excess over the SVD {worst}");

@@ -83,7 +83,8 @@ pub struct Conditioning {
 impl Conditioning {
     /// Of `j`, moving `estimate` to it.
     pub fn of(j: &Matrix6<f64>, estimate: &mut SmallestSingularValue) -> Self {
-        Self { manipulability: j.determinant().abs(), sigma_min: estimate.update(j) }
+        let (sigma_min, manipulability) = estimate.update_with_manipulability(j);
+        Self { manipulability, sigma_min }
     }
 }
 
