@@ -78,10 +78,31 @@ fn main() -> Result<(), Box<dyn Error>> {
         let v = verdict(&model, &given, &q0, dt, &p);
         row(name, &format!("quintic {} s", sim.duration), &p, &v);
         if let Err(SessionError::JointSpeedLimit { shortest_duration: Some(d), .. }) = &v {
-            let shortest = request(&sim, Timing::Duration(*d), DampingMode::Constant);
-            let p = predict(&model, &shortest, &q0, dt)?;
-            row(name, &format!("quintic, shortest {d} s"), &p, &verdict(&model, &shortest, &q0, dt, &p));
+            for (label, mode) in [("constant", DampingMode::Constant), ("adaptive", DampingMode::Adaptive)] {
+                let shortest = request(&sim, Timing::Duration(*d), mode);
+                let p = predict(&model, &shortest, &q0, dt)?;
+                let v = verdict(&model, &shortest, &q0, dt, &p);
+                row(name, &format!("quintic at its shortest for speed, {d} s, {label}"), &p, &v);
+            }
         }
+        // The quintic's speeds scale with 1/t_f and its accelerations with 1/t_f²: the
+        // shortest quintic within both limits, from the given duration's dry run.
+        let ratio =
+            |peak: &[f64; 6], limit: &[f64; 6]| (0..6).map(|j| peak[j] / limit[j]).fold(0.0, f64::max);
+        let both = (sim.duration
+            * ratio(&p.peak_joint_speed, &p.speed_limit)
+                .max(ratio(&p.peak_joint_acceleration, &p.acceleration_limit).sqrt())
+            * 100.0)
+            .ceil()
+            / 100.0;
+        let within = request(&sim, Timing::Duration(both), DampingMode::Constant);
+        let pw = predict(&model, &within, &q0, dt)?;
+        row(
+            name,
+            &format!("quintic within speed and acceleration limits, {both} s"),
+            &pw,
+            &verdict(&model, &within, &q0, dt, &pw),
+        );
         for (label, mode) in [("constant", DampingMode::Constant), ("adaptive", DampingMode::Adaptive)] {
             let optimal = request(&sim, Timing::SpeedScale(1.0), mode);
             let p = predict(&model, &optimal, &q0, dt)?;

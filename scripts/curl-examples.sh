@@ -60,6 +60,23 @@ echo "# back to the flange"
 out=$(curl -s -X PUT "$BASE/v1/robots/ur10/tcp" -H 'Content-Type: application/json' -d '{"tcp": [0, 0, 0, 0, 0, 0]}')
 expect '"tcp":[0.0,0.0,0.0,0.0,0.0,0.0]' "$out"
 
+echo "# as fast as the joint speed and acceleration limits allow, at half of it: the planned duration comes back"
+out=$(curl -s -X POST "$BASE/v1/robots/ur10/moves?wait=true" \
+  -H 'Content-Type: application/json' \
+  -d '{"target": {"position": [-0.5, -0.3, 0.5]}, "speed_scale": 0.5}')
+echo "$out" | cut -c 1-200; expect '"phase":"succeeded"' "$out"; expect '"duration":' "$out"
+
+echo "# one move through three poses without stopping, corners rounded within 2 cm"
+out=$(curl -s -X POST "$BASE/v1/robots/ur10/moves?wait=true" \
+  -H 'Content-Type: application/json' \
+  -d '{"waypoints": [{"position": [-0.6, -0.3, 0.5]}, {"position": [-0.6, -0.1, 0.5]}, {"position": [-0.5, -0.1, 0.6]}],
+       "blend_radius": 0.02, "speed_scale": 0.8}')
+echo "$out" | cut -c 1-200; expect '"phase":"succeeded"' "$out"; expect '"waypoints":3' "$out"
+
+echo "# how close the arm is to a singularity, and the damping in use"
+out=$(curl -s "$BASE/v1/robots/ur10/state")
+echo "$out" | grep -o '"conditioning":{[^}]*},"speed_fraction":[0-9.]*'; expect '"sigma_min":' "$out"; expect '"speed_fraction":1.0' "$out"
+
 echo "# start a move, then stop it"
 out=$(curl -s -X POST "$BASE/v1/robots/ur10/moves" \
   -H 'Content-Type: application/json' \
