@@ -314,11 +314,11 @@ impl TimingProfile {
         if t <= 0.0 {
             return Scaling { r: 0.0, r_dot: 0.0, r_ddot: 0.0 };
         }
-        let k = t / self.step;
-        if k >= last as f64 {
+        if t >= self.duration() {
             return Scaling { r: 1.0, r_dot: 0.0, r_ddot: 0.0 };
         }
-        let i = k as usize;
+        let k = (t / self.step).min(last as f64);
+        let i = (k as usize).min(last - 1);
         let w = k - i as f64;
         let ([r0, v0, a0], [r1, v1, a1]) = (self.samples[i], self.samples[i + 1]);
         let h = self.step;
