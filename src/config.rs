@@ -292,4 +292,19 @@ mod tests {
         assert!(BackendSpec::parse("rtde://10.0.0.2?nope=1").unwrap_err().contains("unknown setting"));
         assert_eq!(BackendSpec::parse("sim"), Ok(BackendSpec::Sim));
     }
+
+    #[test]
+    fn acceleration_limits_are_per_robot_and_checked() {
+        let mut robot = RobotConfig::new("a", "sim");
+        robot.acceleration_limits = Some([3.0, 3.0, 4.0, 6.0, 6.0, 6.0]);
+        let metrics = std::sync::Arc::new(crate::metrics::Metrics::new());
+        let sessions = start_sessions(&[robot.clone()], &metrics, 1.0).unwrap();
+        let session = &sessions["a"];
+        assert_eq!(session.model().limits().acceleration_max, [3.0, 3.0, 4.0, 6.0, 6.0, 6.0]);
+        session.shutdown();
+        robot.acceleration_limits = Some([3.0, 3.0, -1.0, 6.0, 6.0, 6.0]);
+        let refused = start_sessions(&[robot], &metrics, 1.0).unwrap_err().0;
+        assert!(refused.contains("acceleration_limits[2] is -1"), "{refused}");
+        assert!(FileConfig::parse("[[robot]]\nid = \"a\"\nacceleration_limits = [5, 5, 5, 5, 5, 5]\n").is_ok());
+    }
 }
