@@ -305,6 +305,8 @@ mod tests {
         robot.acceleration_limits = Some([3.0, 3.0, -1.0, 6.0, 6.0, 6.0]);
         let refused = start_sessions(&[robot], &metrics, 1.0).unwrap_err().0;
         assert!(refused.contains("acceleration_limits[2] is -1"), "{refused}");
-        assert!(FileConfig::parse("[[robot]]\nid = \"a\"\nacceleration_limits = [5, 5, 5, 5, 5, 5]\n").is_ok());
+        assert!(
+            FileConfig::parse("[[robot]]\nid = \"a\"\nacceleration_limits = [5, 5, 5, 5, 5, 5]\n").is_ok()
+        );
     }
 }

@@ -231,13 +231,7 @@ pub fn cartesian_move(
     target: MoveTarget,
     model: &RobotModel,
 ) -> Result<MoveRequest, Status> {
-    let timing = Timing::from_fields(r.duration, r.speed_scale).map_err(session_status)?;
-    Ok(MoveRequest::new(
-        target,
-        timing,
-        move_options(r.gains.as_ref(), r.tolerance, r.settle_timeout)?,
-        model,
-    ))
+    domain_move(target, (r.duration, r.speed_scale), r.gains.as_ref(), r.tolerance, r.settle_timeout, model)
 }
 
 /// The domain move of a `JointMove` call to `target` (its resolved goal), `model`'s defaults.
@@ -246,13 +240,19 @@ pub fn joint_move(
     target: MoveTarget,
     model: &RobotModel,
 ) -> Result<MoveRequest, Status> {
-    let timing = Timing::from_fields(r.duration, r.speed_scale).map_err(session_status)?;
-    Ok(MoveRequest::new(
-        target,
-        timing,
-        move_options(r.gains.as_ref(), r.tolerance, r.settle_timeout)?,
-        model,
-    ))
+    domain_move(target, (r.duration, r.speed_scale), r.gains.as_ref(), r.tolerance, r.settle_timeout, model)
+}
+
+fn domain_move(
+    target: MoveTarget,
+    (duration, speed_scale): (Option<f64>, Option<f64>),
+    gains: Option<&pb::Gains>,
+    tolerance: Option<pb::Tolerance>,
+    settle_timeout: Option<f64>,
+    model: &RobotModel,
+) -> Result<MoveRequest, Status> {
+    let timing = Timing::from_fields(duration, speed_scale).map_err(session_status)?;
+    Ok(MoveRequest::new(target, timing, move_options(gains, tolerance, settle_timeout)?, model))
 }
 
 /// A servo command's target; an unknown frame is refused, not read as the base frame.

@@ -336,16 +336,18 @@ def _prediction(p: pb.Prediction) -> Prediction:
     )
 
 
+def _timed(request, duration, speed_scale, blend_radius):
+    """Sets the optional timing fields that were given (proto3 `optional`: unset means absent)."""
+    for field, value in (("duration", duration), ("speed_scale", speed_scale), ("blend_radius", blend_radius)):
+        if value is not None:
+            setattr(request, field, value)
+    return request
+
+
 def _cartesian_request(robot: str, target, duration, speed_scale, waypoints, blend_radius, *,
                        rotation=None, quaternion=None, rotation_vector=None, frame="base", relative=False,
                        **fields) -> pb.MoveRequest:
-    request = pb.MoveRequest(robot_id=robot, **fields)
-    if duration is not None:
-        request.duration = duration
-    if speed_scale is not None:
-        request.speed_scale = speed_scale
-    if blend_radius is not None:
-        request.blend_radius = blend_radius
+    request = _timed(pb.MoveRequest(robot_id=robot, **fields), duration, speed_scale, blend_radius)
     if target is not None:
         request.target.CopyFrom(_pose_input(target, rotation, quaternion, rotation_vector, frame, relative))
     for waypoint in waypoints or ():
@@ -507,14 +509,9 @@ class Client:
         rounded within `blend_radius`, rad), or with `joints=None` to the joints that put the
         TCP at `pose` (ur_rtde's moveJ_IK; a position, `Pose` or dict), on the IK solution
         nearest the current joints unless `configuration` or `solution` says which."""
-        request = pb.JointMoveRequest(robot_id=self.robot, preempt=preempt, rate=rate,
-                                      gains=_gains(gains), relative=relative)
-        if duration is not None:
-            request.duration = duration
-        if speed_scale is not None:
-            request.speed_scale = speed_scale
-        if blend_radius is not None:
-            request.blend_radius = blend_radius
+        request = _timed(pb.JointMoveRequest(robot_id=self.robot, preempt=preempt, rate=rate,
+                                             gains=_gains(gains), relative=relative),
+                         duration, speed_scale, blend_radius)
         for waypoint in waypoints or ():
             request.waypoints.append(pb.JointWaypoint(joints=_vector(waypoint, 6, "waypoint")))
         if joints is not None:
