@@ -12,7 +12,7 @@ use nalgebra::Vector3;
 use tokio::sync::broadcast::error::TryRecvError;
 use urmotion::backend::CommandMode;
 use urmotion::backend::sim::SimulatedArm;
-use urmotion::kinematics::{Joints, forward};
+use urmotion::kinematics::Joints;
 use urmotion::metrics::Metrics;
 use urmotion::model::RobotModel;
 use urmotion::motion::{DampingMode, Gains};
@@ -276,22 +276,14 @@ async fn every_sample_carries_the_conditioning_and_adaptive_damping_rises_near_t
     assert!((idle.manipulability - j.determinant().abs()).abs() < 1e-9);
     assert!(idle.sigma_min >= j.singular_values().min() - 1e-9);
     assert_eq!(idle.damping, Gains::default().damping);
-    let start = forward(&model, &Joints::from(q0));
-    let example = MoveTarget::Pose {
-        position: Vector3::new(-0.6157306276833057, -0.6270665634153969, 0.6088585384773351),
-        rotation: Some(nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::new(
-            0.7684017488853129,
-            0.4399453877339142,
-            0.4647653258598889,
-            0.31392965346185453,
-            0.37373117835810504,
-            -0.8727961841119507,
-            -0.5576799485254177,
-            0.8165617319803311,
-            0.1490637879498878,
-        ))),
-    };
-    assert!((start.position - Vector3::new(-0.6157, -0.6271, 0.6089)).norm() > 0.1);
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/through_wrist_singularity.json"
+    ))
+    .unwrap();
+    let sim = urmotion::simulate::SimulationRequest::from_json(&text).unwrap();
+    assert_eq!(sim.initial_joints, Joints::from(q0));
+    let example = MoveTarget::Pose { position: sim.target.position, rotation: sim.target.rotation };
     // The seed's quintic must slow the whole move for one instant: refused at 5 s.
     let quintic = s.dry_run(&request(example.clone(), Timing::Duration(5.0))).unwrap();
     assert!(matches!(quintic.1, Err(SessionError::JointSpeedLimit { .. })), "{:?}", quintic.1);

@@ -3,7 +3,7 @@
 //! `q̇ = J*·[ẋ_d + Kp·e_p ; L⁻¹(Lᵀ·ω_d + Ko·e_o)]`, `J* = Jᵀ(J·Jᵀ + k²·I)⁻¹`. Both inverses are
 //! linear solves (Cholesky for the symmetric positive definite `J·Jᵀ + k²·I`, LU for `L`).
 
-use nalgebra::{Matrix6, Vector6};
+use nalgebra::{Matrix6, Vector3, Vector6};
 
 use super::conditioning::SmallestSingularValue;
 use super::tracking_error::TrackingError;
@@ -180,11 +180,10 @@ impl CartesianController {
         self.law(q, desired, None, estimate)
     }
 
-    /// The command that tracks `desired` with a joint-space feedforward `qdot_ff` (rad/s) added:
-    /// `q̇ = q̇_ff + J*·[ẋ_r + Kp·e_p ; L⁻¹(Lᵀ·ω_r + Ko·e_o)]`, where `desired`'s velocities are
-    /// only the residual twist `(ẋ_r, ω_r)` the feedforward does not carry (zero for a plain
-    /// time-optimal move; docs/control-law.md, "Joint feedforward"). Time-optimal moves use it
-    /// with the joint path their timing was planned on, so the arm moves as planned (within the
+    /// The command that tracks `desired` with a joint-space feedforward `qdot_ff` (rad/s) in
+    /// place of the mapped twist: `q̇ = q̇_ff + J*·[Kp·e_p ; L⁻¹·Ko·e_o]` (docs/control-law.md,
+    /// "Joint feedforward"); `desired`'s velocities are not used. Time-optimal moves use it with
+    /// the joint path their timing was planned on, so the arm moves as planned (within the
     /// limits) and the damped inverse only corrects the error.
     pub fn track_with_feedforward(
         &self,
@@ -208,9 +207,13 @@ impl CartesianController {
         let conditioning = Conditioning::of(&j, estimate);
         let damping = self.gains.damping_at(conditioning.sigma_min);
         let error = TrackingError::new(&actual, &desired);
-        let linear = desired.velocity + error.position * self.gains.kp;
-        let angular_rhs =
-            error.coupling.transpose() * desired.angular_velocity + error.orientation * self.gains.ko;
+        // With a joint feedforward the twist is already carried; the inverse corrects the error.
+        let (twist, twist_rate) = match qdot_ff {
+            Some(_) => (Vector3::zeros(), Vector3::zeros()),
+            None => (desired.velocity, desired.angular_velocity),
+        };
+        let linear = twist + error.position * self.gains.kp;
+        let angular_rhs = error.coupling.transpose() * twist_rate + error.orientation * self.gains.ko;
         let angular =
             error.coupling.lu().solve(&angular_rhs).ok_or(ControlError::SingularOrientationCoupling)?;
         let v = Vector6::new(linear.x, linear.y, linear.z, angular.x, angular.y, angular.z);

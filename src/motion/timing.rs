@@ -175,15 +175,12 @@ impl PathSamples {
             self.dq[i] = (c * (h0 * h0) - a * (h1 * h1) + b * (h1 * h1 - h0 * h0)) / (h0 * h1 * (h0 + h1));
             self.ddq[i] = ((c - b) / h1 - (b - a) / h0) * (2.0 / (h0 + h1));
         }
-        // The ends: the quadratic through the first (last) three points.
-        let (h0, h1) = (self.r[1] - self.r[0], self.r[2] - self.r[1]);
-        self.dq[0] = self.dq[1] - self.ddq[1] * h0;
-        self.ddq[0] = self.ddq[1];
+        // The ends: the slope of the quadratic through the first (last) three points.
         let m = n - 1;
-        let (g0, g1) = (self.r[m - 1] - self.r[m - 2], self.r[m] - self.r[m - 1]);
-        self.dq[m] = self.dq[m - 1] + self.ddq[m - 1] * g1;
+        self.dq[0] = self.dq[1] - self.ddq[1] * (self.r[1] - self.r[0]);
+        self.ddq[0] = self.ddq[1];
+        self.dq[m] = self.dq[m - 1] + self.ddq[m - 1] * (self.r[m] - self.r[m - 1]);
         self.ddq[m] = self.ddq[m - 1];
-        let _ = (h1, g0);
     }
 
     /// How many grid points.
@@ -548,14 +545,6 @@ impl TimeLaw {
         match self {
             Self::Quintic(q) => q.sample(t),
             Self::Profile(p) => p.sample(t),
-        }
-    }
-
-    /// The largest `ṙ` over the move (1/s).
-    pub fn peak_rate(&self) -> f64 {
-        match self {
-            Self::Quintic(q) => q.peak_rate(),
-            Self::Profile(p) => p.samples.iter().map(|s| s[1]).fold(0.0, f64::max),
         }
     }
 }

@@ -157,6 +157,10 @@ impl Session {
     ) -> Result<Self, SessionError> {
         let dt = 1.0 / config.rate_hz;
         let q = backend.read().map_err(|e| SessionError::BackendFault { reason: e.to_string() })?.position;
+        let conditioning = crate::motion::Conditioning::of(
+            &crate::kinematics::jacobian(&config.model, &q),
+            &mut crate::motion::SmallestSingularValue::default(),
+        );
         let initial = StateSample {
             time: 0.0,
             tick: 0,
@@ -174,8 +178,8 @@ impl Session {
             fault: None,
             clamped: false,
             backend_time: None,
-            manipulability: crate::kinematics::jacobian(&config.model, &q).determinant().abs(),
-            sigma_min: crate::kinematics::jacobian(&config.model, &q).singular_values().min(),
+            manipulability: conditioning.manipulability,
+            sigma_min: conditioning.sigma_min,
             damping: crate::motion::Gains::default().damping,
             speed_fraction: 1.0,
         };

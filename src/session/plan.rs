@@ -188,37 +188,6 @@ impl Plan {
         controller.trajectory().law().sample(t).r
     }
 
-    /// The joint feedforward of a time-optimal Cartesian plan at `t` (rad/s): the secant of its
-    /// planned joints over `h` seconds; `None` for the seed's quintic and for joint plans.
-    pub fn joint_feedforward(&self, t: f64, h: f64) -> Option<Joints> {
-        match self {
-            Self::Cartesian { controller, feedforward: Some(ff) } => Some(
-                (ff.samples.joints_at(Self::r_at(controller, t + h))
-                    - ff.samples.joints_at(Self::r_at(controller, t)))
-                    / h,
-            ),
-            _ => None,
-        }
-    }
-
-    /// The Cartesian command toward `desired` (whose velocities are the residual twist) with the
-    /// joint feedforward `qdot_ff`: the blend of two time-optimal Cartesian moves.
-    pub fn track_pose_with_feedforward(
-        &self,
-        q: &Joints,
-        desired: &DesiredPose,
-        qdot_ff: &Joints,
-        estimate: &mut SmallestSingularValue,
-    ) -> Result<PlanStep, ControlError> {
-        match self {
-            Self::Cartesian { controller, .. } => {
-                let step = controller.track_with_feedforward(q, desired, qdot_ff, estimate)?;
-                Ok(Self::cartesian_step(&step, desired.segment))
-            }
-            Self::Joint { .. } => Err(ControlError::NonFiniteCommand),
-        }
-    }
-
     /// Where the plan wants the arm `t` seconds into the move.
     pub fn desired(&self, t: f64) -> Desired {
         match self {
@@ -241,13 +210,7 @@ impl Plan {
                 let qdot_ff = (ff.samples.joints_at(Self::r_at(controller, t + ff.step))
                     - ff.samples.joints_at(Self::r_at(controller, t)))
                     / ff.step;
-                // The feedforward carries the whole twist.
-                let pose = DesiredPose {
-                    velocity: nalgebra::Vector3::zeros(),
-                    angular_velocity: nalgebra::Vector3::zeros(),
-                    ..desired
-                };
-                let step = controller.track_with_feedforward(q, &pose, &qdot_ff, estimate)?;
+                let step = controller.track_with_feedforward(q, &desired, &qdot_ff, estimate)?;
                 Ok(Self::cartesian_step(&step, desired.segment))
             }
             Self::Joint { trajectory, gains, secant: Some(h) } => {

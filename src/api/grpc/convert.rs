@@ -77,20 +77,27 @@ pub fn pose_input(pose: Option<&pb::PoseInput>, field: &str) -> Result<PoseInput
     Ok(input)
 }
 
+/// A repeated `waypoints` field: absent when empty (proto3 cannot tell), else each converted
+/// with its field path (`waypoints[i]`).
+fn waypoints<W, T>(
+    given: &[W],
+    convert: impl Fn(&W, &str) -> Result<T, Status>,
+) -> Result<Option<Vec<T>>, Status> {
+    if given.is_empty() {
+        return Ok(None);
+    }
+    given
+        .iter()
+        .enumerate()
+        .map(|(i, w)| convert(w, &format!("waypoints[{i}]")))
+        .collect::<Result<_, _>>()
+        .map(Some)
+}
+
 /// The goal of a `Move` call.
 pub fn cartesian_goal(r: &pb::MoveRequest) -> Result<Goal, Status> {
     let target = r.target.as_ref().map(|t| pose_input(Some(t), "target")).transpose()?;
-    let waypoints = if r.waypoints.is_empty() {
-        None
-    } else {
-        Some(
-            r.waypoints
-                .iter()
-                .enumerate()
-                .map(|(i, w)| pose_input(Some(w), &format!("waypoints[{i}]")))
-                .collect::<Result<Vec<_>, _>>()?,
-        )
-    };
+    let waypoints = waypoints(&r.waypoints, |w, field| pose_input(Some(w), field))?;
     crate::api::wire::cartesian_goal(target.as_ref(), waypoints.as_deref(), r.blend_radius)
         .map_err(session_status)
 }
@@ -117,17 +124,7 @@ pub fn joint_goal(r: &pb::JointMoveRequest) -> Result<Goal, Status> {
     };
     let pose = r.pose.as_ref().map(|p| pose_input(Some(p), "pose")).transpose()?;
     let branch = r.configuration.as_ref().map(configuration).transpose()?;
-    let waypoints = if r.waypoints.is_empty() {
-        None
-    } else {
-        Some(
-            r.waypoints
-                .iter()
-                .enumerate()
-                .map(|(i, w)| fixed::<6>(&format!("waypoints[{i}]"), &w.joints))
-                .collect::<Result<Vec<_>, _>>()?,
-        )
-    };
+    let waypoints = waypoints(&r.waypoints, |w, field| fixed::<6>(field, &w.joints))?;
     crate::api::wire::joint_goal(
         joints,
         pose.as_ref(),
