@@ -143,6 +143,12 @@ impl BlendedCartesianPath {
         }
         let line = &self.lines[k];
         let length = line.length();
+        // A segment of no length (a waypoint where the arm already is) is a point: at rest.
+        if length <= 0.0 {
+            let mut pose = line.at(0.0);
+            (pose.d_position, pose.d_rotation, pose.segment) = (Vector3::zeros(), Vector3::zeros(), k);
+            return pose;
+        }
         let mut pose = line.at(((s - self.starts[k]) / length).clamp(0.0, 1.0));
         pose.d_position *= total / length;
         pose.d_rotation *= total / length;
@@ -375,6 +381,21 @@ mod tests {
         assert_eq!(path.sample(0.1).segment, 0);
         assert_eq!(path.sample(0.9).segment, 1);
         assert_eq!(path.sample(1.0).position, poses[2].position);
+    }
+
+    #[test]
+    fn a_waypoint_where_the_path_already_is_adds_nothing_and_no_nan() {
+        let here = pose(0.1, 0.2, 0.3, 0.0);
+        let path = BlendedCartesianPath::new(&[here, here, pose(0.3, 0.2, 0.3, 0.0)], 0.05);
+        for i in 0..=100 {
+            let p = path.sample(f64::from(i) / 100.0);
+            assert!(p.position.iter().chain(p.d_position.iter()).all(|v| v.is_finite()), "r = {i}%: {p:?}");
+        }
+        assert!((path.sample(0.5).position.x - 0.2).abs() < 1e-12);
+        // Nothing but points: the path stays put.
+        let still = BlendedCartesianPath::new(&[here, here], 0.0);
+        assert_eq!(still.sample(0.5).position, here.position);
+        assert_eq!(still.sample(0.5).d_position, Vector3::zeros());
     }
 
     #[test]

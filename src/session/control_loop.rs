@@ -319,11 +319,12 @@ impl ControlLoop {
             previous => {
                 self.activity = previous;
                 let moved = (q - schedule.start).amax();
-                let plan = Plan::new(&self.model, &request, &q, &schedule, self.dt);
-                if schedule.is_quintic() || moved <= 1e-9 {
-                    Leg::new(plan)
+                if schedule.is_quintic() {
+                    Leg::new(Plan::new(&self.model, &request, &q, &schedule, self.dt))
+                } else if moved <= super::schedule::SAME_START {
+                    Leg::new(Plan::new(&self.model, &request, &schedule.start, &schedule, self.dt))
                 } else if moved <= super::schedule::STALE_START {
-                    Leg::new(plan.without_feedforward())
+                    Leg::new(Plan::new(&self.model, &request, &q, &schedule, self.dt).without_feedforward())
                 } else {
                     let reason = format!(
                         "the arm moved {moved:.3} rad between the dry run and the start (the move it was to take over from had ended); submit it again"
@@ -333,9 +334,6 @@ impl ControlLoop {
                 }
             }
         };
-        if matches!(self.activity, Activity::Stopping { .. }) {
-            self.activity = Activity::Idle;
-        }
         self.transition(id, MovePhase::Running, None, None);
         self.activity =
             Activity::Moving { id, leg, request, phase: MovePhase::Running, settling_since: None };

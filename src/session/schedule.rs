@@ -30,6 +30,11 @@ pub struct Schedule {
     pub start: Joints,
 }
 
+/// Below this (rad, any joint) the arm is where a time-optimal move was planned from (measured
+/// joints of an arm at rest differ by encoder noise, ~1e-5 rad): the move runs its planned path
+/// with its feedforward, the feedback taking up the difference (about 0.1 mm at a 1 m lever).
+pub const SAME_START: f64 = 1e-4;
+
 /// How far (rad, any joint) the arm may have moved between the dry run and the start of a
 /// time-optimal move that takes over from none: within it, the move runs from where the arm is
 /// under the seed's law (its timing was planned for a path this close); beyond it, it fails and
@@ -58,8 +63,9 @@ pub fn schedule(model: &RobotModel, request: &MoveRequest, q0: &Joints) -> Resul
             });
         }
     }
-    let cartesian = joint_path(&request.target, q0).is_none();
-    let samples = if let Some(path) = joint_path(&request.target, q0) {
+    let joint = joint_path(&request.target, q0);
+    let cartesian = joint.is_none();
+    let samples = if let Some(path) = joint {
         PathSamples::of_joint_path(&path, segments)
     } else {
         let start = forward(model, q0);
