@@ -187,6 +187,9 @@ async fn every_bad_request_is_a_problem_and_moves_nothing() {
         ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-0.5, -0.3, 0.6], "quaternion": {"w": 0.5, "x": 0, "y": 0, "z": 0}}, "duration": 2}"#.into(), 422, "invalid_request"),
         ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 2, "gains": {"kp": -3}}"#.into(), 422, "invalid_request"),
         ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 2, "speed": 3}"#.into(), 422, "invalid_request"),
+        ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-0.5, -0.3, 0.6]}, "speed": 0}"#.into(), 422, "invalid_request"),
+        ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-0.5, -0.3, 0.6]}, "speed_scale": 0.5, "acceleration": 1}"#.into(), 422, "invalid_request"),
+        ("POST", "/v1/robots/ur10/joint_moves", r#"{"joints": [0, -1.5, 1.5, -1.5, -1.5, 0], "acceleration": -1.4}"#.into(), 422, "invalid_request"),
         ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-2.5, 0.0, 0.4]}, "duration": 3}"#.into(), 422, "unreachable_target"),
         ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-1.45, -0.2, 0.3]}, "duration": 4}"#.into(), 422, "unreachable_target"),
         ("POST", "/v1/robots/ur10/moves", r#"{"target": {"position": [-0.9, -0.2, 0.3]}, "duration": 0.3}"#.into(), 422, "joint_speed_limit"),
@@ -230,6 +233,15 @@ async fn every_bad_request_is_a_problem_and_moves_nothing() {
     )
     .await;
     assert_eq!(p["field"], "target.position");
+    let (_, _, p, _) = call(
+        &state,
+        "POST",
+        "/v1/robots/ur10/joint_moves",
+        Some(r#"{"joints": [0, -1.5, 1.5, -1.5, -1.5, 0], "acceleration": -1.4}"#),
+    )
+    .await;
+    assert_eq!(p["field"], "acceleration");
+    assert!(p["detail"].as_str().unwrap().contains("rad/s²"), "names the unit: {p}");
     let (_, _, p, _) = call(&state, "POST", "/v1/robots/ur9/moves", Some("{}")).await;
     assert!(p["detail"].as_str().unwrap().contains("ur10"), "lists the robots: {p}");
     // The shortest duration it named works.
@@ -697,12 +709,15 @@ async fn joint_moves_to_a_pose_and_relative_moves_land_where_they_say() {
     let (status, content_type, problem, _) =
         call(&state, "POST", "/v1/robots/ur10/joint_moves", Some(&body.to_string())).await;
     assert_problem(status, &content_type, &problem, 422, "unreachable_target");
-    // A relative joint move adds to the joints.
+    // A relative joint move adds to the joints; timed as UR's movej(v = 1.05, a = 1.4): 0.1 rad
+    // never reaches 1.05 rad/s, so a triangle of 2·√(0.1/1.4) = 0.53 s, plus the smoothing.
     let before = joints(&state).await;
-    let body = json!({"joints": [0.1, 0.0, 0.0, 0.0, 0.0, -0.1], "relative": true, "duration": 1.0});
+    let body = json!({"joints": [0.1, 0.0, 0.0, 0.0, 0.0, -0.1], "relative": true, "speed": 1.05, "acceleration": 1.4});
     let (_, _, done, _) =
         call(&state, "POST", "/v1/robots/ur10/joint_moves?wait=true", Some(&body.to_string())).await;
     assert_eq!(done["phase"], "succeeded", "{done}");
+    let duration = done["duration"].as_f64().unwrap();
+    assert!((0.534..0.58).contains(&duration), "timed by the caps: {duration} s");
     let after = joints(&state).await;
     assert!((after[0] - before[0] - 0.1).abs() < 2e-3 && (after[5] - before[5] + 0.1).abs() < 2e-3);
     // 5 cm up in the base frame, then 5 cm along the tool: the tool points down at home, so

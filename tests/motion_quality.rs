@@ -319,3 +319,101 @@ async fn every_sample_carries_the_conditioning_and_adaptive_damping_rises_near_t
     }
     s.shutdown();
 }
+
+fn capped(speed: Option<f64>, acceleration: Option<f64>) -> Timing {
+    Timing::Capped(urmotion::session::SpeedCaps { speed, acceleration })
+}
+
+#[tokio::test]
+async fn a_joint_move_with_ur_speed_and_acceleration_runs_its_leading_joint_at_them() {
+    let s = session_from(HOME);
+    let model = RobotModel::ur10();
+    let (v, a) = (0.5, 1.0);
+    // Joint 0 leads (1 rad); joint 2 moves 0.4 rad and is scaled to arrive with it.
+    let target = Joints::from(HOME) + Joints::new(1.0, 0.0, 0.4, 0.0, 0.0, 0.0);
+    let (plan, _) = s.dry_run(&request(MoveTarget::Joints(target), capped(Some(v), Some(a)))).unwrap();
+    // A trapezoid of the leading joint: 1/v + v/a, plus the jerk smoothing (≤ 0.04 s).
+    let trapezoid = 1.0 / v + v / a;
+    assert!(
+        plan.duration >= trapezoid && plan.duration <= trapezoid + 0.05,
+        "{} vs {trapezoid}",
+        plan.duration
+    );
+    assert_eq!(plan.timing, "speed");
+    let recorder = Recorder::new(&s);
+    let m = s.start_move(request(MoveTarget::Joints(target), capped(Some(v), Some(a))), false).unwrap();
+    let (end, samples) = recorder.until_ended(&s, m.id).await;
+    assert_eq!(end.phase, MovePhase::Succeeded, "{end:?}");
+    let dt = model.cycle().period_s();
+    let (mut lead_speed, mut lead_accel, mut other_speed): (f64, f64, f64) = (0.0, 0.0, 0.0);
+    for pair in samples.windows(2) {
+        let (q0, q1) = (pair[0].commanded_velocities, pair[1].commanded_velocities);
+        lead_speed = lead_speed.max(q1[0].abs());
+        other_speed = other_speed.max(q1[2].abs());
+        lead_accel = lead_accel.max((q1[0] - q0[0]).abs() / dt);
+    }
+    // The feedback adds a little on top of the planned speed (kp times a sub-mm error).
+    assert!(
+        lead_speed <= v * 1.02 && lead_speed >= v * 0.95,
+        "leading joint peak {lead_speed} rad/s, cap {v}"
+    );
+    assert!(lead_accel <= a * 1.1, "leading joint peak acceleration {lead_accel} rad/s², cap {a}");
+    assert!((other_speed / lead_speed - 0.4).abs() < 0.02, "joint 2 scaled with the leader: {other_speed}");
+    s.shutdown();
+}
+
+#[tokio::test]
+async fn a_cartesian_move_with_ur_speed_and_acceleration_keeps_the_tcp_within_them() {
+    let s = session_from(HOME);
+    let (v, a) = (0.1, 0.4);
+    let start = s.state().desired.map(|p| p.position);
+    let here = urmotion::kinematics::forward(&RobotModel::ur10(), &Joints::from(HOME)).position;
+    assert!(start.is_none_or(|p| (p - here).norm() < 1e-6));
+    let target = here + Vector3::new(0.0, -0.2, -0.1);
+    let length = (target - here).norm();
+    let timing = capped(Some(v), Some(a));
+    let (plan, _) = s.dry_run(&request(pose(target.into()), timing)).unwrap();
+    let trapezoid = length / v + v / a;
+    assert!(
+        plan.duration >= trapezoid && plan.duration <= trapezoid + 0.05,
+        "{} vs {trapezoid}",
+        plan.duration
+    );
+    let recorder = Recorder::new(&s);
+    let m = s.start_move(request(pose(target.into()), timing), false).unwrap();
+    let (end, samples) = recorder.until_ended(&s, m.id).await;
+    assert_eq!(end.phase, MovePhase::Succeeded, "{end:?}");
+    let dt = RobotModel::ur10().cycle().period_s();
+    let speeds: Vec<f64> = samples
+        .windows(2)
+        .filter_map(|w| Some((w[1].desired?.position - w[0].desired?.position).norm() / dt))
+        .collect();
+    let peak = speeds.iter().copied().fold(0.0, f64::max);
+    let peak_accel = speeds.windows(2).map(|w| (w[1] - w[0]).abs() / dt).fold(0.0, f64::max);
+    assert!(peak <= v * 1.001 && peak >= v * 0.98, "TCP peak speed {peak} m/s, cap {v}");
+    assert!(peak_accel <= a * 1.05, "TCP peak acceleration {peak_accel} m/s², cap {a}");
+    s.shutdown();
+}
+
+#[tokio::test]
+async fn speed_caps_must_be_positive_and_finite_and_change_nothing_when_refused() {
+    let s = session_from(HOME);
+    let target = MoveTarget::Joints(Joints::from(HOME) + Joints::repeat(0.1));
+    for (speed, acceleration, field) in [
+        (Some(0.0), None, "speed"),
+        (Some(-1.0), None, "speed"),
+        (None, Some(f64::NAN), "acceleration"),
+        (Some(f64::INFINITY), Some(1.0), "speed"),
+    ] {
+        match s.start_move(request(target.clone(), capped(speed, acceleration)), false) {
+            Err(SessionError::InvalidRequest { field: f, problem }) => {
+                assert_eq!(f, field);
+                assert!(problem.contains("positive, finite") && problem.contains("rad/s"), "{problem}");
+            }
+            other => panic!("{speed:?}/{acceleration:?} accepted: {other:?}"),
+        }
+    }
+    assert_eq!(s.state().joints, Joints::from(HOME));
+    assert!(s.state().current_move.is_none());
+    s.shutdown();
+}

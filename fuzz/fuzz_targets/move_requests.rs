@@ -21,6 +21,10 @@ fn check(model: &RobotModel, here: &Joints, request: Result<MoveRequest, Session
     match request.timing {
         Timing::Duration(d) => assert!(d.is_finite() && d > 0.0),
         Timing::SpeedScale(s) => assert!(s.is_finite() && s > 0.0 && s <= 1.0),
+        Timing::Capped(c) => {
+            assert!(c.speed.or(c.acceleration).is_some());
+            assert!([c.speed, c.acceleration].into_iter().flatten().all(|v| v.is_finite() && v > 0.0));
+        }
     }
     match &request.target {
         MoveTarget::Pose { position, .. } => assert!(position.iter().all(|v| v.is_finite())),

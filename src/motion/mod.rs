@@ -25,6 +25,9 @@ pub use joint_trajectory::{JointSample, JointTrajectory};
 pub use path::{BlendedCartesianPath, CartesianLine, CartesianPath, JointPath, PathPose};
 pub use quintic::{QuinticScaling, Scaling};
 pub use target::{PoseError, rotation_from_matrix, rotation_from_quaternion, rotation_from_vector};
-pub use timing::{PathSamples, TimeLaw, TimedPath, TimingError, TimingProfile, time_optimal};
+pub use timing::{
+    PathSamples, TimeLaw, TimedPath, TimingError, TimingLimits, TimingProfile, time_optimal,
+    time_optimal_within,
+};
 pub use tracking_error::TrackingError;
 pub use trajectory::{CartesianTrajectory, DesiredPose};

@@ -79,6 +79,59 @@ pub struct PathSamples {
     dq: Vec<Joints>,
     ddq: Vec<Joints>,
     segment: Vec<usize>,
+    /// For a Cartesian path: the TCP's path length per unit `r` (`s'`, m) and its derivative
+    /// (`s''`, m), for caps on the TCP's speed and acceleration along the path. Empty for joint
+    /// paths.
+    ds: Vec<f64>,
+    dds: Vec<f64>,
+}
+
+/// The limits a timing respects: each joint's speed (rad/s) and acceleration (rad/s²) and, for
+/// a Cartesian path, the TCP's speed (m/s) and acceleration (m/s²) along it (infinite when not
+/// capped).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimingLimits {
+    /// Per joint (rad/s).
+    pub speed: [f64; 6],
+    /// Per joint (rad/s²).
+    pub acceleration: [f64; 6],
+    /// Of the TCP along a Cartesian path (m/s).
+    pub tool_speed: f64,
+    /// Of the TCP along a Cartesian path, `d²s/dt²` (m/s²).
+    pub tool_acceleration: f64,
+}
+
+impl TimingLimits {
+    /// The model's joint limits times `margin ∈ (0, 1]`, the TCP uncapped.
+    pub fn of_joints(limits: &JointLimits, margin: f64) -> Self {
+        Self {
+            speed: std::array::from_fn(|j| limits.speed_max[j] * margin),
+            acceleration: std::array::from_fn(|j| limits.acceleration_max[j] * margin),
+            tool_speed: f64::INFINITY,
+            tool_acceleration: f64::INFINITY,
+        }
+    }
+
+    /// Also no joint faster than `speed` (rad/s) nor accelerating more than `acceleration`
+    /// (rad/s²): on a joint line the leading joint (the one that moves farthest) reaches them,
+    /// the others scaled to arrive with it, as UR's `movej`.
+    pub fn with_joint_caps(mut self, speed: Option<f64>, acceleration: Option<f64>) -> Self {
+        if let Some(v) = speed {
+            self.speed = self.speed.map(|s| s.min(v));
+        }
+        if let Some(a) = acceleration {
+            self.acceleration = self.acceleration.map(|s| s.min(a));
+        }
+        self
+    }
+
+    /// Also the TCP no faster than `speed` (m/s) nor accelerating more than `acceleration`
+    /// (m/s²) along the path, as UR's `movel`.
+    pub fn with_tool_caps(mut self, speed: Option<f64>, acceleration: Option<f64>) -> Self {
+        self.tool_speed = speed.unwrap_or(self.tool_speed);
+        self.tool_acceleration = acceleration.unwrap_or(self.tool_acceleration);
+        self
+    }
 }
 
 impl PathSamples {
@@ -119,6 +172,7 @@ impl PathSamples {
             samples.refine(model, path, (r_a, q_a), (r_b, q_b), 0)?;
         }
         samples.differentiate();
+        samples.measure_tool_path(path);
         Ok(samples)
     }
 
@@ -129,7 +183,42 @@ impl PathSamples {
             dq: Vec::with_capacity(n),
             ddq: Vec::with_capacity(n),
             segment: Vec::with_capacity(n),
+            ds: Vec::new(),
+            dds: Vec::new(),
         }
+    }
+
+    /// `s'(r) = |p'(r)|` at each grid point from the path's own derivative, `s''` by the
+    /// three-point difference on the grid.
+    fn measure_tool_path(&mut self, path: &CartesianPath) {
+        self.ds = self.r.iter().map(|&r| path.sample(r).d_position.norm()).collect();
+        let n = self.r.len();
+        self.dds = vec![0.0; n];
+        for i in 1..n.saturating_sub(1) {
+            let (h0, h1) = (self.r[i] - self.r[i - 1], self.r[i + 1] - self.r[i]);
+            let (a, b, c) = (self.ds[i - 1], self.ds[i], self.ds[i + 1]);
+            self.dds[i] = (c * (h0 * h0) - a * (h1 * h1) + b * (h1 * h1 - h0 * h0)) / (h0 * h1 * (h0 + h1));
+        }
+        if n >= 3 {
+            self.dds[0] = self.dds[1];
+            self.dds[n - 1] = self.dds[n - 2];
+        }
+    }
+
+    /// `s'`, `s''` of the TCP's path length at grid point `i` (zero for a joint path).
+    fn tool_at(&self, i: usize) -> (f64, f64) {
+        (self.ds.get(i).copied().unwrap_or(0.0), self.dds.get(i).copied().unwrap_or(0.0))
+    }
+
+    /// `s'`, `s''` at `r`, interpolated linearly between grid points.
+    fn tool_derivatives_at(&self, r: f64) -> (f64, f64) {
+        if self.ds.is_empty() {
+            return (0.0, 0.0);
+        }
+        let i = self.r.partition_point(|&x| x <= r).clamp(1, self.r.len() - 1);
+        let (r0, r1) = (self.r[i - 1], self.r[i]);
+        let w = if r1 > r0 { ((r - r0) / (r1 - r0)).clamp(0.0, 1.0) } else { 0.0 };
+        (self.ds[i - 1] * (1.0 - w) + self.ds[i] * w, self.dds[i - 1] * (1.0 - w) + self.dds[i] * w)
     }
 
     /// Pushes the points after `a` up to `b`, halving the interval while a joint steps too far.
@@ -247,18 +336,22 @@ fn ik_near(model: &RobotModel, path: &CartesianPath, r: f64, near: &Joints) -> R
     Ok(unwrap_near(&first.joints, near))
 }
 
-/// The interval of `u` that keeps every joint's acceleration within `a` at `x = ṙ²`, or `None`.
-fn acceleration_bounds(dq: &Joints, ddq: &Joints, x: f64, a: &[f64; 6]) -> Option<(f64, f64)> {
+/// The interval of `u` that keeps every joint's acceleration, and the TCP's along the path,
+/// within `limits` at grid point `i` and `x = ṙ²`, or `None`.
+fn acceleration_bounds(samples: &PathSamples, i: usize, x: f64, limits: &TimingLimits) -> Option<(f64, f64)> {
+    let (dq, ddq) = (&samples.dq[i], &samples.ddq[i]);
+    let (ds, dds) = samples.tool_at(i);
+    let terms =
+        (0..6).map(|j| (dq[j], ddq[j], limits.acceleration[j])).chain([(ds, dds, limits.tool_acceleration)]);
     let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-    for j in 0..6 {
-        let (d, dd) = (dq[j], ddq[j]);
+    for (d, dd, a) in terms {
         if d.abs() < 1e-12 {
-            if dd.abs() * x > a[j] {
+            if dd.abs() * x > a {
                 return None;
             }
             continue;
         }
-        let (l, h) = ((-a[j] - dd * x) / d, (a[j] - dd * x) / d);
+        let (l, h) = ((-a - dd * x) / d, (a - dd * x) / d);
         let (l, h) = if d > 0.0 { (l, h) } else { (h, l) };
         lo = lo.max(l);
         hi = hi.min(h);
@@ -349,18 +442,24 @@ pub fn time_optimal(
     limits: &JointLimits,
     margin: f64,
 ) -> Result<TimedPath, TimingError> {
-    let v: [f64; 6] = std::array::from_fn(|j| limits.speed_max[j] * margin);
-    let a: [f64; 6] = std::array::from_fn(|j| limits.acceleration_max[j] * margin);
+    time_optimal_within(samples, &TimingLimits::of_joints(limits, margin))
+}
+
+/// The time-optimal, jerk-bounded timing of `samples` under `limits` (joints and TCP).
+pub fn time_optimal_within(samples: &PathSamples, limits: &TimingLimits) -> Result<TimedPath, TimingError> {
     let n = samples.len();
     // The largest x each grid point allows on its own: speed, then acceleration feasibility.
     let x_max: Vec<f64> = (0..n)
         .map(|i| {
             let dq = &samples.dq[i];
+            let (ds, _) = samples.tool_at(i);
             let speed = (0..6)
-                .filter(|&j| dq[j].abs() > 1e-12)
-                .map(|j| (v[j] / dq[j].abs()).powi(2))
+                .map(|j| (dq[j].abs(), limits.speed[j]))
+                .chain([(ds, limits.tool_speed)])
+                .filter(|&(d, _)| d > 1e-12)
+                .map(|(d, v)| (v / d).powi(2))
                 .fold(1e12, f64::min);
-            largest_feasible(speed, |x| acceleration_bounds(dq, &samples.ddq[i], x, &a).is_some())
+            largest_feasible(speed, |x| acceleration_bounds(samples, i, x, limits).is_some())
         })
         .collect();
     // Smoothing lets the speed overshoot a narrow dip (near a singularity) and the path's
@@ -368,24 +467,25 @@ pub fn time_optimal(
     // sample within the limits removes both. (Lowering the caps only where a limit breaks and
     // timing again was tried: the backward pass spreads a lowered cap far, and the moves came
     // out longer.)
-    let (profile, step, optimal) = parameterize(samples, &a, &x_max)?;
-    let (speeds, accelerations) = limit_ratios(samples, &profile, step, &v, &a);
+    let (profile, step, optimal) = parameterize(samples, limits, &x_max)?;
+    let (speeds, accelerations) = limit_ratios(samples, &profile, step, limits);
     let worst = speeds.iter().chain(accelerations.iter()).copied().fold(1.0, f64::max);
     let slow = TimingProfile { step, samples: profile, optimal }.stretched(worst);
     let peak_jerk = peak_jerk(samples, &slow);
     Ok(TimedPath { profile: slow, peak_jerk })
 }
 
-/// `max_j |q̇_j|/v_j` and `max_j √(|q̈_j|/a_j)` at each sample (the factors by which time must
+/// `max |q̇_j|/v_j` and `max √(|q̈_j|/a_j)` at each sample (the factors by which time must
 /// stretch there), by differences of the joints the arm will be sent (the interpolated path at
-/// each sample), so nothing between grid points escapes.
+/// each sample), so nothing between grid points escapes; the TCP's `ṡ` and `s̈` along the path
+/// likewise, from the profile.
 fn limit_ratios(
     samples: &PathSamples,
     profile: &[[f64; 3]],
     step: f64,
-    v: &[f64; 6],
-    a: &[f64; 6],
+    limits: &TimingLimits,
 ) -> (Vec<f64>, Vec<f64>) {
+    let (v, a) = (&limits.speed, &limits.acceleration);
     let joints: Vec<Joints> = profile.iter().map(|s| samples.joints_at(s[0])).collect();
     let mut speeds = vec![0.0; joints.len()];
     let mut accelerations = vec![0.0; joints.len()];
@@ -397,6 +497,14 @@ fn limit_ratios(
             accelerations[k] = (0..6).map(|j| (accel[j].abs() / a[j]).sqrt()).fold(0.0, f64::max);
         }
     }
+    if !samples.ds.is_empty() {
+        for (k, &[r, r_dot, r_ddot]) in profile.iter().enumerate() {
+            let (ds, dds) = samples.tool_derivatives_at(r);
+            speeds[k] = speeds[k].max(ds * r_dot / limits.tool_speed);
+            let along = (ds * r_ddot + dds * r_dot * r_dot).abs();
+            accelerations[k] = accelerations[k].max((along / limits.tool_acceleration).sqrt());
+        }
+    }
     (speeds, accelerations)
 }
 
@@ -404,10 +512,9 @@ fn limit_ratios(
 /// step (s) and the unsmoothed duration (s).
 fn parameterize(
     samples: &PathSamples,
-    a: &[f64; 6],
+    limits: &TimingLimits,
     x_max: &[f64],
 ) -> Result<(Vec<[f64; 3]>, f64, f64), TimingError> {
-    let a = *a;
     let n = samples.len();
     // Backward pass: the largest x from which the end is still reached at rest.
     let mut reachable = vec![0.0; n];
@@ -415,8 +522,7 @@ fn parameterize(
         let delta = samples.r[i + 1] - samples.r[i];
         let next = reachable[i + 1];
         reachable[i] = largest_feasible(x_max[i], |x| {
-            acceleration_bounds(&samples.dq[i], &samples.ddq[i], x, &a)
-                .is_some_and(|(lo, _)| x + 2.0 * delta * lo <= next)
+            acceleration_bounds(samples, i, x, limits).is_some_and(|(lo, _)| x + 2.0 * delta * lo <= next)
         });
     }
     // Forward pass: from rest, the largest feasible acceleration that stays controllable.
@@ -424,7 +530,7 @@ fn parameterize(
     let mut u = vec![0.0; n];
     for i in 0..n - 1 {
         let delta = samples.r[i + 1] - samples.r[i];
-        let (lo, hi) = acceleration_bounds(&samples.dq[i], &samples.ddq[i], x[i], &a).unwrap_or((0.0, 0.0));
+        let (lo, hi) = acceleration_bounds(samples, i, x[i], limits).unwrap_or((0.0, 0.0));
         let ui = hi.min((reachable[i + 1] - x[i]) / (2.0 * delta)).max(lo);
         x[i + 1] = (x[i] + 2.0 * delta * ui).clamp(0.0, reachable[i + 1]);
         u[i] = (x[i + 1] - x[i]) / (2.0 * delta);

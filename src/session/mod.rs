@@ -36,8 +36,8 @@ use tokio::sync::{broadcast, watch};
 pub use error::SessionError;
 pub use goal::{Branch, Frame, Goal, PoseGoal};
 pub use moves::{
-    MoveEvent, MoveId, MoveKind, MoveOptions, MovePhase, MoveRequest, MoveStatus, MoveTarget, Origin, Timing,
-    Tolerance, Transport, Waypoint,
+    MoveEvent, MoveId, MoveKind, MoveOptions, MovePhase, MoveRequest, MoveStatus, MoveTarget, Origin,
+    SpeedCaps, Timing, TimingFields, Tolerance, Transport, Waypoint,
 };
 pub use prediction::Prediction;
 pub use published::{Encoding, PublishedSample, SharedSample, Tap, TapItem, TapSender, Tapped};

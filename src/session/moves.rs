@@ -131,22 +131,74 @@ pub enum Timing {
     Duration(f64),
     /// The fastest the joint speed and acceleration limits allow, times `s ∈ (0, 1]`.
     SpeedScale(f64),
+    /// The fastest that respects both the model's limits and these caps (UR's `movej` /
+    /// `movel` `v` and `a`).
+    Capped(SpeedCaps),
 }
 
+/// UR's `v` and `a` of a move: for a joint move, of the leading joint (rad/s, rad/s²); for a
+/// Cartesian move, of the TCP along its path (m/s, m/s²). At least one is given.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeedCaps {
+    /// rad/s (joint move) or m/s (Cartesian move).
+    pub speed: Option<f64>,
+    /// rad/s² (joint move) or m/s² (Cartesian move).
+    pub acceleration: Option<f64>,
+}
+
+/// A move's timing fields as every face has them; [`Timing::from_fields`] picks the one given.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TimingFields {
+    /// `duration` (s).
+    pub duration: Option<f64>,
+    /// `speed_scale`, in (0, 1].
+    pub speed_scale: Option<f64>,
+    /// `speed` (rad/s or m/s).
+    pub speed: Option<f64>,
+    /// `acceleration` (rad/s² or m/s²).
+    pub acceleration: Option<f64>,
+}
+
+const TIMING_CHOICES: &str = "give one of `duration` (s), `speed_scale` (a fraction in (0, 1] of the fastest timing the \
+     joint limits allow), or `speed` and/or `acceleration` (UR's v and a: rad/s and rad/s² of the leading joint for a joint \
+     move, m/s and m/s² of the TCP for a Cartesian one)";
+
 impl Timing {
-    /// From the two fields every face has: exactly one of them.
-    pub fn from_fields(duration: Option<f64>, speed_scale: Option<f64>) -> Result<Self, super::SessionError> {
-        match (duration, speed_scale) {
-            (Some(d), None) => Ok(Self::Duration(d)),
-            (None, Some(s)) => Ok(Self::SpeedScale(s)),
-            (Some(_), Some(_)) => Err(super::SessionError::invalid(
-                "speed_scale",
-                "give `duration` (s) or `speed_scale` (a fraction in (0, 1] of the fastest timing), not both",
+    /// From the fields every face has: exactly one way of timing.
+    pub fn from_fields(f: TimingFields) -> Result<Self, super::SessionError> {
+        let caps = (f.speed.is_some() || f.acceleration.is_some())
+            .then_some(SpeedCaps { speed: f.speed, acceleration: f.acceleration });
+        match (f.duration, f.speed_scale, caps) {
+            (Some(d), None, None) => Ok(Self::Duration(d)),
+            (None, Some(s), None) => Ok(Self::SpeedScale(s)),
+            (None, None, Some(c)) => Ok(Self::Capped(c)),
+            (None, None, None) => {
+                Err(super::SessionError::invalid("duration", format!("missing; {TIMING_CHOICES}")))
+            }
+            (d, s, _) => Err(super::SessionError::invalid(
+                if d.is_some() && s.is_some() { "speed_scale" } else { "speed" },
+                format!("{TIMING_CHOICES}, not several"),
             )),
-            (None, None) => Err(super::SessionError::invalid(
-                "duration",
-                "missing; give `duration` (s) or `speed_scale` (a fraction in (0, 1] of the fastest timing the joint limits allow)",
-            )),
+        }
+    }
+
+    /// The fields it came from (the inverse of [`Timing::from_fields`]).
+    pub fn fields(&self) -> TimingFields {
+        match *self {
+            Self::Duration(d) => TimingFields { duration: Some(d), ..TimingFields::default() },
+            Self::SpeedScale(s) => TimingFields { speed_scale: Some(s), ..TimingFields::default() },
+            Self::Capped(c) => {
+                TimingFields { speed: c.speed, acceleration: c.acceleration, ..TimingFields::default() }
+            }
+        }
+    }
+
+    /// The field that names it: `duration`, `speed_scale` or `speed` (with `acceleration`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Duration(_) => "duration",
+            Self::SpeedScale(_) => "speed_scale",
+            Self::Capped(_) => "speed",
         }
     }
 }

@@ -281,10 +281,7 @@ pub fn roll_out(
     Ok(Prediction {
         duration: t_f,
         schedule: schedule.clone(),
-        timing: match request.timing {
-            Timing::Duration(_) => "duration",
-            Timing::SpeedScale(_) => "speed_scale",
-        },
+        timing: request.timing.name(),
         speed_fraction: 1.0,
         dt: fine,
         ticks,

@@ -7,7 +7,7 @@ use super::moves::{MAX_DURATION, MoveRequest, Timing};
 use super::plan::{blend_radius, cartesian_path, joint_path};
 use crate::kinematics::{Joints, forward};
 use crate::model::RobotModel;
-use crate::motion::{PathSamples, QuinticScaling, TimeLaw, TimingError, time_optimal};
+use crate::motion::{PathSamples, QuinticScaling, TimeLaw, TimingError, TimingLimits, time_optimal_within};
 
 /// The fraction of the joint speed and acceleration limits the time-optimal timing plans to:
 /// the feedback terms and the damped inverse add a little to the planned joint motion, and the
@@ -73,10 +73,19 @@ pub fn schedule(model: &RobotModel, request: &MoveRequest, q0: &Joints) -> Resul
             .ok_or_else(|| SessionError::invalid("target", "a move needs a target or waypoints"))?;
         PathSamples::of_cartesian_path(model, &path, q0, segments).map_err(timing_error)?
     };
-    let timed = time_optimal(&samples, model.limits(), PLANNING_MARGIN).map_err(timing_error)?;
+    let mut limits = TimingLimits::of_joints(model.limits(), PLANNING_MARGIN);
+    if let Timing::Capped(caps) = request.timing {
+        limits = if cartesian {
+            limits.with_tool_caps(caps.speed, caps.acceleration)
+        } else {
+            limits.with_joint_caps(caps.speed, caps.acceleration)
+        };
+    }
+    let timed = time_optimal_within(&samples, &limits).map_err(timing_error)?;
     let fastest = timed.profile.duration();
     let factor = match request.timing {
         Timing::SpeedScale(s) => 1.0 / s,
+        Timing::Capped(_) => 1.0,
         Timing::Duration(d) => {
             if d < fastest * (1.0 - 1e-9) {
                 return Err(SessionError::invalid(
@@ -93,10 +102,11 @@ pub fn schedule(model: &RobotModel, request: &MoveRequest, q0: &Joints) -> Resul
     let profile = timed.profile.stretched(factor);
     if profile.duration() > MAX_DURATION {
         return Err(SessionError::invalid(
-            "speed_scale",
+            request.timing.name(),
             format!(
-                "the move would last {:.0} s, longer than the {MAX_DURATION} s a move may take; use a larger speed_scale",
-                profile.duration()
+                "the move would last {:.0} s, longer than the {MAX_DURATION} s a move may take; use a larger {}",
+                profile.duration(),
+                request.timing.name()
             ),
         ));
     }

@@ -54,6 +54,24 @@ pub fn validate_request(model: &RobotModel, request: &MoveRequest) -> Result<(),
     match request.timing {
         Timing::Duration(d) => finite_in("duration", d, 0.0, MAX_DURATION, "s")?,
         Timing::SpeedScale(s) => finite_in("speed_scale", s, 0.0, 1.0, "(a fraction of the fastest timing)")?,
+        Timing::Capped(caps) => {
+            let (speed, acceleration) = match request.target.kind() {
+                super::MoveKind::Joint => ("rad/s", "rad/s²"),
+                super::MoveKind::Cartesian => ("m/s", "m/s²"),
+            };
+            for (field, value, unit) in
+                [("speed", caps.speed, speed), ("acceleration", caps.acceleration, acceleration)]
+            {
+                if let Some(v) = value {
+                    if !(v.is_finite() && v > 0.0) {
+                        return Err(SessionError::invalid(
+                            field,
+                            format!("must be a positive, finite number ({unit}), got {v}"),
+                        ));
+                    }
+                }
+            }
+        }
     }
     if !(request.settle_timeout.is_finite() && (0.0..=MAX_SETTLE_TIMEOUT).contains(&request.settle_timeout)) {
         return Err(SessionError::invalid(
@@ -77,7 +95,7 @@ pub fn validate_request(model: &RobotModel, request: &MoveRequest) -> Result<(),
     // When a joint target is reached, for the message: the end of the move when it is known.
     let end_time = match request.timing {
         Timing::Duration(d) => d,
-        Timing::SpeedScale(_) => 0.0,
+        Timing::SpeedScale(_) | Timing::Capped(_) => 0.0,
     };
     match &request.target {
         MoveTarget::Pose { position, .. } => check_position(model, "target.position", position)?,

@@ -17,7 +17,8 @@ use crate::session::Goal;
 use crate::session::prediction::Prediction;
 use crate::session::servo::{ServoTarget, TwistFrame};
 use crate::session::{
-    MoveOptions, MoveRequest, MoveStatus, MoveTarget, SessionError, StateSample, Timing, Waypoint,
+    MoveOptions, MoveRequest, MoveStatus, MoveTarget, SessionError, StateSample, Timing, TimingFields,
+    Waypoint,
 };
 
 /// The gRPC status of a problem: the same detail as HTTP, its `code` in the `urmotion-code`
@@ -230,7 +231,13 @@ pub fn cartesian_move(
     target: MoveTarget,
     model: &RobotModel,
 ) -> Result<MoveRequest, Status> {
-    domain_move(target, (r.duration, r.speed_scale), r.gains.as_ref(), r.tolerance, r.settle_timeout, model)
+    let timing = TimingFields {
+        duration: r.duration,
+        speed_scale: r.speed_scale,
+        speed: r.speed,
+        acceleration: r.acceleration,
+    };
+    domain_move(target, timing, r.gains.as_ref(), r.tolerance, r.settle_timeout, model)
 }
 
 /// The domain move of a `JointMove` call to `target` (its resolved goal), `model`'s defaults.
@@ -239,18 +246,24 @@ pub fn joint_move(
     target: MoveTarget,
     model: &RobotModel,
 ) -> Result<MoveRequest, Status> {
-    domain_move(target, (r.duration, r.speed_scale), r.gains.as_ref(), r.tolerance, r.settle_timeout, model)
+    let timing = TimingFields {
+        duration: r.duration,
+        speed_scale: r.speed_scale,
+        speed: r.speed,
+        acceleration: r.acceleration,
+    };
+    domain_move(target, timing, r.gains.as_ref(), r.tolerance, r.settle_timeout, model)
 }
 
 fn domain_move(
     target: MoveTarget,
-    (duration, speed_scale): (Option<f64>, Option<f64>),
+    timing: TimingFields,
     gains: Option<&pb::Gains>,
     tolerance: Option<pb::Tolerance>,
     settle_timeout: Option<f64>,
     model: &RobotModel,
 ) -> Result<MoveRequest, Status> {
-    let timing = Timing::from_fields(duration, speed_scale).map_err(session_status)?;
+    let timing = Timing::from_fields(timing).map_err(session_status)?;
     Ok(MoveRequest::new(target, timing, move_options(gains, tolerance, settle_timeout)?, model))
 }
 
@@ -422,10 +435,7 @@ pub fn recorded_request(m: &MoveStatus, tcp: &[f64; 6]) -> pb::RecordedRequest {
             (Vec::new(), waypoints.iter().map(joints).collect(), *blend_radius)
         }
     };
-    let (duration, speed_scale) = match r.timing {
-        Timing::Duration(d) => (Some(d), None),
-        Timing::SpeedScale(s) => (None, Some(s)),
-    };
+    let timing = r.timing.fields();
     pb::RecordedRequest {
         move_id: m.id,
         transport: m.origin.transport.as_str().to_owned(),
@@ -436,8 +446,10 @@ pub fn recorded_request(m: &MoveStatus, tcp: &[f64; 6]) -> pb::RecordedRequest {
         poses,
         joints: joint_waypoints,
         blend_radius,
-        duration,
-        speed_scale,
+        duration: timing.duration,
+        speed_scale: timing.speed_scale,
+        speed: timing.speed,
+        acceleration: timing.acceleration,
         gains: Some(pb::Gains {
             kp: Some(r.gains.kp),
             ko: Some(r.gains.ko),
@@ -493,7 +505,12 @@ pub fn recorded_move(r: &pb::RecordedRequest, model: &RobotModel) -> Result<Move
     };
     domain_move(
         target,
-        (r.duration, r.speed_scale),
+        TimingFields {
+            duration: r.duration,
+            speed_scale: r.speed_scale,
+            speed: r.speed,
+            acceleration: r.acceleration,
+        },
         r.gains.as_ref(),
         r.tolerance,
         Some(r.settle_timeout),

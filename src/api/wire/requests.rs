@@ -14,7 +14,7 @@ use crate::motion::target::{
     FieldError, rotation_from_matrix, rotation_from_quaternion, rotation_from_vector,
 };
 use crate::session::{
-    Branch, Frame, Goal, MoveOptions, MoveRequest, MoveTarget, PoseGoal, SessionError, Timing,
+    Branch, Frame, Goal, MoveOptions, MoveRequest, MoveTarget, PoseGoal, SessionError, Timing, TimingFields,
 };
 
 /// A unit quaternion `{w, x, y, z}` as JSON writes it.
@@ -219,13 +219,20 @@ pub struct MoveBody {
     #[schema(minimum = 0.0, maximum = 1.0)]
     pub blend_radius: Option<f64>,
     /// `t_f` (s), in (0, 600]: the seed's quintic (for a path: its fastest timing, slowed to
-    /// last this long). Give this or `speed_scale`.
+    /// last this long). Give this, `speed_scale`, or `speed`/`acceleration`.
     #[schema(exclusive_minimum = 0.0, maximum = 600.0)]
     pub duration: Option<f64>,
     /// The fastest timing the joint speed and acceleration limits allow, times this fraction
     /// in (0, 1]. The accepted move says the planned `duration`.
     #[schema(exclusive_minimum = 0.0, maximum = 1.0)]
     pub speed_scale: Option<f64>,
+    /// UR's movel `v`: the TCP's speed along the path (m/s); the move is the fastest within it,
+    /// `acceleration` and the joint limits. Instead of `duration`/`speed_scale`.
+    #[schema(exclusive_minimum = 0.0)]
+    pub speed: Option<f64>,
+    /// UR's movel `a`: the TCP's acceleration along the path (m/s²).
+    #[schema(exclusive_minimum = 0.0)]
+    pub acceleration: Option<f64>,
     /// Controller gains (default the seed's `kp = ko = 1.5`, `damping = 0.01`).
     #[serde(default)]
     pub gains: Gains,
@@ -351,12 +358,19 @@ pub struct JointMoveBody {
     /// (rad, the norm of the joint vector; default 0).
     #[schema(minimum = 0.0, maximum = 1.0)]
     pub blend_radius: Option<f64>,
-    /// `t_f` (s), in (0, 600]; give this or `speed_scale`.
+    /// `t_f` (s), in (0, 600]; give this, `speed_scale`, or `speed`/`acceleration`.
     #[schema(exclusive_minimum = 0.0, maximum = 600.0)]
     pub duration: Option<f64>,
     /// The fastest timing the joint limits allow, times this fraction in (0, 1].
     #[schema(exclusive_minimum = 0.0, maximum = 1.0)]
     pub speed_scale: Option<f64>,
+    /// UR's movej `v`: the leading joint's speed (rad/s); no joint goes faster. Instead of
+    /// `duration`/`speed_scale`.
+    #[schema(exclusive_minimum = 0.0)]
+    pub speed: Option<f64>,
+    /// UR's movej `a`: the leading joint's acceleration (rad/s²).
+    #[schema(exclusive_minimum = 0.0)]
+    pub acceleration: Option<f64>,
     /// Gains; `kp` is the joint-error feedback gain.
     #[serde(default)]
     pub gains: Gains,
@@ -390,7 +404,12 @@ impl MoveBody {
     pub fn to_request(&self, target: MoveTarget, model: &RobotModel) -> Result<MoveRequest, SessionError> {
         Ok(MoveRequest::new(
             target,
-            Timing::from_fields(self.duration, self.speed_scale)?,
+            Timing::from_fields(TimingFields {
+                duration: self.duration,
+                speed_scale: self.speed_scale,
+                speed: self.speed,
+                acceleration: self.acceleration,
+            })?,
             move_options(&self.gains, &self.tolerance, self.settle_timeout),
             model,
         ))
@@ -513,7 +532,12 @@ impl JointMoveBody {
     pub fn to_request(&self, target: MoveTarget, model: &RobotModel) -> Result<MoveRequest, SessionError> {
         Ok(MoveRequest::new(
             target,
-            Timing::from_fields(self.duration, self.speed_scale)?,
+            Timing::from_fields(TimingFields {
+                duration: self.duration,
+                speed_scale: self.speed_scale,
+                speed: self.speed,
+                acceleration: self.acceleration,
+            })?,
             move_options(&self.gains, &self.tolerance, self.settle_timeout),
             model,
         ))
