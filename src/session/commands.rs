@@ -17,7 +17,7 @@ use std::time::Duration;
 
 use super::error::SessionError;
 use super::moves::{MoveId, MoveRequest};
-use super::servo::ServoTarget;
+use super::servo::ServoSetpoint;
 use crate::backend::BackendError;
 
 /// Starts and fault clearings the loop may not have taken yet.
@@ -53,8 +53,8 @@ pub enum LoopCommand {
 /// One servo command: follow `target` until the next one, or rest after `deadman` without one.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ServoCommand {
-    /// What to follow.
-    pub target: ServoTarget,
+    /// What to follow, with its feedforward.
+    pub setpoint: ServoSetpoint,
     /// How long it holds without a new one.
     pub deadman: Duration,
 }
@@ -205,7 +205,9 @@ mod tests {
     use crate::kinematics::Joints;
 
     fn servo(v: f64) -> ServoCommand {
-        ServoCommand { target: ServoTarget::Joints(Joints::repeat(v)), deadman: Duration::from_millis(100) }
+        let setpoint =
+            ServoSetpoint::following(None, super::super::servo::ServoTarget::Joints(Joints::repeat(v)));
+        ServoCommand { setpoint, deadman: Duration::from_millis(100) }
     }
 
     fn taken(inbox: &mut Inbox) -> Vec<String> {
@@ -213,7 +215,7 @@ mod tests {
         inbox.take(|c| {
             seen.push(match c {
                 Command::Stop => "stop".to_owned(),
-                Command::Servo(s) => format!("servo {:?}", s.target),
+                Command::Servo(s) => format!("servo {:?}", s.setpoint.target),
                 Command::Loop(LoopCommand::Start { id, .. }) => format!("start {id}"),
                 Command::Loop(LoopCommand::ClearFault { .. }) => "clear".to_owned(),
                 Command::Loop(LoopCommand::Configure { .. }) => "configure".to_owned(),

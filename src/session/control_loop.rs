@@ -24,7 +24,7 @@ use super::relay::Publisher;
 use super::retarget::{Leg, retarget_window};
 use super::safety::{SafetyConfig, limit_velocity_step, scale_to_speed_limits};
 use super::sample::{CurrentMove, Mode, StateSample};
-use super::servo::{ServoTarget, servo_command};
+use super::servo::{ServoSetpoint, servo_command};
 use crate::backend::{Backend, BackendError, JointCommand, JointState};
 use crate::kinematics::{EffectorPose, Joints, forward, forward_and_jacobian};
 use crate::metrics::{Metrics, RobotLabel};
@@ -67,8 +67,10 @@ enum Activity {
         start_tick: u64,
     },
     Servo {
-        target: ServoTarget,
+        setpoint: ServoSetpoint,
         received: Instant,
+        /// The tick it arrived at: a position target's feedforward spans its `time` from it.
+        received_tick: u64,
         deadman: Duration,
     },
     Fault {
@@ -400,12 +402,13 @@ impl ControlLoop {
     /// A servo command: followed from now on, unless a move runs or the session is in fault or
     /// shutting down (the session refuses those before they get here).
     fn servo(&mut self, command: ServoCommand) {
-        let ServoCommand { target, deadman } = command;
+        let ServoCommand { setpoint, deadman } = command;
         match self.activity {
             Activity::Idle | Activity::Servo { .. } | Activity::Stopping { id: None, .. }
                 if !self.shutting_down =>
             {
-                self.activity = Activity::Servo { target, received: Instant::now(), deadman };
+                self.activity =
+                    Activity::Servo { setpoint, received: Instant::now(), received_tick: self.tick, deadman };
             }
             _ => {}
         }
@@ -708,8 +711,9 @@ impl ControlLoop {
             | Activity::Fault { .. }
             | Activity::Recovering { .. }
             | Activity::Configuring { .. } => Joints::zeros(),
-            Activity::Servo { target, .. } => {
-                let (qdot, was_clamped) = servo_command(&self.model, &q, target, self.dt);
+            Activity::Servo { setpoint, received_tick, .. } => {
+                let since = self.tick.saturating_sub(*received_tick) as f64 * self.dt;
+                let (qdot, was_clamped) = servo_command(&self.model, &q, setpoint, since, self.dt);
                 clamped = was_clamped;
                 qdot
             }

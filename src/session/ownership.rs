@@ -11,7 +11,9 @@
 use super::error::SessionError;
 use super::moves::{MoveBook, MoveId};
 use super::sample::Mode;
+use super::servo::{ServoSetpoint, ServoTarget};
 use crate::model::{Payload, RobotModel};
+use std::time::{Duration, Instant};
 
 /// Who holds the arm now.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -86,6 +88,9 @@ pub struct Arm {
     configuring: bool,
     /// The Servo stream holding the arm.
     servo: Option<u64>,
+    /// That stream's last command and when it came: a position target's feedforward is its
+    /// change from the one before (servo.rs).
+    servo_previous: Option<(ServoTarget, Instant)>,
     /// The last token given out.
     last_token: u64,
     /// A recovery runs.
@@ -100,6 +105,7 @@ impl Arm {
             rig: Rig { model, payload, generation: 0 },
             configuring: false,
             servo: None,
+            servo_previous: None,
             last_token: 0,
             recovering: false,
         }
@@ -161,6 +167,7 @@ impl Arm {
             (Claim::Servo, Holder::Idle | Holder::Stopping) => {
                 self.last_token += 1;
                 self.servo = Some(self.last_token);
+                self.servo_previous = None;
                 Ok(Grant::Servo(self.last_token))
             }
         }
@@ -171,11 +178,31 @@ impl Arm {
         self.servo == Some(token)
     }
 
+    /// The setpoint of stream `token`'s command `target`, its feedforward from the stream's
+    /// previous command if that came within `deadman`; `None` if the stream does not hold the
+    /// arm. Every command passes here, also those the loop never takes (the latest wins there).
+    pub fn servo_setpoint(
+        &mut self,
+        token: u64,
+        target: ServoTarget,
+        deadman: Duration,
+    ) -> Option<ServoSetpoint> {
+        if !self.servo_holds(token) {
+            return None;
+        }
+        let now = Instant::now();
+        let previous =
+            self.servo_previous.filter(|(_, at)| now.duration_since(*at) <= deadman).map(|(t, _)| t);
+        self.servo_previous = Some((target, now));
+        Some(ServoSetpoint::following(previous.as_ref(), target))
+    }
+
     /// Ends the hold of stream `token`; `true` if it held the arm.
     pub fn release_servo(&mut self, token: u64) -> bool {
         let held = self.servo == Some(token);
         if held {
             self.servo = None;
+            self.servo_previous = None;
         }
         held
     }
@@ -183,6 +210,7 @@ impl Arm {
     /// A stop ends any stream's hold on the arm.
     pub fn revoke_servo(&mut self) {
         self.servo = None;
+        self.servo_previous = None;
     }
 
     /// The recovery has ended, either way.

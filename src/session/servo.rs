@@ -1,14 +1,24 @@
-//! Velocity streaming (Servo): what a client streams, and how a tick turns it into a safe
-//! joint-velocity command.
+//! Streaming (Servo): what a client streams — velocities, or position targets with UR's
+//! `servoj` parameters — and how a tick turns it into a safe joint-velocity command.
+//!
+//! A position target is reached `time` after it arrives, as UR's servoj: the reference moves
+//! from the previous target to it at the rate `q̇_ff` (their difference over `time`) and then
+//! holds, and the arm tracks it as `q̇ = q̇_ff + k·(q_ref − q)` (for a pose, the same with the
+//! TCP's position and orientation errors through the damped inverse); the stiffness is
+//! `k = (gain / 300) / lookahead_time` 1/s, at most `1/dt`. UR does not publish its servoj law;
+//! this one keeps the parameters' sense (a higher `gain` tracks harder, a longer
+//! `lookahead_time` smooths more) and, at ur_rtde's example values (`gain` 300,
+//! `lookahead_time` 0.1 s), closes a step with a 0.1 s time constant. docs/control-law.md,
+//! "Servo".
 
 use std::time::Duration;
 
 use nalgebra::{Vector3, Vector6};
 
 use super::safety::scale_to_speed_limits;
-use crate::kinematics::{Joints, forward_and_jacobian};
+use crate::kinematics::{EffectorPose, Joints, forward_and_jacobian};
 use crate::model::RobotModel;
-use crate::motion::damped_least_squares;
+use crate::motion::{AxisAngle, damped_least_squares};
 
 /// Default deadman: with no command for this long the arm is brought to rest.
 pub const DEFAULT_DEADMAN: Duration = Duration::from_millis(100);
@@ -26,6 +36,56 @@ pub enum TwistFrame {
     Tool,
 }
 
+/// UR's `servoj`/`servol` parameters of a position target.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tracking {
+    /// How long the command controls the arm (s): the target's feedforward spans it.
+    pub time: f64,
+    /// Smoothing (s), in [0.03, 0.2]: the longer, the softer the tracking.
+    pub lookahead_time: f64,
+    /// Proportional gain, in [100, 2000].
+    pub gain: f64,
+}
+
+/// `lookahead_time` range (s), as UR's servoj.
+pub const LOOKAHEAD_RANGE: (f64, f64) = (0.03, 0.2);
+/// `gain` range, as UR's servoj.
+pub const GAIN_RANGE: (f64, f64) = (100.0, 2000.0);
+/// Default `lookahead_time` (s), ur_rtde's example value.
+pub const DEFAULT_LOOKAHEAD: f64 = 0.1;
+/// Default `gain`, ur_rtde's example value.
+pub const DEFAULT_GAIN: f64 = 300.0;
+/// Longest `time` a position command may span (s).
+pub const MAX_TRACKING_TIME: f64 = 1.0;
+
+impl Tracking {
+    /// The reason these parameters are refused, as `(field, problem)`.
+    pub fn problem(&self) -> Option<(&'static str, String)> {
+        let (lo, hi) = LOOKAHEAD_RANGE;
+        let (g_lo, g_hi) = GAIN_RANGE;
+        if !(self.time.is_finite() && self.time > 0.0 && self.time <= MAX_TRACKING_TIME) {
+            Some((
+                "time",
+                format!("must be in (0, {MAX_TRACKING_TIME}] s (the command's period), got {}", self.time),
+            ))
+        } else if !(self.lookahead_time.is_finite() && (lo..=hi).contains(&self.lookahead_time)) {
+            Some((
+                "lookahead_time",
+                format!("must be in [{lo}, {hi}] s, as UR's servoj, got {}", self.lookahead_time),
+            ))
+        } else if !(self.gain.is_finite() && (g_lo..=g_hi).contains(&self.gain)) {
+            Some(("gain", format!("must be in [{g_lo}, {g_hi}], as UR's servoj, got {}", self.gain)))
+        } else {
+            None
+        }
+    }
+
+    /// The feedback stiffness `k` (1/s) on a loop stepping `dt` seconds.
+    pub fn stiffness(&self, dt: f64) -> f64 {
+        ((self.gain / 300.0) / self.lookahead_time).min(1.0 / dt)
+    }
+}
+
 /// What a Servo client asks for.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ServoTarget {
@@ -40,6 +100,20 @@ pub enum ServoTarget {
     },
     /// Joint velocities (rad/s).
     Joints(Joints),
+    /// Joints to reach (rad), UR's `servoj`.
+    JointPosition {
+        /// The target joints.
+        joints: Joints,
+        /// How to track them.
+        tracking: Tracking,
+    },
+    /// A TCP pose to reach, base frame, UR's `servol`.
+    Pose {
+        /// The target pose.
+        pose: EffectorPose,
+        /// How to track it.
+        tracking: Tracking,
+    },
 }
 
 impl ServoTarget {
@@ -48,15 +122,77 @@ impl ServoTarget {
         match self {
             Self::Twist { linear, angular, .. } => linear.iter().chain(angular.iter()).all(|v| v.is_finite()),
             Self::Joints(q) => q.iter().all(|v| v.is_finite()),
+            Self::JointPosition { joints, .. } => joints.iter().all(|v| v.is_finite()),
+            Self::Pose { pose, .. } => {
+                pose.position.iter().chain(pose.rotation.matrix().iter()).all(|v| v.is_finite())
+            }
+        }
+    }
+
+    /// Its tracking parameters, for a position target.
+    pub fn tracking(&self) -> Option<&Tracking> {
+        match self {
+            Self::JointPosition { tracking, .. } | Self::Pose { tracking, .. } => Some(tracking),
+            _ => None,
         }
     }
 }
 
-/// The command of one servo tick at joints `q`: the requested velocity, scaled down uniformly
-/// (direction kept) so no joint exceeds its speed limit, and with any joint that would leave
-/// its position range held. Returns the command and whether it was clamped.
-pub fn servo_command(model: &RobotModel, q: &Joints, target: &ServoTarget, dt: f64) -> (Joints, bool) {
-    let requested = match target {
+/// `θ·u` of `r` (rad). Not nalgebra's `scaled_axis`, whose `acos` of a trace rounded past 3
+/// gives NaN for a rotation within rounding of the identity.
+fn rotation_vector(r: &nalgebra::Rotation3<f64>) -> Vector3<f64> {
+    AxisAngle::of_rotation(r.matrix()).rotation_vector()
+}
+
+/// A servo target with the feedforward it is tracked with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ServoSetpoint {
+    /// What the client asked for.
+    pub target: ServoTarget,
+    /// A position target's own rate: joint velocities (rad/s), or the TCP's twist (m/s, rad/s,
+    /// base frame); zero otherwise.
+    pub feedforward: Vector6<f64>,
+}
+
+impl ServoSetpoint {
+    /// The setpoint of `target`, the stream's previous command `previous` (if any): a position
+    /// target's feedforward is its change from a previous target of the same kind over `time`.
+    pub fn following(previous: Option<&ServoTarget>, target: ServoTarget) -> Self {
+        let feedforward = match (previous, &target) {
+            (
+                Some(ServoTarget::JointPosition { joints: a, .. }),
+                ServoTarget::JointPosition { joints: b, tracking },
+            ) => (b - a) / tracking.time,
+            (Some(ServoTarget::Pose { pose: a, .. }), ServoTarget::Pose { pose: b, tracking }) => {
+                let v = (b.position - a.position) / tracking.time;
+                let w = rotation_vector(&(b.rotation * a.rotation.inverse())) / tracking.time;
+                Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z)
+            }
+            _ => Vector6::zeros(),
+        };
+        Self { target, feedforward }
+    }
+}
+
+/// The command of one servo tick at joints `q`, `since` seconds (session time) after the
+/// setpoint arrived: the requested velocity, scaled down uniformly (direction kept) so no joint
+/// exceeds its speed limit, and with any joint that would leave its position range held.
+/// Returns the command and whether it was clamped.
+pub fn servo_command(
+    model: &RobotModel,
+    q: &Joints,
+    setpoint: &ServoSetpoint,
+    since: f64,
+    dt: f64,
+) -> (Joints, bool) {
+    // Where the target's own motion is now, and its rate: the command is reached `time` after
+    // it arrived (UR's servoj), moving from the previous one at the feedforward rate.
+    let reference = |tracking: &Tracking| {
+        let remaining = (tracking.time - since).max(0.0);
+        let rate = if remaining > 0.0 { setpoint.feedforward } else { Vector6::zeros() };
+        (setpoint.feedforward * remaining, rate)
+    };
+    let requested = match &setpoint.target {
         ServoTarget::Joints(v) => *v,
         ServoTarget::Twist { linear, angular, frame } => {
             let (pose, j) = forward_and_jacobian(model, q);
@@ -65,6 +201,21 @@ pub fn servo_command(model: &RobotModel, q: &Joints, target: &ServoTarget, dt: f
                 TwistFrame::Tool => (pose.rotation * linear, pose.rotation * angular),
             };
             let twist = Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z);
+            damped_least_squares(&j, &twist, TWIST_DAMPING).unwrap_or_else(Joints::zeros)
+        }
+        ServoTarget::JointPosition { joints, tracking } => {
+            let (behind, rate) = reference(tracking);
+            rate + (joints - behind - q) * tracking.stiffness(dt)
+        }
+        ServoTarget::Pose { pose, tracking } => {
+            let (actual, j) = forward_and_jacobian(model, q);
+            let (behind, rate) = reference(tracking);
+            let k = tracking.stiffness(dt);
+            let position = pose.position - behind.fixed_rows::<3>(0);
+            let rotation = nalgebra::Rotation3::new(-behind.fixed_rows::<3>(3).into_owned()) * pose.rotation;
+            let e_p = (position - actual.position) * k;
+            let e_o = rotation_vector(&(rotation * actual.rotation.inverse())) * k;
+            let twist = rate + Vector6::new(e_p.x, e_p.y, e_p.z, e_o.x, e_o.y, e_o.z);
             damped_least_squares(&j, &twist, TWIST_DAMPING).unwrap_or_else(Joints::zeros)
         }
     };
@@ -84,18 +235,118 @@ pub fn servo_command(model: &RobotModel, q: &Joints, target: &ServoTarget, dt: f
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kinematics::forward;
+
+    fn velocity(v: Joints) -> ServoSetpoint {
+        ServoSetpoint::following(None, ServoTarget::Joints(v))
+    }
+
+    const TRACKING: Tracking = Tracking { time: 0.008, lookahead_time: 0.1, gain: 300.0 };
+
+    /// Runs `ticks` of the loop's integration on the model from `q`, each tick's setpoint from
+    /// `target(tick)` (a new command every tick), and returns the joints.
+    fn track(
+        model: &RobotModel,
+        mut q: Joints,
+        ticks: usize,
+        target: impl Fn(usize) -> ServoTarget,
+    ) -> Joints {
+        let mut previous: Option<ServoTarget> = None;
+        for k in 0..ticks {
+            let setpoint = ServoSetpoint::following(previous.as_ref(), target(k));
+            let (qdot, _) = servo_command(model, &q, &setpoint, 0.0, 0.008);
+            q += qdot * 0.008;
+            previous = Some(setpoint.target);
+        }
+        q
+    }
+
+    #[test]
+    fn a_moving_joint_target_is_tracked_without_lag_and_a_still_one_reached() {
+        let model = RobotModel::ur10();
+        let q0 = Joints::from(model.home());
+        // 0.5 rad/s on joint 0 for 1 s: the feedforward carries it, the feedback holds the
+        // start offset to nothing.
+        let ramp = |k: usize| ServoTarget::JointPosition {
+            joints: q0 + Joints::new(0.5 * 0.008 * k as f64, 0.0, 0.0, 0.0, 0.0, 0.0),
+            tracking: TRACKING,
+        };
+        let q = track(&model, q0, 125, ramp);
+        // The last command is reached one `time` after it came: at the end of the last tick.
+        let target = q0[0] + 0.5 * 0.008 * 124.0;
+        assert!((q[0] - target).abs() < 1e-6, "lags by {} rad", target - q[0]);
+        // A still target 0.1 rad away: k = 10/s closes it (e^-10 after 1 s).
+        let still = q0 + Joints::repeat(0.1);
+        let q = track(&model, q0, 125, |_| ServoTarget::JointPosition { joints: still, tracking: TRACKING });
+        assert!((q - still).amax() < 1e-4, "{}", (q - still).amax());
+        // A higher gain closes it faster.
+        let stiff = Tracking { gain: 1000.0, ..TRACKING };
+        let soft =
+            track(&model, q0, 10, |_| ServoTarget::JointPosition { joints: still, tracking: TRACKING });
+        let hard = track(&model, q0, 10, |_| ServoTarget::JointPosition { joints: still, tracking: stiff });
+        assert!((hard - still).amax() < (soft - still).amax() / 2.0);
+    }
+
+    #[test]
+    fn a_pose_target_is_reached_by_the_tcp() {
+        let model = RobotModel::ur10();
+        let q0 = Joints::new(-0.6, -1.4, 1.6, -1.8, -0.9, 0.4);
+        let start = forward(&model, &q0);
+        let goal = EffectorPose {
+            position: start.position + Vector3::new(0.02, -0.01, 0.03),
+            rotation: nalgebra::Rotation3::from_euler_angles(0.05, 0.0, -0.05) * start.rotation,
+        };
+        let q = track(&model, q0, 250, |_| ServoTarget::Pose { pose: goal, tracking: TRACKING });
+        let reached = forward(&model, &q);
+        let (e_p, e_o) =
+            ((reached.position - goal.position).norm(), (reached.rotation * goal.rotation.inverse()).angle());
+        assert!(e_p < 1e-6 && e_o < 1e-6, "{e_p} m, {e_o} rad off");
+    }
+
+    #[test]
+    fn the_feedforward_stops_once_the_command_has_run_its_time() {
+        let model = RobotModel::ur10();
+        let q = Joints::from(model.home());
+        // 0.016 s per command on a 0.008 s loop: the reference takes two ticks to get there.
+        let tracking = Tracking { time: 0.016, ..TRACKING };
+        let a = ServoTarget::JointPosition { joints: q, tracking };
+        let b = ServoTarget::JointPosition { joints: q + Joints::repeat(0.008), tracking };
+        let setpoint = ServoSetpoint::following(Some(&a), b);
+        assert!((setpoint.feedforward - Vector6::repeat(0.5)).amax() < 1e-12);
+        // At the arm's joints: on time at the start, 4 mrad behind half-way, 8 mrad after.
+        let (start, _) = servo_command(&model, &q, &setpoint, 0.0, 0.008);
+        let (half, _) = servo_command(&model, &q, &setpoint, 0.008, 0.008);
+        let (after, _) = servo_command(&model, &q, &setpoint, 0.024, 0.008);
+        assert!((start[0] - 0.5).abs() < 1e-9, "{start}");
+        assert!((half[0] - (0.5 + 10.0 * 0.004)).abs() < 1e-9, "{half}");
+        assert!((after[0] - 10.0 * 0.008).abs() < 1e-9, "{after}");
+    }
+
+    #[test]
+    fn servoj_parameters_outside_urs_ranges_are_named() {
+        for (tracking, field) in [
+            (Tracking { lookahead_time: 0.01, ..TRACKING }, "lookahead_time"),
+            (Tracking { gain: 50.0, ..TRACKING }, "gain"),
+            (Tracking { gain: f64::NAN, ..TRACKING }, "gain"),
+            (Tracking { time: 0.0, ..TRACKING }, "time"),
+        ] {
+            assert_eq!(tracking.problem().map(|p| p.0), Some(field));
+        }
+        assert!(TRACKING.problem().is_none());
+        assert_eq!(Tracking { gain: 2000.0, lookahead_time: 0.03, ..TRACKING }.stiffness(0.008), 125.0);
+    }
 
     #[test]
     fn speeds_are_scaled_down_keeping_direction() {
         let model = RobotModel::ur10();
         let q = Joints::from(model.home());
         let (cmd, clamped) =
-            servo_command(&model, &q, &ServoTarget::Joints(Joints::new(4.0, 0.0, 0.0, 0.0, 0.0, 1.0)), 0.008);
+            servo_command(&model, &q, &velocity(Joints::new(4.0, 0.0, 0.0, 0.0, 0.0, 1.0)), 0.0, 0.008);
         assert!(clamped);
         assert!((cmd[0] - model.limits().speed_max[0]).abs() < 1e-12);
         assert!((cmd[5] / cmd[0] - 0.25).abs() < 1e-12);
         let (cmd, clamped) =
-            servo_command(&model, &q, &ServoTarget::Joints(Joints::new(0.1, 0.0, 0.0, 0.0, 0.0, 0.0)), 0.008);
+            servo_command(&model, &q, &velocity(Joints::new(0.1, 0.0, 0.0, 0.0, 0.0, 0.0)), 0.0, 0.008);
         assert!(!clamped && cmd[0] == 0.1);
     }
 
@@ -108,7 +359,7 @@ mod tests {
             angular: Vector3::zeros(),
             frame: TwistFrame::Base,
         };
-        let (cmd, clamped) = servo_command(&model, &q, &target, 0.008);
+        let (cmd, clamped) = servo_command(&model, &q, &ServoSetpoint::following(None, target), 0.0, 0.008);
         assert!(!clamped);
         let (_, j) = forward_and_jacobian(&model, &q);
         let v = j * cmd;
@@ -121,7 +372,7 @@ mod tests {
         let mut q = Joints::from(model.home());
         q[0] = model.limits().position_max[0];
         let (cmd, clamped) =
-            servo_command(&model, &q, &ServoTarget::Joints(Joints::new(0.5, 0.1, 0.0, 0.0, 0.0, 0.0)), 0.008);
+            servo_command(&model, &q, &velocity(Joints::new(0.5, 0.1, 0.0, 0.0, 0.0, 0.0)), 0.0, 0.008);
         assert!(clamped && cmd[0] == 0.0 && cmd[1] == 0.1);
     }
 }

@@ -15,7 +15,7 @@ use crate::model::RobotModel;
 use crate::motion::DampingMode;
 use crate::session::Goal;
 use crate::session::prediction::Prediction;
-use crate::session::servo::{ServoTarget, TwistFrame};
+use crate::session::servo::{DEFAULT_GAIN, DEFAULT_LOOKAHEAD, ServoTarget, Tracking, TwistFrame};
 use crate::session::{
     MoveOptions, MoveRequest, MoveStatus, MoveTarget, SessionError, StateSample, Timing, TimingFields,
     Waypoint,
@@ -268,7 +268,7 @@ fn domain_move(
 }
 
 /// A servo command's target; an unknown frame is refused, not read as the base frame.
-pub fn servo_target(command: &pb::ServoCommand) -> Result<ServoTarget, Status> {
+pub fn servo_target(command: &pb::ServoCommand, dt: f64) -> Result<ServoTarget, Status> {
     match &command.target {
         Some(pb::servo_command::Target::Twist(t)) => {
             let frame = match pb::Frame::try_from(t.frame) {
@@ -290,7 +290,43 @@ pub fn servo_target(command: &pb::ServoCommand) -> Result<ServoTarget, Status> {
         Some(pb::servo_command::Target::JointVelocities(v)) => {
             Ok(ServoTarget::Joints(Joints::from(fixed::<6>("joint_velocities", &v.values)?)))
         }
-        None => Err(invalid("target", "give a twist or joint_velocities")),
+        Some(pb::servo_command::Target::JointTarget(t)) => Ok(ServoTarget::JointPosition {
+            joints: Joints::from(fixed::<6>("joint_target.joints", &t.joints)?),
+            tracking: tracking(t.tracking.as_ref(), dt),
+        }),
+        Some(pb::servo_command::Target::PoseTarget(t)) => {
+            let input = pose_input(t.pose.as_ref(), "pose_target.pose")?;
+            if input.relative {
+                return Err(invalid(
+                    "pose_target.pose.relative",
+                    "a servo pose is absolute, in the base frame",
+                ));
+            }
+            let (position, rotation) =
+                input.validate("pose_target.pose").map_err(|e| invalid(&e.field, e.problem))?;
+            let rotation = rotation.ok_or_else(|| {
+                invalid(
+                    "pose_target.pose",
+                    "give an orientation too (rotation, quaternion or rotation_vector)",
+                )
+            })?;
+            Ok(ServoTarget::Pose {
+                pose: EffectorPose { position, rotation },
+                tracking: tracking(t.tracking.as_ref(), dt),
+            })
+        }
+        None => Err(invalid("target", "give a twist, joint_velocities, joint_target or pose_target")),
+    }
+}
+
+/// UR's servoj parameters, absent ones at their defaults: `time` the loop's step `dt` (s),
+/// `lookahead_time` 0.1 s, `gain` 300 (ur_rtde's example values).
+fn tracking(t: Option<&pb::ServoTracking>, dt: f64) -> Tracking {
+    let t = t.copied().unwrap_or_default();
+    Tracking {
+        time: t.time.unwrap_or(dt),
+        lookahead_time: t.lookahead_time.unwrap_or(DEFAULT_LOOKAHEAD),
+        gain: t.gain.unwrap_or(DEFAULT_GAIN),
     }
 }
 
@@ -533,7 +569,7 @@ mod tests {
             })),
             deadman_ms: None,
         };
-        let status = servo_target(&command).unwrap_err();
+        let status = servo_target(&command, 0.008).unwrap_err();
         assert_eq!(status.code(), tonic::Code::InvalidArgument);
         assert!(status.message().starts_with("twist.frame: unknown frame 7"), "{}", status.message());
     }

@@ -314,7 +314,8 @@ impl Motion for MotionService {
             }
             None => DEFAULT_DEADMAN,
         };
-        let target = convert::servo_target(&first)?;
+        let dt = session.info().dt;
+        let target = convert::servo_target(&first, dt)?;
         let token = session.begin_servo().map_err(session_status)?;
         if let Err(e) = session.servo(token, target, deadman) {
             session.end_servo(token);
@@ -329,7 +330,7 @@ impl Motion for MotionService {
         let done = inbound_done.clone();
         tokio::spawn(async move {
             while let Ok(Some(command)) = inbound.message().await {
-                let applied = convert::servo_target(&command)
+                let applied = convert::servo_target(&command, dt)
                     .and_then(|t| inbound_session.servo(token, t, deadman).map_err(session_status));
                 if let Err(status) = applied {
                     let _ = error_tx.send(Err(status)).await;
