@@ -177,7 +177,7 @@ impl Timing {
             }
             (d, s, _) => Err(super::SessionError::invalid(
                 if d.is_some() && s.is_some() { "speed_scale" } else { "speed" },
-                format!("{TIMING_CHOICES}, not several"),
+                format!("{TIMING_CHOICES}; not more than one"),
             )),
         }
     }

@@ -23,7 +23,7 @@ def test_speed_scale_times_the_move_and_half_takes_twice_as_long(client):
     np.testing.assert_allclose(robot["acceleration_limits"], [5.0] * 6)
     with pytest.raises(UrmotionError) as refused:
         client.dry_run(target, duration=2.0, speed_scale=0.5)
-    assert refused.value.code == "invalid_request" and "not both" in refused.value.detail
+    assert refused.value.code == "invalid_request" and "not more than one" in refused.value.detail
 
 
 def test_a_path_through_waypoints_reports_the_segment_it_approaches(client):

@@ -7,9 +7,11 @@
 from .client import (
     Client,
     Feedback,
+    JointTarget,
     JointVelocities,
     MoveStatus,
     Pose,
+    PoseTarget,
     Prediction,
     Progress,
     ServoFeedback,
@@ -21,9 +23,11 @@ from .client import (
 __all__ = [
     "Client",
     "Feedback",
+    "JointTarget",
     "JointVelocities",
     "MoveStatus",
     "Pose",
+    "PoseTarget",
     "Prediction",
     "Progress",
     "ServoFeedback",

@@ -84,6 +84,7 @@ class State:
     sigma_min: float = 0.0  # smallest singular value of J (an upper-bound estimate)
     damping: float = 0.0  # the damping of the least-squares inverse in use
     speed_fraction: float = 1.0  # the controller's speed slider x speed scaling (RTDE), else 1
+    commanded_joints: Optional[np.ndarray] = None  # where the loop sends the joints (rad)
 
     @classmethod
     def from_pb(cls, s: pb.State) -> "State":
@@ -111,6 +112,7 @@ class State:
             sigma_min=s.sigma_min,
             damping=s.damping,
             speed_fraction=s.speed_fraction,
+            commanded_joints=np.array(s.commanded_joints),
         )
 
 
@@ -221,6 +223,33 @@ class JointVelocities:
     """Joint velocities for `servo` (rad/s, 6 values)."""
 
     values: ArrayLike
+
+
+@dataclass(frozen=True)
+class JointTarget:
+    """Joints to reach (rad, 6 values) for `servo`, UR's servoj: reached `time` s after it is
+    sent; `lookahead_time` (0.03 to 0.2 s) smooths, `gain` (100 to 2000) stiffens. Unset
+    parameters take the server's defaults (the robot's cycle, 0.1 s, 300)."""
+
+    joints: ArrayLike
+    time: Optional[float] = None
+    lookahead_time: Optional[float] = None
+    gain: Optional[float] = None
+
+
+@dataclass(frozen=True)
+class PoseTarget:
+    """A TCP pose to reach for `servo`, UR's servol: `position` (m) and `rotation_vector`
+    (rad, base frame), with the same parameters as JointTarget."""
+
+    position: ArrayLike
+    rotation_vector: ArrayLike
+    time: Optional[float] = None
+    lookahead_time: Optional[float] = None
+    gain: Optional[float] = None
+
+
+ServoCommand = Union["Twist", "JointVelocities", JointTarget, PoseTarget]
 
 
 @dataclass(frozen=True)
@@ -336,9 +365,10 @@ def _prediction(p: pb.Prediction) -> Prediction:
     )
 
 
-def _timed(request, duration, speed_scale, blend_radius):
+def _timed(request, duration, speed_scale, blend_radius, speed=None, acceleration=None):
     """Sets the optional timing fields that were given (proto3 `optional`: unset means absent)."""
-    for field, value in (("duration", duration), ("speed_scale", speed_scale), ("blend_radius", blend_radius)):
+    for field, value in (("duration", duration), ("speed_scale", speed_scale), ("blend_radius", blend_radius),
+                         ("speed", speed), ("acceleration", acceleration)):
         if value is not None:
             setattr(request, field, value)
     return request
@@ -346,13 +376,83 @@ def _timed(request, duration, speed_scale, blend_radius):
 
 def _cartesian_request(robot: str, target, duration, speed_scale, waypoints, blend_radius, *,
                        rotation=None, quaternion=None, rotation_vector=None, frame="base", relative=False,
-                       **fields) -> pb.MoveRequest:
-    request = _timed(pb.MoveRequest(robot_id=robot, **fields), duration, speed_scale, blend_radius)
+                       speed=None, acceleration=None, **fields) -> pb.MoveRequest:
+    request = _timed(pb.MoveRequest(robot_id=robot, **fields), duration, speed_scale, blend_radius, speed,
+                     acceleration)
     if target is not None:
         request.target.CopyFrom(_pose_input(target, rotation, quaternion, rotation_vector, frame, relative))
     for waypoint in waypoints or ():
         request.waypoints.append(_pose_input(waypoint, frame=frame, relative=relative))
     return request
+
+
+def _joint_request(robot: str, joints, duration, *, speed_scale=None, waypoints=None, blend_radius=None,
+                   preempt=False, rate=25.0, gains=None, relative=False, pose=None, configuration=None,
+                   solution=None, speed=None, acceleration=None) -> pb.JointMoveRequest:
+    request = _timed(pb.JointMoveRequest(robot_id=robot, preempt=preempt, rate=rate, gains=_gains(gains),
+                                         relative=relative),
+                     duration, speed_scale, blend_radius, speed, acceleration)
+    for waypoint in waypoints or ():
+        request.waypoints.append(pb.JointWaypoint(joints=_vector(waypoint, 6, "waypoint")))
+    if joints is not None:
+        request.joints.extend(_vector(joints, 6, "joints"))
+    if pose is not None:
+        request.pose.CopyFrom(_pose_input(pose))
+    if configuration is not None:
+        request.configuration.CopyFrom(pb.Configuration(**configuration))
+    if solution is not None:
+        request.solution = solution
+    return request
+
+
+def _tracking(command) -> pb.ServoTracking:
+    tracking = pb.ServoTracking()
+    for field in ("time", "lookahead_time", "gain"):
+        value = getattr(command, field)
+        if value is not None:
+            setattr(tracking, field, value)
+    return tracking
+
+
+def _servo_message(robot: str, command, first: bool, deadman_ms: int) -> pb.ServoCommand:
+    """One Servo message; the first names the robot and sets the deadman."""
+    message = pb.ServoCommand(robot_id=robot if first else "")
+    if first:
+        message.deadman_ms = deadman_ms
+    if isinstance(command, Twist):
+        frame = pb.FRAME_TOOL if command.frame == "tool" else pb.FRAME_BASE
+        message.twist.CopyFrom(pb.Twist(linear=_vector(command.linear, 3, "linear"),
+                                        angular=_vector(command.angular, 3, "angular"), frame=frame))
+    elif isinstance(command, JointVelocities):
+        message.joint_velocities.values.extend(_vector(command.values, 6, "joint velocities"))
+    elif isinstance(command, JointTarget):
+        message.joint_target.CopyFrom(pb.JointTarget(joints=_vector(command.joints, 6, "joints"),
+                                                     tracking=_tracking(command)))
+    elif isinstance(command, PoseTarget):
+        pose = pb.PoseInput(position=_vector(command.position, 3, "position"))
+        pose.rotation_vector.values.extend(_vector(command.rotation_vector, 3, "rotation_vector"))
+        message.pose_target.CopyFrom(pb.PoseTarget(pose=pose, tracking=_tracking(command)))
+    else:
+        raise TypeError(f"a servo command is a Twist, JointVelocities, JointTarget or PoseTarget, not {command!r}")
+    return message
+
+
+def _ik_solutions(reply: pb.InverseKinematicsResponse) -> list:
+    return [{"joints": np.array(s.joints),
+             "configuration": {"shoulder": s.configuration.shoulder, "elbow": s.configuration.elbow,
+                               "wrist": s.configuration.wrist},
+             "singularity": s.singularity if s.HasField("singularity") else None} for s in reply.solutions]
+
+
+def _ik_request(target, rotation, quaternion, rotation_vector, model, tcp, near) -> pb.InverseKinematicsRequest:
+    return pb.InverseKinematicsRequest(
+        model=model, pose=_pose_input(target, rotation, quaternion, rotation_vector),
+        tcp=[] if tcp is None else _vector(tcp, 6, "tcp"), near=[] if near is None else _vector(near, 6, "near"))
+
+
+def _kinematics_request(joints, model, tcp) -> pb.KinematicsRequest:
+    return pb.KinematicsRequest(model=model, joints=_vector(joints, 6, "joints"),
+                                tcp=[] if tcp is None else _vector(tcp, 6, "tcp"))
 
 
 class _BearerToken(grpc.UnaryUnaryClientInterceptor, grpc.UnaryStreamClientInterceptor,
@@ -459,14 +559,8 @@ class Client:
         """Every closed-form IK solution (up to 8) of a TCP pose, as dicts with `joints`,
         `configuration` (shoulder/elbow/wrist) and `singularity`; nearest `near` first when
         given. An unreachable pose raises UrmotionError (`unreachable_target`) saying why."""
-        request = pb.InverseKinematicsRequest(
-            model=model, pose=_pose_input(target, rotation, quaternion, rotation_vector),
-            tcp=[] if tcp is None else _vector(tcp, 6, "tcp"), near=[] if near is None else _vector(near, 6, "near"))
-        reply = self._call(self._stub.InverseKinematics, request)
-        return [{"joints": np.array(s.joints),
-                 "configuration": {"shoulder": s.configuration.shoulder, "elbow": s.configuration.elbow,
-                                   "wrist": s.configuration.wrist},
-                 "singularity": s.singularity if s.HasField("singularity") else None} for s in reply.solutions]
+        request = _ik_request(target, rotation, quaternion, rotation_vector, model, tcp, near)
+        return _ik_solutions(self._call(self._stub.InverseKinematics, request))
 
     def state(self) -> State:
         """The latest state sample."""
@@ -482,12 +576,14 @@ class Client:
              waypoints=None, blend_radius: Optional[float] = None, rotation=None, quaternion=None,
              rotation_vector=None, gains: Optional[Mapping] = None, preempt: bool = False, rate: float = 25.0,
              settle_timeout: Optional[float] = None, frame: str = "base",
-             relative: bool = False) -> Iterator[Feedback]:
+             relative: bool = False, speed: Optional[float] = None,
+             acceleration: Optional[float] = None) -> Iterator[Feedback]:
         """A straight-line move of the TCP to `target` (a position, a `Pose`, or a dict with
         `position` and one orientation), streamed: `accepted`, `progress`..., `ended`.
-        Timed by `duration` (s, the seed's quintic) or `speed_scale` (0 < s <= 1: the fastest
+        Timed by `duration` (s, the seed's quintic), `speed_scale` (0 < s <= 1: the fastest
         the joint speed and acceleration limits allow, times s; the accepted move says the
-        planned duration). `waypoints` (instead of `target`) is a path through poses without
+        planned duration), or `speed`/`acceleration` (UR's movel v and a: the TCP's m/s and
+        m/s² along the path). `waypoints` (instead of `target`) is a path through poses without
         stopping, corners rounded within `blend_radius` (m); progress items say the `segment`.
         Without an orientation the current one is kept. `relative=True` makes `target` an
         offset from where the TCP is, in `frame` ("base" or "tool"). Leaving the loop early
@@ -496,32 +592,26 @@ class Client:
         request = _cartesian_request(self.robot, target, duration, speed_scale, waypoints, blend_radius,
                                      rotation=rotation, quaternion=quaternion, rotation_vector=rotation_vector,
                                      frame=frame, relative=relative, gains=_gains(gains), preempt=preempt,
-                                     rate=rate, settle_timeout=settle_timeout)
+                                     rate=rate, settle_timeout=settle_timeout, speed=speed,
+                                     acceleration=acceleration)
         return self._move_stream(self._stub.Move, request)
 
     def joint_move(self, joints: Optional[ArrayLike] = None, duration: Optional[float] = None, *,
                    speed_scale: Optional[float] = None, waypoints=None, blend_radius: Optional[float] = None,
                    preempt: bool = False, rate: float = 25.0, gains: Optional[Mapping] = None,
                    relative: bool = False, pose=None, configuration: Optional[Mapping[str, str]] = None,
-                   solution: Optional[int] = None) -> Iterator[Feedback]:
-        """A move in joint space, streamed like `move` and timed the same way: to `joints`
-        (added to the current ones with `relative=True`), through joint `waypoints` (corners
-        rounded within `blend_radius`, rad), or with `joints=None` to the joints that put the
-        TCP at `pose` (ur_rtde's moveJ_IK; a position, `Pose` or dict), on the IK solution
-        nearest the current joints unless `configuration` or `solution` says which."""
-        request = _timed(pb.JointMoveRequest(robot_id=self.robot, preempt=preempt, rate=rate,
-                                             gains=_gains(gains), relative=relative),
-                         duration, speed_scale, blend_radius)
-        for waypoint in waypoints or ():
-            request.waypoints.append(pb.JointWaypoint(joints=_vector(waypoint, 6, "waypoint")))
-        if joints is not None:
-            request.joints.extend(_vector(joints, 6, "joints"))
-        if pose is not None:
-            request.pose.CopyFrom(_pose_input(pose))
-        if configuration is not None:
-            request.configuration.CopyFrom(pb.Configuration(**configuration))
-        if solution is not None:
-            request.solution = solution
+                   solution: Optional[int] = None, speed: Optional[float] = None,
+                   acceleration: Optional[float] = None) -> Iterator[Feedback]:
+        """A move in joint space, streamed like `move` and timed the same way (`speed` and
+        `acceleration` are UR's movej v and a: rad/s and rad/s² of the leading joint): to
+        `joints` (added to the current ones with `relative=True`), through joint `waypoints`
+        (corners rounded within `blend_radius`, rad), or with `joints=None` to the joints that
+        put the TCP at `pose` (ur_rtde's moveJ_IK; a position, `Pose` or dict), on the IK
+        solution nearest the current joints unless `configuration` or `solution` says which."""
+        request = _joint_request(self.robot, joints, duration, speed_scale=speed_scale, waypoints=waypoints,
+                                 blend_radius=blend_radius, preempt=preempt, rate=rate, gains=gains,
+                                 relative=relative, pose=pose, configuration=configuration, solution=solution,
+                                 speed=speed, acceleration=acceleration)
         return self._move_stream(self._stub.JointMove, request)
 
     def joint_move_and_wait(self, joints: Optional[ArrayLike] = None, duration: Optional[float] = None,
@@ -557,12 +647,13 @@ class Client:
 
     def dry_run(self, target=None, duration: Optional[float] = None, *, speed_scale: Optional[float] = None,
                 waypoints=None, blend_radius: Optional[float] = None, rotation=None, quaternion=None,
-                rotation_vector=None, gains: Optional[Mapping] = None) -> Prediction:
+                rotation_vector=None, gains: Optional[Mapping] = None, speed: Optional[float] = None,
+                acceleration: Optional[float] = None) -> Prediction:
         """Predicts a move without moving: the planned duration, path, peak joint speeds and
         accelerations against limits, margins; takes the same timing and path as `move`."""
         request = _cartesian_request(self.robot, target, duration, speed_scale, waypoints, blend_radius,
                                      rotation=rotation, quaternion=quaternion, rotation_vector=rotation_vector,
-                                     gains=_gains(gains), dry_run=True)
+                                     gains=_gains(gains), dry_run=True, speed=speed, acceleration=acceleration)
         try:
             reply = next(self._stub.Move(request, timeout=self.timeout))
         except grpc.RpcError as error:
@@ -581,39 +672,24 @@ class Client:
 
     def forward_kinematics(self, joints: ArrayLike, model: str = "ur10", tcp: Optional[ArrayLike] = None) -> Pose:
         """The TCP pose at `joints` for `model` (the flange without `tcp`)."""
-        request = pb.KinematicsRequest(model=model, joints=_vector(joints, 6, "joints"),
-                                       tcp=[] if tcp is None else _vector(tcp, 6, "tcp"))
-        return Pose.from_pb(self._call(self._stub.ForwardKinematics, request).pose)
+        return Pose.from_pb(self._call(self._stub.ForwardKinematics, _kinematics_request(joints, model, tcp)).pose)
 
     def jacobian(self, joints: ArrayLike, model: str = "ur10", tcp: Optional[ArrayLike] = None) -> np.ndarray:
         """The 6x6 Jacobian at the TCP (rows vx vy vz wx wy wz, base frame)."""
-        request = pb.KinematicsRequest(model=model, joints=_vector(joints, 6, "joints"),
-                                       tcp=[] if tcp is None else _vector(tcp, 6, "tcp"))
-        return np.array(self._call(self._stub.Jacobian, request).jacobian).reshape(6, 6)
+        reply = self._call(self._stub.Jacobian, _kinematics_request(joints, model, tcp))
+        return np.array(reply.jacobian).reshape(6, 6)
 
-    def servo(self, commands: Iterable[Union[Twist, JointVelocities]], deadman_ms: int = 100) -> Iterator[ServoFeedback]:
-        """Streams velocity `commands` (Twist or JointVelocities) at your own rate and yields
-        the server's state replies. Nothing sent for `deadman_ms`, or `commands` running out,
-        brings the arm to rest."""
+    def servo(self, commands: Iterable[ServoCommand], deadman_ms: int = 100) -> Iterator[ServoFeedback]:
+        """Streams `commands` at your own rate — velocities (Twist, JointVelocities) or position
+        targets (JointTarget, PoseTarget) — and yields the server's state replies. Nothing sent
+        for `deadman_ms`, or `commands` running out, brings the arm to rest."""
         outbox: "queue.Queue" = queue.Queue()
         done = object()
-
-        def to_pb(command, first: bool) -> pb.ServoCommand:
-            message = pb.ServoCommand(robot_id=self.robot if first else "")
-            if first:
-                message.deadman_ms = deadman_ms
-            if isinstance(command, Twist):
-                frame = pb.FRAME_TOOL if command.frame == "tool" else pb.FRAME_BASE
-                message.twist.CopyFrom(pb.Twist(linear=_vector(command.linear, 3, "linear"),
-                                                angular=_vector(command.angular, 3, "angular"), frame=frame))
-            else:
-                message.joint_velocities.values.extend(_vector(command.values, 6, "joint velocities"))
-            return message
 
         def feed():
             try:
                 for k, command in enumerate(commands):
-                    outbox.put(to_pb(command, k == 0))
+                    outbox.put(_servo_message(self.robot, command, k == 0, deadman_ms))
             finally:
                 outbox.put(done)
 

@@ -255,7 +255,7 @@ class StreamStateRequest(_message.Message):
     def __init__(self, robot_id: _Optional[str] = ..., rate: _Optional[float] = ...) -> None: ...
 
 class MoveRequest(_message.Message):
-    __slots__ = ("robot_id", "target", "duration", "gains", "tolerance", "settle_timeout", "preempt", "dry_run", "rate", "speed_scale", "waypoints", "blend_radius")
+    __slots__ = ("robot_id", "target", "duration", "gains", "tolerance", "settle_timeout", "preempt", "dry_run", "rate", "speed_scale", "waypoints", "blend_radius", "speed", "acceleration")
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     TARGET_FIELD_NUMBER: _ClassVar[int]
     DURATION_FIELD_NUMBER: _ClassVar[int]
@@ -268,6 +268,8 @@ class MoveRequest(_message.Message):
     SPEED_SCALE_FIELD_NUMBER: _ClassVar[int]
     WAYPOINTS_FIELD_NUMBER: _ClassVar[int]
     BLEND_RADIUS_FIELD_NUMBER: _ClassVar[int]
+    SPEED_FIELD_NUMBER: _ClassVar[int]
+    ACCELERATION_FIELD_NUMBER: _ClassVar[int]
     robot_id: str
     target: PoseInput
     duration: float
@@ -280,10 +282,12 @@ class MoveRequest(_message.Message):
     speed_scale: float
     waypoints: _containers.RepeatedCompositeFieldContainer[PoseInput]
     blend_radius: float
-    def __init__(self, robot_id: _Optional[str] = ..., target: _Optional[_Union[PoseInput, _Mapping]] = ..., duration: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., preempt: _Optional[bool] = ..., dry_run: _Optional[bool] = ..., rate: _Optional[float] = ..., speed_scale: _Optional[float] = ..., waypoints: _Optional[_Iterable[_Union[PoseInput, _Mapping]]] = ..., blend_radius: _Optional[float] = ...) -> None: ...
+    speed: float
+    acceleration: float
+    def __init__(self, robot_id: _Optional[str] = ..., target: _Optional[_Union[PoseInput, _Mapping]] = ..., duration: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., preempt: _Optional[bool] = ..., dry_run: _Optional[bool] = ..., rate: _Optional[float] = ..., speed_scale: _Optional[float] = ..., waypoints: _Optional[_Iterable[_Union[PoseInput, _Mapping]]] = ..., blend_radius: _Optional[float] = ..., speed: _Optional[float] = ..., acceleration: _Optional[float] = ...) -> None: ...
 
 class JointMoveRequest(_message.Message):
-    __slots__ = ("robot_id", "joints", "duration", "gains", "tolerance", "settle_timeout", "preempt", "dry_run", "rate", "pose", "configuration", "solution", "relative", "speed_scale", "waypoints", "blend_radius")
+    __slots__ = ("robot_id", "joints", "duration", "gains", "tolerance", "settle_timeout", "preempt", "dry_run", "rate", "pose", "configuration", "solution", "relative", "speed_scale", "waypoints", "blend_radius", "speed", "acceleration")
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     JOINTS_FIELD_NUMBER: _ClassVar[int]
     DURATION_FIELD_NUMBER: _ClassVar[int]
@@ -300,6 +304,8 @@ class JointMoveRequest(_message.Message):
     SPEED_SCALE_FIELD_NUMBER: _ClassVar[int]
     WAYPOINTS_FIELD_NUMBER: _ClassVar[int]
     BLEND_RADIUS_FIELD_NUMBER: _ClassVar[int]
+    SPEED_FIELD_NUMBER: _ClassVar[int]
+    ACCELERATION_FIELD_NUMBER: _ClassVar[int]
     robot_id: str
     joints: _containers.RepeatedScalarFieldContainer[float]
     duration: float
@@ -316,7 +322,9 @@ class JointMoveRequest(_message.Message):
     speed_scale: float
     waypoints: _containers.RepeatedCompositeFieldContainer[JointWaypoint]
     blend_radius: float
-    def __init__(self, robot_id: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., duration: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., preempt: _Optional[bool] = ..., dry_run: _Optional[bool] = ..., rate: _Optional[float] = ..., pose: _Optional[_Union[PoseInput, _Mapping]] = ..., configuration: _Optional[_Union[Configuration, _Mapping]] = ..., solution: _Optional[int] = ..., relative: _Optional[bool] = ..., speed_scale: _Optional[float] = ..., waypoints: _Optional[_Iterable[_Union[JointWaypoint, _Mapping]]] = ..., blend_radius: _Optional[float] = ...) -> None: ...
+    speed: float
+    acceleration: float
+    def __init__(self, robot_id: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., duration: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., preempt: _Optional[bool] = ..., dry_run: _Optional[bool] = ..., rate: _Optional[float] = ..., pose: _Optional[_Union[PoseInput, _Mapping]] = ..., configuration: _Optional[_Union[Configuration, _Mapping]] = ..., solution: _Optional[int] = ..., relative: _Optional[bool] = ..., speed_scale: _Optional[float] = ..., waypoints: _Optional[_Iterable[_Union[JointWaypoint, _Mapping]]] = ..., blend_radius: _Optional[float] = ..., speed: _Optional[float] = ..., acceleration: _Optional[float] = ...) -> None: ...
 
 class JointWaypoint(_message.Message):
     __slots__ = ("joints",)
@@ -558,17 +566,47 @@ class JointVelocities(_message.Message):
     values: _containers.RepeatedScalarFieldContainer[float]
     def __init__(self, values: _Optional[_Iterable[float]] = ...) -> None: ...
 
+class ServoTracking(_message.Message):
+    __slots__ = ("time", "lookahead_time", "gain")
+    TIME_FIELD_NUMBER: _ClassVar[int]
+    LOOKAHEAD_TIME_FIELD_NUMBER: _ClassVar[int]
+    GAIN_FIELD_NUMBER: _ClassVar[int]
+    time: float
+    lookahead_time: float
+    gain: float
+    def __init__(self, time: _Optional[float] = ..., lookahead_time: _Optional[float] = ..., gain: _Optional[float] = ...) -> None: ...
+
+class JointTarget(_message.Message):
+    __slots__ = ("joints", "tracking")
+    JOINTS_FIELD_NUMBER: _ClassVar[int]
+    TRACKING_FIELD_NUMBER: _ClassVar[int]
+    joints: _containers.RepeatedScalarFieldContainer[float]
+    tracking: ServoTracking
+    def __init__(self, joints: _Optional[_Iterable[float]] = ..., tracking: _Optional[_Union[ServoTracking, _Mapping]] = ...) -> None: ...
+
+class PoseTarget(_message.Message):
+    __slots__ = ("pose", "tracking")
+    POSE_FIELD_NUMBER: _ClassVar[int]
+    TRACKING_FIELD_NUMBER: _ClassVar[int]
+    pose: PoseInput
+    tracking: ServoTracking
+    def __init__(self, pose: _Optional[_Union[PoseInput, _Mapping]] = ..., tracking: _Optional[_Union[ServoTracking, _Mapping]] = ...) -> None: ...
+
 class ServoCommand(_message.Message):
-    __slots__ = ("robot_id", "twist", "joint_velocities", "deadman_ms")
+    __slots__ = ("robot_id", "twist", "joint_velocities", "joint_target", "pose_target", "deadman_ms")
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     TWIST_FIELD_NUMBER: _ClassVar[int]
     JOINT_VELOCITIES_FIELD_NUMBER: _ClassVar[int]
+    JOINT_TARGET_FIELD_NUMBER: _ClassVar[int]
+    POSE_TARGET_FIELD_NUMBER: _ClassVar[int]
     DEADMAN_MS_FIELD_NUMBER: _ClassVar[int]
     robot_id: str
     twist: Twist
     joint_velocities: JointVelocities
+    joint_target: JointTarget
+    pose_target: PoseTarget
     deadman_ms: int
-    def __init__(self, robot_id: _Optional[str] = ..., twist: _Optional[_Union[Twist, _Mapping]] = ..., joint_velocities: _Optional[_Union[JointVelocities, _Mapping]] = ..., deadman_ms: _Optional[int] = ...) -> None: ...
+    def __init__(self, robot_id: _Optional[str] = ..., twist: _Optional[_Union[Twist, _Mapping]] = ..., joint_velocities: _Optional[_Union[JointVelocities, _Mapping]] = ..., joint_target: _Optional[_Union[JointTarget, _Mapping]] = ..., pose_target: _Optional[_Union[PoseTarget, _Mapping]] = ..., deadman_ms: _Optional[int] = ...) -> None: ...
 
 class ServoFeedback(_message.Message):
     __slots__ = ("state", "clamped")
@@ -579,7 +617,7 @@ class ServoFeedback(_message.Message):
     def __init__(self, state: _Optional[_Union[State, _Mapping]] = ..., clamped: _Optional[bool] = ...) -> None: ...
 
 class RecordedRequest(_message.Message):
-    __slots__ = ("move_id", "transport", "peer", "accepted_at", "tcp", "kind", "poses", "joints", "blend_radius", "duration", "speed_scale", "gains", "tolerance", "settle_timeout")
+    __slots__ = ("move_id", "transport", "peer", "accepted_at", "tcp", "kind", "poses", "joints", "blend_radius", "duration", "speed_scale", "gains", "tolerance", "settle_timeout", "speed", "acceleration")
     MOVE_ID_FIELD_NUMBER: _ClassVar[int]
     TRANSPORT_FIELD_NUMBER: _ClassVar[int]
     PEER_FIELD_NUMBER: _ClassVar[int]
@@ -594,6 +632,8 @@ class RecordedRequest(_message.Message):
     GAINS_FIELD_NUMBER: _ClassVar[int]
     TOLERANCE_FIELD_NUMBER: _ClassVar[int]
     SETTLE_TIMEOUT_FIELD_NUMBER: _ClassVar[int]
+    SPEED_FIELD_NUMBER: _ClassVar[int]
+    ACCELERATION_FIELD_NUMBER: _ClassVar[int]
     move_id: int
     transport: str
     peer: str
@@ -608,7 +648,9 @@ class RecordedRequest(_message.Message):
     gains: Gains
     tolerance: Tolerance
     settle_timeout: float
-    def __init__(self, move_id: _Optional[int] = ..., transport: _Optional[str] = ..., peer: _Optional[str] = ..., accepted_at: _Optional[float] = ..., tcp: _Optional[_Iterable[float]] = ..., kind: _Optional[str] = ..., poses: _Optional[_Iterable[_Union[RecordedPose, _Mapping]]] = ..., joints: _Optional[_Iterable[_Union[JointWaypoint, _Mapping]]] = ..., blend_radius: _Optional[float] = ..., duration: _Optional[float] = ..., speed_scale: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ...) -> None: ...
+    speed: float
+    acceleration: float
+    def __init__(self, move_id: _Optional[int] = ..., transport: _Optional[str] = ..., peer: _Optional[str] = ..., accepted_at: _Optional[float] = ..., tcp: _Optional[_Iterable[float]] = ..., kind: _Optional[str] = ..., poses: _Optional[_Iterable[_Union[RecordedPose, _Mapping]]] = ..., joints: _Optional[_Iterable[_Union[JointWaypoint, _Mapping]]] = ..., blend_radius: _Optional[float] = ..., duration: _Optional[float] = ..., speed_scale: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., speed: _Optional[float] = ..., acceleration: _Optional[float] = ...) -> None: ...
 
 class RecordedPose(_message.Message):
     __slots__ = ("position", "rotation")

@@ -194,9 +194,10 @@ class MotionServicer:
         raise NotImplementedError('Method not implemented!')
 
     def Servo(self, request_iterator, context):
-        """Velocity streaming. The first message names the robot; every message sets the target
-        velocity. No message for `deadman_ms` (default 100) or the stream ending brings the arm to
-        rest. Speeds are clamped to the model's limits and the replies say when.
+        """Streaming. The first message names the robot; every message sets the target: a velocity
+        (twist or joints) or a position (joints or TCP pose, with UR's servoj parameters). No
+        message for `deadman_ms` (default 100) or the stream ending brings the arm to rest. Speeds
+        are clamped to the model's limits and the replies say when.
         """
         context.set_code(grpc.StatusCode.UNIMPLEMENTED)
         context.set_details('Method not implemented!')
