@@ -206,7 +206,7 @@ mod tests {
 
     fn servo(v: f64) -> ServoCommand {
         let setpoint =
-            ServoSetpoint::following(None, super::super::servo::ServoTarget::Joints(Joints::repeat(v)));
+            ServoSetpoint::following(None, 0.0, super::super::servo::ServoTarget::Joints(Joints::repeat(v)));
         ServoCommand { setpoint, deadman: Duration::from_millis(100) }
     }
 

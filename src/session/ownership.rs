@@ -191,10 +191,12 @@ impl Arm {
             return None;
         }
         let now = Instant::now();
-        let previous =
-            self.servo_previous.filter(|(_, at)| now.duration_since(*at) <= deadman).map(|(t, _)| t);
+        // Real time between commands: a session run faster than real time (tests) should
+        // servo with velocities, whose commands carry no span.
+        let previous = self.servo_previous.filter(|(_, at)| now.duration_since(*at) <= deadman);
         self.servo_previous = Some((target, now));
-        Some(ServoSetpoint::following(previous.as_ref(), target))
+        let interval = previous.map_or(0.0, |(_, at)| now.duration_since(at).as_secs_f64());
+        Some(ServoSetpoint::following(previous.as_ref().map(|(t, _)| t), interval, target))
     }
 
     /// Ends the hold of stream `token`; `true` if it held the arm.

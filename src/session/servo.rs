@@ -152,25 +152,31 @@ pub struct ServoSetpoint {
     /// A position target's own rate: joint velocities (rad/s), or the TCP's twist (m/s, rad/s,
     /// base frame); zero otherwise.
     pub feedforward: Vector6<f64>,
+    /// How long the reference takes from the previous target to this one (s): the command's
+    /// `time`, or the time since the previous command if that is longer (a client slower than
+    /// its `time`).
+    pub span: f64,
 }
 
 impl ServoSetpoint {
-    /// The setpoint of `target`, the stream's previous command `previous` (if any): a position
-    /// target's feedforward is its change from a previous target of the same kind over `time`.
-    pub fn following(previous: Option<&ServoTarget>, target: ServoTarget) -> Self {
+    /// The setpoint of `target`, `interval` seconds after the stream's previous command
+    /// `previous` (if any): a position target's feedforward is its change from a previous
+    /// target of the same kind over the span.
+    pub fn following(previous: Option<&ServoTarget>, interval: f64, target: ServoTarget) -> Self {
+        let span = target.tracking().map_or(0.0, |t| t.time.max(interval));
         let feedforward = match (previous, &target) {
             (
                 Some(ServoTarget::JointPosition { joints: a, .. }),
-                ServoTarget::JointPosition { joints: b, tracking },
-            ) => (b - a) / tracking.time,
-            (Some(ServoTarget::Pose { pose: a, .. }), ServoTarget::Pose { pose: b, tracking }) => {
-                let v = (b.position - a.position) / tracking.time;
-                let w = rotation_vector(&(b.rotation * a.rotation.inverse())) / tracking.time;
+                ServoTarget::JointPosition { joints: b, .. },
+            ) => (b - a) / span,
+            (Some(ServoTarget::Pose { pose: a, .. }), ServoTarget::Pose { pose: b, .. }) => {
+                let v = (b.position - a.position) / span;
+                let w = rotation_vector(&(b.rotation * a.rotation.inverse())) / span;
                 Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z)
             }
             _ => Vector6::zeros(),
         };
-        Self { target, feedforward }
+        Self { target, feedforward, span }
     }
 }
 
@@ -187,8 +193,11 @@ pub fn servo_command(
 ) -> (Joints, bool) {
     // Where the target's own motion is now, and its rate: the command is reached `time` after
     // it arrived (UR's servoj), moving from the previous one at the feedforward rate.
-    let reference = |tracking: &Tracking| {
-        let remaining = (tracking.time - since).max(0.0);
+    // The reference reaches the target one span after it arrived, moving at the feedforward
+    // rate until then. (A client faster than the loop sends several targets a tick; the loop
+    // sees the latest, and the rate carries the reference on through the tick.)
+    let reference = || {
+        let remaining = (setpoint.span - since).max(0.0);
         let rate = if remaining > 0.0 { setpoint.feedforward } else { Vector6::zeros() };
         (setpoint.feedforward * remaining, rate)
     };
@@ -204,12 +213,12 @@ pub fn servo_command(
             damped_least_squares(&j, &twist, TWIST_DAMPING).unwrap_or_else(Joints::zeros)
         }
         ServoTarget::JointPosition { joints, tracking } => {
-            let (behind, rate) = reference(tracking);
+            let (behind, rate) = reference();
             rate + (joints - behind - q) * tracking.stiffness(dt)
         }
         ServoTarget::Pose { pose, tracking } => {
             let (actual, j) = forward_and_jacobian(model, q);
-            let (behind, rate) = reference(tracking);
+            let (behind, rate) = reference();
             let k = tracking.stiffness(dt);
             let position = pose.position - behind.fixed_rows::<3>(0);
             let rotation = nalgebra::Rotation3::new(-behind.fixed_rows::<3>(3).into_owned()) * pose.rotation;
@@ -238,7 +247,7 @@ mod tests {
     use crate::kinematics::forward;
 
     fn velocity(v: Joints) -> ServoSetpoint {
-        ServoSetpoint::following(None, ServoTarget::Joints(v))
+        ServoSetpoint::following(None, 0.0, ServoTarget::Joints(v))
     }
 
     const TRACKING: Tracking = Tracking { time: 0.008, lookahead_time: 0.1, gain: 300.0 };
@@ -253,7 +262,7 @@ mod tests {
     ) -> Joints {
         let mut previous: Option<ServoTarget> = None;
         for k in 0..ticks {
-            let setpoint = ServoSetpoint::following(previous.as_ref(), target(k));
+            let setpoint = ServoSetpoint::following(previous.as_ref(), 0.008, target(k));
             let (qdot, _) = servo_command(model, &q, &setpoint, 0.0, 0.008);
             q += qdot * 0.008;
             previous = Some(setpoint.target);
@@ -288,6 +297,22 @@ mod tests {
     }
 
     #[test]
+    fn a_command_shorter_than_the_step_moves_the_reference_by_its_own_share() {
+        let model = RobotModel::ur10();
+        let q0 = Joints::from(model.home());
+        // 1 mrad per command, `time` 2 ms, one command per 8 ms tick: the target moves at
+        // 0.125 rad/s, and so must the arm, not at the 0.5 rad/s of 1 mrad / 2 ms.
+        let short = Tracking { time: 0.002, ..TRACKING };
+        let ramp = |k: usize| ServoTarget::JointPosition {
+            joints: q0 + Joints::repeat(0.001 * k as f64),
+            tracking: short,
+        };
+        let q = track(&model, q0, 250, ramp);
+        let last = q0[0] + 0.001 * 249.0;
+        assert!((q[0] - last).abs() < 1e-6, "off the last target by {} rad", q[0] - last);
+    }
+
+    #[test]
     fn a_pose_target_is_reached_by_the_tcp() {
         let model = RobotModel::ur10();
         let q0 = Joints::new(-0.6, -1.4, 1.6, -1.8, -0.9, 0.4);
@@ -311,7 +336,7 @@ mod tests {
         let tracking = Tracking { time: 0.016, ..TRACKING };
         let a = ServoTarget::JointPosition { joints: q, tracking };
         let b = ServoTarget::JointPosition { joints: q + Joints::repeat(0.008), tracking };
-        let setpoint = ServoSetpoint::following(Some(&a), b);
+        let setpoint = ServoSetpoint::following(Some(&a), 0.016, b);
         assert!((setpoint.feedforward - Vector6::repeat(0.5)).amax() < 1e-12);
         // At the arm's joints: on time at the start, 4 mrad behind half-way, 8 mrad after.
         let (start, _) = servo_command(&model, &q, &setpoint, 0.0, 0.008);
@@ -359,7 +384,8 @@ mod tests {
             angular: Vector3::zeros(),
             frame: TwistFrame::Base,
         };
-        let (cmd, clamped) = servo_command(&model, &q, &ServoSetpoint::following(None, target), 0.0, 0.008);
+        let (cmd, clamped) =
+            servo_command(&model, &q, &ServoSetpoint::following(None, 0.0, target), 0.0, 0.008);
         assert!(!clamped);
         let (_, j) = forward_and_jacobian(&model, &q);
         let v = j * cmd;
