@@ -1,0 +1,119 @@
+"""ur_rtde scripts with only their import line changed (`ur_rtde_scripts/`), run against the
+simulated arm (an e-Series at 500 Hz) and against the UR emulator (a CB3 at 125 Hz) through
+`urmotion serve`; each test checks that the arm did what the script asked."""
+import json
+import math
+import os
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import Server, UrEmulator
+
+SCRIPTS = pathlib.Path(__file__).parent / "ur_rtde_scripts"
+
+
+@pytest.fixture(scope="module", params=["sim-ur10e", "ur-emulator-cb3"])
+def backend(request):
+    emulator = None
+    if request.param == "sim-ur10e":
+        server = Server("--model", "ur10e")
+    else:
+        emulator = UrEmulator()
+        server = Server("--backend", f"rtde://{emulator.host}")
+    yield server
+    server.close()
+    if emulator is not None:
+        emulator.close()
+
+
+def run(script: str, server) -> dict:
+    """Runs a script as its own program, as a user would, against `server`'s gRPC port."""
+    host, port = server.grpc.rsplit(":", 1)
+    env = dict(os.environ, URMOTION_GRPC_PORT=port)
+    done = subprocess.run([sys.executable, str(SCRIPTS / script), host], env=env, capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_the_scripts_change_only_their_import_lines():
+    for script in SCRIPTS.glob("*.py"):
+        lines = script.read_text().splitlines()
+        imports = [line for line in lines if "rtde_control" in line or "rtde_receive" in line]
+        assert imports and all(line.startswith("from urmotion.compat") and "# was: " in line for line in imports
+                               if line.startswith(("from", "import"))), script.name
+
+
+def test_move_j_reaches_its_joints_and_move_j_ik_its_pose(backend):
+    r = run("move_j.py", backend)
+    assert r["ok_j"] and r["ok_ik"] and r["steady"]
+    np.testing.assert_allclose(r["reached_j"], r["start"], atol=1e-3)
+    np.testing.assert_allclose(r["reached_pose"][:3], r["pose"][:3], atol=1e-3)
+
+
+def test_a_500_hz_servo_j_loop_keeps_its_rate_and_the_arm_follows(backend):
+    r = run("servo_j.py", backend)
+    periods = np.diff(r["starts"])
+    assert abs(np.mean(periods) - 0.002) < 0.0001, f"mean period {np.mean(periods) * 1000:.3f} ms"
+    targets, actual = np.array(r["targets"]), np.array(r["actual"])
+    # 0.5 rad/s on joints 1 and 2: after the first 0.2 s the arm stays within 20 mrad of the
+    # target (the reference's one span, the state's age and the cycle), and ends on the last.
+    lag = np.abs(targets[100:, :2] - actual[100:, :2]).max()
+    assert lag < 0.02, f"lags up to {lag:.4f} rad"
+    np.testing.assert_allclose(r["final"], r["last_target"], atol=1e-3)
+    assert r["steady"]
+
+
+def test_a_speed_j_ramp_is_followed_and_speed_stop_rests_the_arm(backend):
+    r = run("speed_j.py", backend)
+    commanded, measured = np.array(r["commanded"]), np.array(r["measured"])
+    # The ramp (0.25 rad/s² on joints 1 and 2) is slower than the 0.5 rad/s² acceleration
+    # allowed: the joints follow it, a few cycles behind.
+    assert abs(r["at_end"][0] - commanded[-1][0]) < 0.02, (r["at_end"], commanded[-1])
+    assert np.abs(measured[500:, :2] - commanded[500:, :2]).max() < 0.03
+    # speedStop returns once the service has the arm at rest (the receive side's latest sample
+    # may be a cycle or two older, still decelerating).
+    assert r["steady"]
+    assert np.all(np.abs(r["after"]) <= np.abs(r["at_end"]) + 1e-9)
+
+
+def closest(points, waypoint):
+    return float(np.min(np.linalg.norm(np.asarray(points) - np.asarray(waypoint[:3]), axis=1)))
+
+
+def test_an_async_move_path_passes_its_waypoints_and_reports_its_progress(backend):
+    r = run("move_path_async.py", backend)
+    progress = r["progress"]
+    assert progress[0] >= 0 and progress[-1] < 0, progress
+    assert progress[:-1] == sorted(progress[:-1]) and progress[-2] == len(r["waypoints"]) - 1, progress
+    # Inner MoveL waypoints: within the blend; the last one reached.
+    for waypoint in r["waypoints"][1:-1]:
+        assert closest(r["positions"], waypoint) <= r["blend"], waypoint
+    np.testing.assert_allclose(r["final"][:3], r["waypoints"][-1][:3], atol=2e-4)
+
+
+def test_a_servo_l_circle_stays_on_its_circle(backend):
+    r = run("servo_l.py", backend)
+    samples = np.array(r["samples"])[125:, :3]  # once the arm has caught up
+    radii = np.linalg.norm(samples[:, :2] - np.asarray(r["center"][:2]), axis=1)
+    assert np.abs(radii - r["radius"]).max() < 0.003, f"radius {radii.min():.4f}..{radii.max():.4f} m"
+    assert np.abs(samples[:, 2] - r["center"][2]).max() < 0.001
+    # It went all the way round.
+    angles = np.unwrap(np.arctan2(samples[:, 1] - r["center"][1], samples[:, 0] - r["center"][0]))
+    assert angles[-1] - angles[0] > 1.7 * math.pi
+
+
+def test_move_l_goes_where_get_actual_tcp_pose_says_at_ur_speed(backend):
+    r = run("move_l.py", backend)
+    assert r["ok_up"] and r["ok_back"]
+    # The move ends within the repeatability (0.1 mm CB3, 0.05 mm e-Series); the receive side's
+    # latest sample can be up to a batch (10 ms) older, the arm still closing in: 0.2 mm.
+    np.testing.assert_allclose(r["reached_up"][:3], r["up"][:3], atol=2e-4)
+    np.testing.assert_allclose(r["reached_back"][:3], r["start"][:3], atol=2e-4)
+    # A 0.1 m line at v = 0.25 m/s, a = 1.2 m/s²: 0.1/0.25 + 0.25/1.2 = 0.61 s of motion, then
+    # the settling within the repeatability.
+    assert 0.6 <= r["took"] < 2.0, r["took"]
