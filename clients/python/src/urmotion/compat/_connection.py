@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 from typing import Sequence
 
 import numpy as np
@@ -36,6 +37,28 @@ def connect(hostname: str) -> tuple[Client, dict]:
         raise RuntimeError(f"urmotion at {address(hostname)} holds no robot {wanted!r} (it holds: {names})")
     client.robot = chosen["id"]
     return client, chosen
+
+
+# The newest state either interface has seen, per server and robot: a control call that waited
+# for the arm (a move's end, a stop) publishes the state it ended on, so that a receive call
+# right after it never reads an older sample from its own stream (which runs up to a batch,
+# 10 ms, behind). Samples of one session are ordered by their tick.
+_newest: dict = {}
+_newest_lock = threading.Lock()
+
+
+def publish(key: tuple, state) -> None:
+    with _newest_lock:
+        known = _newest.get(key)
+        if known is None or state.tick > known.tick:
+            _newest[key] = state
+
+
+def newest(key: tuple, state):
+    """`state`, or a newer one a control call published."""
+    with _newest_lock:
+        known = _newest.get(key)
+    return known if known is not None and (state is None or known.tick > state.tick) else state
 
 
 def refused(error: UrmotionError) -> RuntimeError:

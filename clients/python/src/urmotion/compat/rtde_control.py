@@ -9,6 +9,7 @@ brought to rest). The mapping, and what differs, is in the client's README.
 """
 from __future__ import annotations
 
+import contextlib
 import datetime
 import queue
 import threading
@@ -18,7 +19,7 @@ from typing import List, Optional, Sequence
 import numpy as np
 
 from ..client import JointTarget, JointVelocities, PoseTarget, Twist, UrmotionError
-from ._connection import connect, pose_vector, refused, rotation_matrix
+from ._connection import connect, pose_vector, publish, refused, rotation_matrix
 
 # How often the Servo stream repeats the last command while the script sends none (s): well
 # within the server's deadman.
@@ -199,6 +200,8 @@ class _ServoStream:
         self._closed.set()
         self._queue.put(None)
         self._ended.wait(timeout=5.0)
+        with contextlib.suppress(UrmotionError):
+            publish((self._client.addr, self._client.robot), self._client.state())
 
 
 class _Speed:
@@ -253,9 +256,11 @@ class RTDEControlInterface:
 
     def _state(self):
         try:
-            return self._client.state()
+            state = self._client.state()
         except UrmotionError as error:
             raise refused(error) from None
+        publish((self._client.addr, self._client.robot), state)
+        return state
 
     def _end_stream(self) -> None:
         if self._stream is not None:
@@ -288,7 +293,9 @@ class RTDEControlInterface:
         self._end_stream()
         self._wait_async()
         if not asynchronous:
-            return all(self._follow(start, self._open(stream), track=False) for start, stream in moves)
+            ok = all(self._follow(start, self._open(stream), track=False) for start, stream in moves)
+            self._state()  # published for the receive side
+            return ok
         first_start, first = moves[0]
         feedback = self._open(first)
         with self._lock:

@@ -10,7 +10,7 @@ from typing import List, Optional
 import numpy as np
 
 from ..client import UrmotionError
-from ._connection import connect, pose_vector, rotation_vector
+from ._connection import connect, newest, pose_vector, rotation_vector
 
 # ur_rtde's robot and safety mode codes (UR's RTDE `robot_mode`, `safety_mode`).
 ROBOT_MODE_IDLE = 5
@@ -37,6 +37,7 @@ class RTDEReceiveInterface:
 
     def _start(self) -> None:
         self._client, robot = connect(self._hostname)
+        self._key = (self._client.addr, self._client.robot)
         self._rate = self._frequency if self._frequency > 0 else robot["rate_hz"]
         self._first = threading.Event()
         self._thread = threading.Thread(target=self._follow, args=(self._client,), daemon=True)
@@ -68,6 +69,7 @@ class RTDEReceiveInterface:
     def _state(self):
         with self._lock:
             state = self._latest
+        state = newest(self._key, state)
         if state is None:
             raise RuntimeError("RTDEReceiveInterface: not connected")
         return state
