@@ -1,0 +1,141 @@
+"""urmotion.compat against ur_rtde 1.6 itself (PyPI `ur-rtde`, installed for the tests): the
+same names, parameters and defaults as its pybind signatures; every other public method of
+ur_rtde raises NotImplementedError naming itself; refusals raise RuntimeError with the
+service's detail and move nothing."""
+import inspect
+import math
+import re
+
+import numpy as np
+import pytest
+import rtde_control
+import rtde_receive
+
+from urmotion.compat import rtde_control as compat_control
+from urmotion.compat import rtde_receive as compat_receive
+
+CONTROL = ["moveJ", "moveL", "moveJ_IK", "moveL_FK", "movePath", "speedJ", "speedL", "speedStop", "servoJ",
+           "servoL", "servoStop", "stopJ", "stopL", "initPeriod", "waitPeriod", "setTcp", "setPayload",
+           "getInverseKinematics", "getForwardKinematics", "poseTrans", "isSteady", "isProgramRunning",
+           "isConnected", "disconnect", "reconnect", "stopScript", "getAsyncOperationProgress", "__init__"]
+RECEIVE = ["getActualQ", "getActualQd", "getTargetQ", "getTargetQd", "getActualTCPPose", "getActualTCPSpeed",
+           "getTimestamp", "getRobotMode", "getSafetyMode", "isProtectiveStopped", "isEmergencyStopped",
+           "getSpeedScaling", "isConnected", "disconnect", "reconnect", "__init__"]
+
+
+def ur_rtde_signatures(method) -> list:
+    """Each overload's parameters (name, default) from ur_rtde's pybind docstring."""
+    found = []
+    for line in (method.__doc__ or "").splitlines():
+        m = re.match(r"^(?:\d+\. )?\w+\((self: [\w.]+(?:, )?)(.*)\) -> ", line.strip())
+        if not m:
+            continue
+        params = []
+        for part in re.split(r", (?=\w+: )", m.group(2)) if m.group(2) else []:
+            name, _, rest = part.partition(": ")
+            default = rest.split(" = ", 1)[1] if " = " in rest else None
+            params.append((name, default))
+        found.append(params)
+    return found
+
+
+def ours(method) -> list:
+    params = list(inspect.signature(method).parameters.values())[1:]
+    return [(p.name, None if p.default is inspect.Parameter.empty else p.default) for p in params]
+
+
+def same_default(theirs, mine) -> bool:
+    if theirs is None:
+        return mine is None
+    if theirs == "[]":
+        return mine is not None and len(mine) == 0
+    if theirs.startswith("<Flags."):
+        return mine == int(theirs.rsplit(": ", 1)[1].rstrip(">"))
+    return float(theirs) == float(mine) if theirs not in ("False", "True") else str(mine) == theirs
+
+
+@pytest.mark.parametrize("ur, compat, names", [
+    (rtde_control.RTDEControlInterface, compat_control.RTDEControlInterface, CONTROL),
+    (rtde_receive.RTDEReceiveInterface, compat_receive.RTDEReceiveInterface, RECEIVE),
+])
+def test_signatures_and_defaults_are_ur_rtdes(ur, compat, names):
+    for name in names:
+        overloads = ur_rtde_signatures(getattr(ur, name))
+        assert overloads, f"no signature parsed for ur_rtde's {name}"
+        mine = ours(getattr(compat, name))
+        # The non-path overload of moveJ/moveL (the path form is the same call with a list
+        # of lists, told apart by its argument).
+        theirs = max(overloads, key=len)
+        if all(n.startswith("arg") for n, _ in theirs):  # pybind without names (servoJ, setTcp...)
+            assert len(mine) == len(theirs), (name, mine, theirs)
+            continue
+        assert [n for n, _ in mine] == [n for n, _ in theirs], (name, mine, theirs)
+        for (n, d_theirs), (_, d_mine) in zip(theirs, mine):
+            assert same_default(d_theirs, d_mine), (name, n, d_theirs, d_mine)
+
+
+def test_path_and_path_entry_have_ur_rtdes_shape():
+    for attr in ("MoveJ", "MoveL", "MoveP", "MoveC", "PositionTcpPose", "PositionJoints"):
+        assert int(getattr(rtde_control.PathEntry, attr)) == getattr(compat_control.PathEntry, attr)
+    for method in ("addEntry", "clear", "size", "waypoints", "appendMovejPath", "appendMovelPath"):
+        assert hasattr(compat_control.Path, method)
+
+
+def test_every_other_ur_rtde_method_raises_not_implemented_naming_it():
+    implemented = set(CONTROL)
+    others = [n for n in dir(rtde_control.RTDEControlInterface)
+              if not n.startswith("_") and callable(getattr(rtde_control.RTDEControlInterface, n))
+              and n not in implemented and not n.startswith(("FLAG", "FEATURE"))
+              and n not in ("Feature", "Flags", "getAsyncOperationProgressEx")]
+    assert "forceMode" in others and "freedriveMode" in others and "moveUntilContact" in others
+    client = object.__new__(compat_control.RTDEControlInterface)  # no server needed to refuse
+    for name in others + ["getAsyncOperationProgressEx"]:
+        method = getattr(client, name, None)
+        assert method is not None, f"{name} is missing: it must raise NotImplementedError, not AttributeError"
+        with pytest.raises(NotImplementedError, match=name):
+            method()
+
+
+@pytest.fixture
+def control(server, monkeypatch):
+    host, port = server.grpc.rsplit(":", 1)
+    monkeypatch.setenv("URMOTION_GRPC_PORT", port)
+    c = compat_control.RTDEControlInterface(host)
+    yield c
+    c.disconnect()
+
+
+def test_refusals_raise_runtime_error_with_the_services_detail_and_move_nothing(control, client):
+    before = client.state().joints
+    with pytest.raises(RuntimeError, match="joint_limit.*joint 6"):
+        control.moveJ([0, -1.5, 1.5, -1.5, -1.5, 9.0])
+    with pytest.raises(RuntimeError, match="gain.*2000"):
+        control.servoJ(before.tolist(), 0.5, 0.5, 0.008, 0.1, 50)
+    with pytest.raises(RuntimeError, match="lookahead_time"):
+        control.servoL(control.getForwardKinematics(), 0.5, 0.5, 0.008, 0.5, 300)
+    with pytest.raises(RuntimeError, match="speed.*positive"):
+        control.moveL(control.getForwardKinematics(), -0.25, 1.2)
+    with pytest.raises(RuntimeError, match="unreachable_target"):
+        control.getInverseKinematics([3.0, 0.0, 0.5, 0.0, math.pi, 0.0])
+    np.testing.assert_array_equal(client.state().joints, before)
+    assert control.isSteady() and control.isProgramRunning() and control.isConnected()
+
+
+def test_kinematics_and_pose_trans_agree_with_each_other(control):
+    q = [-0.3, -1.4, 1.5, -1.7, -1.57, 0.2]
+    pose = control.getForwardKinematics(q)
+    np.testing.assert_allclose(control.getInverseKinematics(pose, q), q, atol=1e-9)
+    # 10 cm along the tool's z, by poseTrans, is the FK with a TCP 10 cm out.
+    along = control.poseTrans(pose, [0, 0, 0.1, 0, 0, 0])
+    np.testing.assert_allclose(along[:3], control.getForwardKinematics(q, [0, 0, 0.1, 0, 0, 0])[:3], atol=1e-12)
+
+
+def test_the_host_takes_a_port_and_the_robot_the_environment(server, monkeypatch):
+    monkeypatch.delenv("URMOTION_GRPC_PORT", raising=False)
+    monkeypatch.setenv("URMOTION_ROBOT", "ur10")
+    r = compat_receive.RTDEReceiveInterface(server.grpc)
+    assert len(r.getActualQ()) == 6 and r.getRobotMode() == 7 and r.getSafetyMode() == 1
+    r.disconnect()
+    monkeypatch.setenv("URMOTION_ROBOT", "ur99")
+    with pytest.raises(RuntimeError, match="no robot 'ur99'.*ur10"):
+        compat_receive.RTDEReceiveInterface(server.grpc)
