@@ -24,7 +24,7 @@ use super::relay::Publisher;
 use super::retarget::{Leg, retarget_window};
 use super::safety::{SafetyConfig, limit_velocity_step, scale_to_speed_limits};
 use super::sample::{CurrentMove, Mode, StateSample};
-use super::servo::{ServoSetpoint, servo_command};
+use super::servo::{ServoSetpoint, servo_command, within_envelope};
 use crate::backend::{Backend, BackendError, JointCommand, JointState};
 use crate::kinematics::{EffectorPose, Joints, forward, forward_and_jacobian};
 use crate::metrics::{Metrics, RobotLabel};
@@ -65,6 +65,9 @@ enum Activity {
         id: Option<MoveId>,
         from: Joints,
         start_tick: u64,
+        /// A position target the stop still closes in on (a Servo stream of targets that
+        /// ended), within the ramp's envelope.
+        hold: Option<ServoSetpoint>,
     },
     Servo {
         setpoint: ServoSetpoint,
@@ -372,7 +375,7 @@ impl ControlLoop {
     /// Ramps the arm down to rest from the last command, starting this tick; `id` is the move
     /// that ends `stopped` once it is at rest.
     fn stopping(&self, id: Option<MoveId>) -> Activity {
-        Activity::Stopping { id, from: self.last_command, start_tick: self.tick }
+        Activity::Stopping { id, from: self.last_command, start_tick: self.tick, hold: None }
     }
 
     fn begin_stop(&mut self) {
@@ -394,6 +397,18 @@ impl ControlLoop {
             Activity::Idle if !self.shutting_down => {}
             Activity::Servo { .. } if !self.shutting_down && self.last_command == Joints::zeros() => {
                 self.activity = Activity::Idle;
+            }
+            // A stream of position targets: the stop goes on toward the last target (its
+            // reference held), never faster than the ramp, so the arm comes to rest on it
+            // instead of running past it by the ramp's 0.1 s of travel.
+            Activity::Servo { setpoint, .. } if setpoint.target.tracking().is_some() => {
+                let hold = setpoint.held(STOP_TIME);
+                self.activity = Activity::Stopping {
+                    id: None,
+                    from: self.last_command,
+                    start_tick: self.tick,
+                    hold: Some(hold),
+                };
             }
             Activity::Idle | Activity::Servo { .. } => self.activity = self.stopping(None),
         }
@@ -717,13 +732,20 @@ impl ControlLoop {
                 clamped = was_clamped;
                 qdot
             }
-            Activity::Stopping { from, start_tick, .. } => {
+            Activity::Stopping { from, start_tick, hold, .. } => {
                 let s = (self.tick - start_tick) as f64 * self.dt;
                 if s >= STOP_TIME {
                     finished = self.shutting_down;
                     Joints::zeros()
                 } else {
-                    from * (1.0 - s / STOP_TIME)
+                    let envelope = from.abs() * (1.0 - s / STOP_TIME);
+                    match hold {
+                        Some(target) => {
+                            let (toward, _) = servo_command(&self.model, &q, target, f64::INFINITY, self.dt);
+                            within_envelope(&toward, &envelope)
+                        }
+                        None => from * (1.0 - s / STOP_TIME),
+                    }
                 }
             }
             Activity::Moving { id, leg, .. } => {

@@ -180,6 +180,24 @@ impl ServoSetpoint {
     }
 }
 
+impl ServoSetpoint {
+    /// The setpoint a stop closes in on within `stop_time` (s): the target, its reference no
+    /// longer moving, tracked at least stiffly enough to be within 1 % of it by then
+    /// (`k ≥ 5/stop_time`; the stop's envelope still bounds the speed).
+    pub fn held(&self, stop_time: f64) -> Self {
+        let stiffen =
+            |t: &Tracking| Tracking { gain: t.gain.max(5.0 / stop_time * 300.0 * t.lookahead_time), ..*t };
+        let target = match self.target {
+            ServoTarget::JointPosition { joints, tracking } => {
+                ServoTarget::JointPosition { joints, tracking: stiffen(&tracking) }
+            }
+            ServoTarget::Pose { pose, tracking } => ServoTarget::Pose { pose, tracking: stiffen(&tracking) },
+            other => other,
+        };
+        Self { target, feedforward: Vector6::zeros(), span: 0.0 }
+    }
+}
+
 /// The command of one servo tick at joints `q`, `since` seconds (session time) after the
 /// setpoint arrived: the requested velocity, scaled down uniformly (direction kept) so no joint
 /// exceeds its speed limit, and with any joint that would leave its position range held.
@@ -239,6 +257,17 @@ pub fn servo_command(
         }
     }
     (command, clamped)
+}
+
+/// `command` scaled down uniformly (direction kept) so that no joint exceeds its `envelope`
+/// (rad/s, per joint): a stop that closes in on a target stays within its ramp.
+pub fn within_envelope(command: &Joints, envelope: &Joints) -> Joints {
+    let factor = (0..6)
+        .filter(|&j| command[j].abs() > 0.0)
+        .map(|j| envelope[j] / command[j].abs())
+        .fold(1.0, f64::min)
+        .max(0.0);
+    command * factor
 }
 
 #[cfg(test)]
@@ -345,6 +374,15 @@ mod tests {
         assert!((start[0] - 0.5).abs() < 1e-9, "{start}");
         assert!((half[0] - (0.5 + 10.0 * 0.004)).abs() < 1e-9, "{half}");
         assert!((after[0] - 10.0 * 0.008).abs() < 1e-9, "{after}");
+    }
+
+    #[test]
+    fn a_stop_toward_a_target_stays_within_the_ramps_envelope() {
+        let command = Joints::new(0.4, -0.1, 0.0, 0.0, 0.0, 0.0);
+        let scaled = within_envelope(&command, &Joints::new(0.2, 1.0, 1.0, 1.0, 1.0, 1.0));
+        assert!((scaled - command * 0.5).amax() < 1e-15);
+        // A joint that was at rest when the stop began may not start moving.
+        assert_eq!(within_envelope(&command, &Joints::new(1.0, 0.0, 1.0, 1.0, 1.0, 1.0)), Joints::zeros());
     }
 
     #[test]

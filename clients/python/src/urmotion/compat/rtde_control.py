@@ -26,9 +26,6 @@ from ._connection import connect, pose_vector, publish, refused, rotation_matrix
 KEEPALIVE = 0.02
 # The deadman the stream asks for (ms).
 DEADMAN_MS = 200
-# How long servoStop holds the last target before it ends the stream (s): the reference stops
-# there within one command's `time`, and the arm follows within a few cycles.
-SERVO_SETTLE = 0.05
 # Step of the speed ramps (s).
 RAMP_STEP = 0.004
 
@@ -189,10 +186,6 @@ class _ServoStream:
             self._error = error
         finally:
             self._ended.set()
-
-    def hold(self, seconds: float) -> None:
-        """Lets the last command repeat (the keepalive) for `seconds`."""
-        self._closed.wait(seconds)
 
     def close(self) -> None:
         """Ends the stream and waits until the server has brought the arm to rest (its replies
@@ -488,10 +481,8 @@ class RTDEControlInterface:
         return self._stream_command("servo", target)
 
     def servoStop(self, a: float = 10.0) -> bool:
-        """End servo mode: the last target is held until the arm is on it (the reference stops
-        there), then the stream ends; `a` is not used."""
-        if self._stream is not None and self._stream.kind == "servo":
-            self._stream.hold(SERVO_SETTLE)
+        """End servo mode: the service brings the arm to rest on the last target within its
+        0.2 s stop ramp; `a` is not used."""
         self._end_stream()
         return True
 
