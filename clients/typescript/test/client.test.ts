@@ -1,0 +1,112 @@
+/**
+ * The TypeScript client against the real binary (`URMOTION_BIN`, default target/debug/urmotion)
+ * on free ports: it lists the robot, moves the arm, follows its state and gets the service's
+ * refusals as UrmotionError.
+ */
+import assert from "node:assert/strict";
+import { type ChildProcess, execFileSync, spawn } from "node:child_process";
+import * as path from "node:path";
+import * as readline from "node:readline";
+import { after, before, test } from "node:test";
+
+import { Client, UrmotionError } from "../src/index";
+
+const REPO = path.resolve(__dirname, "..", "..", "..", "..");
+const BIN = process.env.URMOTION_BIN ?? path.join(REPO, "target", "debug", "urmotion");
+
+let server: ChildProcess;
+let address: string;
+
+before(async () => {
+  server = spawn(BIN, ["serve", "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0"], { stdio: ["ignore", "pipe", "ignore"] });
+  const lines = readline.createInterface({ input: server.stdout! });
+  for await (const line of lines) {
+    if (line.startsWith("urmotion grpc listening on ")) {
+      address = line.slice("urmotion grpc listening on ".length).trim();
+      break;
+    }
+  }
+  assert.ok(address, "the server printed its gRPC address");
+});
+
+after(() => {
+  server.kill("SIGTERM");
+});
+
+test("lists the robot and reads its state", async () => {
+  const client = new Client(address);
+  try {
+    const robots = await client.robots();
+    assert.deepEqual(robots.map((r) => r.id), ["ur10"]);
+    assert.equal(robots[0].speed_limits.length, 6);
+    const state = await client.state();
+    assert.equal(state.mode, "idle");
+    assert.equal(state.joints.length, 6);
+  } finally {
+    client.close();
+  }
+});
+
+test("a move streams accepted, progress and ended, and the state stream sees it", async () => {
+  const client = new Client(address);
+  try {
+    const start = await client.state();
+    const modes: string[] = [];
+    const watching = (async () => {
+      for await (const state of client.streamState(50)) {
+        modes.push(state.mode);
+        if (modes.includes("moving") && state.mode === "idle") return;
+      }
+    })();
+    const kinds: string[] = [];
+    let duration = 0;
+    for await (const item of client.move({ target: { position: [0, 0, 0.1], relative: true }, speed: 0.25, acceleration: 1.2 })) {
+      kinds.push(item.kind!);
+      if (item.kind === "ended") {
+        assert.equal(item.ended!.phase, "succeeded");
+        assert.ok(item.ended!.final_position_error! <= 1e-4, `${item.ended!.final_position_error}`);
+        duration = item.ended!.duration;
+      }
+    }
+    assert.equal(kinds[0], "accepted");
+    assert.equal(kinds.at(-1), "ended");
+    assert.ok(kinds.includes("progress"));
+    // A 0.1 m line at UR's movel v = 0.25 m/s, a = 1.2 m/s²: 0.1/0.25 + 0.25/1.2 = 0.61 s.
+    assert.ok(duration >= 0.608 && duration < 0.66, `${duration} s`);
+    await watching;
+    assert.ok(modes.includes("moving"));
+    const end = await client.state();
+    assert.ok(Math.abs(end.pose!.position[2] - start.pose!.position[2] - 0.1) < 1e-4);
+    const back = await client.jointMoveAndWait({ joints: start.joints, speed: 1.05, acceleration: 1.4 });
+    assert.equal(back.phase, "succeeded");
+  } finally {
+    client.close();
+  }
+});
+
+test("a refusal is an UrmotionError with the service's code and moves nothing", async () => {
+  const client = new Client(address);
+  try {
+    const before = (await client.state()).joints;
+    await assert.rejects(
+      client.jointMoveAndWait({ joints: [0, 0, 0, 0, 0, 9], duration: 2 }),
+      (e: unknown) => e instanceof UrmotionError && e.code === "joint_limit" && e.detail.includes("joint 6"),
+    );
+    await assert.rejects(
+      client.moveAndWait({ target: { position: [-0.5, -0.3, 0.6] }, speed: -1 }),
+      (e: unknown) => e instanceof UrmotionError && e.code === "invalid_request" && e.detail.startsWith("speed"),
+    );
+    assert.deepEqual((await client.state()).joints, before);
+  } finally {
+    client.close();
+  }
+});
+
+test("the example runs against the server", () => {
+  const out = execFileSync(process.execPath, [path.join(__dirname, "..", "examples", "move_and_stream.js"), "--addr", address], {
+    encoding: "utf8",
+    timeout: 30_000,
+  });
+  assert.match(out, /ended: move \d+ succeeded/);
+  assert.match(out, /idle joints/);
+});
