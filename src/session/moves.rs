@@ -163,6 +163,18 @@ const TIMING_CHOICES: &str = "give one of `duration` (s), `speed_scale` (a fract
      joint limits allow), or `speed` and/or `acceleration` (UR's v and a: rad/s and rad/s² of the leading joint for a joint \
      move, m/s and m/s² of the TCP for a Cartesian one)";
 
+impl TimingFields {
+    /// The four fields, as a request carries them.
+    pub fn new(
+        duration: Option<f64>,
+        speed_scale: Option<f64>,
+        speed: Option<f64>,
+        acceleration: Option<f64>,
+    ) -> Self {
+        Self { duration, speed_scale, speed, acceleration }
+    }
+}
+
 impl Timing {
     /// From the fields every face has: exactly one way of timing.
     pub fn from_fields(f: TimingFields) -> Result<Self, super::SessionError> {

@@ -323,9 +323,18 @@ function rpyRotation(rollDeg, pitchDeg, yawDeg) {
   ];
 }
 
-// The timing every form sends: its duration, or the speed slider's fraction of the fastest.
+// The timing every form sends: its duration, the speed slider's fraction of the fastest, or
+// UR's v and a (m/s, m/s² of the TCP for a Cartesian move; rad/s, rad/s² of the leading joint
+// for a joint move).
 function timing(durationId) {
-  return $("timing").value === "speed_scale" ? { speed_scale: Number($("speed").value) / 100 } : { duration: number(durationId) };
+  switch ($("timing").value) {
+    case "speed_scale":
+      return { speed_scale: Number($("speed").value) / 100 };
+    case "caps":
+      return { speed: number("cap-v"), acceleration: number("cap-a") };
+    default:
+      return { duration: number(durationId) };
+  }
 }
 
 function moveBody(dryRun) {
@@ -384,8 +393,9 @@ $("joint-form").addEventListener("submit", (e) => { e.preventDefault(); submit("
 $("j-preview").addEventListener("click", () => submit("joint", true));
 $("speed").addEventListener("input", () => ($("speed-out").textContent = `${$("speed").value} %`));
 $("timing").addEventListener("change", () => {
-  const optimal = $("timing").value === "speed_scale";
-  ["m-duration", "j-duration"].forEach((id) => ($(id).disabled = optimal));
+  const mode = $("timing").value;
+  ["m-duration", "j-duration"].forEach((id) => ($(id).disabled = mode !== "duration"));
+  ["cap-v", "cap-a"].forEach((id) => ($(id).disabled = mode !== "caps"));
 });
 ui.waypoints = [];
 function showWaypoints() {

@@ -230,6 +230,21 @@ test("the speed slider times moves, a path of waypoints from the current pose ru
   assert.ok(sigma > 10, `σ_min points ${sigma}`);
   assert.equal(await page.textContent("#s-speed"), "100 %");
   await page.screenshot({ path: join(shots, "path-run.png") });
+  // UR's v and a: a 0.1 m line at 0.25 m/s, 1.2 m/s² is planned as 0.1/0.25 + 0.25/1.2 = 0.61 s.
+  await page.selectOption("#timing", "caps");
+  assert.equal(await page.isDisabled("#m-duration"), true);
+  await page.fill("#cap-v", "0.25");
+  await page.fill("#cap-a", "1.2");
+  await page.fill("#m-x", "-0.5");
+  await page.fill("#m-y", "-0.2");
+  await page.fill("#m-z", "0.45");
+  await page.click("#m-preview");
+  await page.waitForFunction(() => /planned duration .* \(speed\)/.test(document.querySelector("#message").textContent));
+  const capped = await page.evaluate(() => window.dashboard.plannedDuration);
+  assert.ok(capped >= 0.608 && capped < 0.66, `planned ${capped} s`);
+  await page.fill("#cap-v", "-1");
+  await page.click("#m-preview");
+  await page.waitForFunction(() => /speed: must be a positive, finite number/.test(document.querySelector("#message").textContent));
   await page.selectOption("#timing", "duration");
 });
 

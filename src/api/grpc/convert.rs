@@ -231,12 +231,7 @@ pub fn cartesian_move(
     target: MoveTarget,
     model: &RobotModel,
 ) -> Result<MoveRequest, Status> {
-    let timing = TimingFields {
-        duration: r.duration,
-        speed_scale: r.speed_scale,
-        speed: r.speed,
-        acceleration: r.acceleration,
-    };
+    let timing = TimingFields::new(r.duration, r.speed_scale, r.speed, r.acceleration);
     domain_move(target, timing, r.gains.as_ref(), r.tolerance, r.settle_timeout, model)
 }
 
@@ -246,12 +241,7 @@ pub fn joint_move(
     target: MoveTarget,
     model: &RobotModel,
 ) -> Result<MoveRequest, Status> {
-    let timing = TimingFields {
-        duration: r.duration,
-        speed_scale: r.speed_scale,
-        speed: r.speed,
-        acceleration: r.acceleration,
-    };
+    let timing = TimingFields::new(r.duration, r.speed_scale, r.speed, r.acceleration);
     domain_move(target, timing, r.gains.as_ref(), r.tolerance, r.settle_timeout, model)
 }
 
@@ -541,12 +531,7 @@ pub fn recorded_move(r: &pb::RecordedRequest, model: &RobotModel) -> Result<Move
     };
     domain_move(
         target,
-        TimingFields {
-            duration: r.duration,
-            speed_scale: r.speed_scale,
-            speed: r.speed,
-            acceleration: r.acceleration,
-        },
+        TimingFields::new(r.duration, r.speed_scale, r.speed, r.acceleration),
         r.gains.as_ref(),
         r.tolerance,
         Some(r.settle_timeout),

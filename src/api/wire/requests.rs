@@ -404,12 +404,12 @@ impl MoveBody {
     pub fn to_request(&self, target: MoveTarget, model: &RobotModel) -> Result<MoveRequest, SessionError> {
         Ok(MoveRequest::new(
             target,
-            Timing::from_fields(TimingFields {
-                duration: self.duration,
-                speed_scale: self.speed_scale,
-                speed: self.speed,
-                acceleration: self.acceleration,
-            })?,
+            Timing::from_fields(TimingFields::new(
+                self.duration,
+                self.speed_scale,
+                self.speed,
+                self.acceleration,
+            ))?,
             move_options(&self.gains, &self.tolerance, self.settle_timeout),
             model,
         ))
@@ -532,12 +532,12 @@ impl JointMoveBody {
     pub fn to_request(&self, target: MoveTarget, model: &RobotModel) -> Result<MoveRequest, SessionError> {
         Ok(MoveRequest::new(
             target,
-            Timing::from_fields(TimingFields {
-                duration: self.duration,
-                speed_scale: self.speed_scale,
-                speed: self.speed,
-                acceleration: self.acceleration,
-            })?,
+            Timing::from_fields(TimingFields::new(
+                self.duration,
+                self.speed_scale,
+                self.speed,
+                self.acceleration,
+            ))?,
             move_options(&self.gains, &self.tolerance, self.settle_timeout),
             model,
         ))
