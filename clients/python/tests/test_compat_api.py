@@ -139,3 +139,43 @@ def test_the_host_takes_a_port_and_the_robot_the_environment(server, monkeypatch
     monkeypatch.setenv("URMOTION_ROBOT", "ur99")
     with pytest.raises(RuntimeError, match="no robot 'ur99'.*ur10"):
         compat_receive.RTDEReceiveInterface(server.grpc)
+
+
+def test_path_overloads_and_async_progress_toggle_like_ur_rtdes(control, client):
+    home = client.state().joints.tolist()
+    a = [-0.3, -1.4, 1.5, -1.7, -1.57, 0.2]
+    b = [-0.1, -1.3, 1.4, -1.6, -1.57, 0.0]
+    # moveJ(path): each entry 6 joints, velocity, acceleration, blend.
+    assert control.moveJ([a + [1.05, 1.4, 0.0], b + [1.05, 1.4, 0.0]])
+    np.testing.assert_allclose(client.state().joints, b, atol=1e-3)
+    # moveL(path, asynchronous): through two poses; the progress names the entry approached,
+    # then ends negative, and the next operation ends on the other negative value.
+    start = control.getForwardKinematics()
+    up = start[:2] + [start[2] + 0.05] + start[3:]
+    side = [start[0], start[1] + 0.05] + up[2:]
+    assert control.moveL([up + [0.25, 1.2, 0.0], side + [0.25, 1.2, 0.0]], True)
+    seen = set()
+    while (p := control.getAsyncOperationProgress()) >= 0:
+        seen.add(p)
+    first_end = p
+    np.testing.assert_allclose(client.state().pose.position, side[:3], atol=2e-4)
+    assert seen <= {0, 1} and 1 in seen, seen
+    assert control.moveJ(home, 1.05, 1.4, True)
+    while (p := control.getAsyncOperationProgress()) >= 0:
+        pass
+    assert {first_end, p} == {-1, -2}
+
+
+def test_a_servo_target_outside_the_joint_ranges_is_refused_naming_the_joint(control, client):
+    q = client.state().joints.tolist()
+    q[5] = 9.0
+    with pytest.raises(RuntimeError, match=r"joint_target\.joints\[5\].*outside joint 6's range"):
+        control.servoJ(q, 0.5, 0.5, 0.008, 0.1, 300)
+    assert client.state().mode == "idle"
+
+
+def test_disconnect_and_reconnect(control):
+    assert control.isConnected()
+    control.disconnect()
+    assert not control.isConnected()
+    assert control.reconnect() and control.isConnected() and control.isSteady()

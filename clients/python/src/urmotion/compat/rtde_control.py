@@ -399,8 +399,9 @@ class RTDEControlInterface:
         return self.movePath(entries, asynchronous)
 
     def movePath(self, path: Path, asynchronous: bool = False) -> bool:
-        """Runs `path`: each run of consecutive MoveJ or MoveL entries is one urmotion move
-        through its waypoints (blended), the arm at rest between runs."""
+        """Runs `path`: each run of consecutive MoveJ or MoveL entries joined by blends is one
+        urmotion move through its waypoints, the arm at rest between runs (where the type
+        changes, or at an entry whose blend is 0)."""
         entries = path.waypoints()
         if not entries:
             raise RuntimeError("movePath: the path is empty")
@@ -408,11 +409,14 @@ class RTDEControlInterface:
             if e.move_type not in (PathEntry.MoveJ, PathEntry.MoveL):
                 kind = "MoveP" if e.move_type == PathEntry.MoveP else "MoveC"
                 raise NotImplementedError(f"RTDEControlInterface.movePath: entry {k} is {kind}; urmotion runs MoveJ and MoveL entries")
+        # A run ends where the move type changes or at an entry with no blend (UR stops there,
+        # and a path through a corner without a blend is timed best as moves from rest to rest).
         runs = []
         start = 0
         while start < len(entries):
             end = start
-            while end + 1 < len(entries) and entries[end + 1].move_type == entries[start].move_type:
+            while (end + 1 < len(entries) and entries[end + 1].move_type == entries[start].move_type
+                   and entries[end].parameters[8] > 0):
                 end += 1
             runs.append((start, entries[start:end + 1]))
             start = end + 1
