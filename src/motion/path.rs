@@ -123,6 +123,12 @@ impl BlendedCartesianPath {
         self.starts.last().copied().unwrap_or(0.0)
     }
 
+    /// The `r` of each interior waypoint without a blend: the path turns there on the spot,
+    /// so a timing must bring it to rest there.
+    pub fn rests(&self) -> Vec<f64> {
+        rests(&self.starts, &self.blends)
+    }
+
     /// The pose at `r ∈ [0, 1]`.
     pub fn sample(&self, r: f64) -> PathPose {
         let total = self.length();
@@ -197,7 +203,24 @@ pub enum CartesianPath {
     Blended(Arc<BlendedCartesianPath>),
 }
 
+/// The `r` of the interior waypoints whose blend is 0, from the lines' start lengths.
+fn rests(starts: &[f64], blends: &[f64]) -> Vec<f64> {
+    let total = starts.last().copied().unwrap_or(0.0);
+    if total <= 0.0 {
+        return Vec::new();
+    }
+    blends.iter().enumerate().filter(|(_, b)| **b <= 0.0).map(|(i, _)| starts[i + 1] / total).collect()
+}
+
 impl CartesianPath {
+    /// The `r` of each interior waypoint without a blend (none for a line).
+    pub fn rests(&self) -> Vec<f64> {
+        match self {
+            Self::Line(_) => Vec::new(),
+            Self::Blended(path) => path.rests(),
+        }
+    }
+
     /// The pose at `r ∈ [0, 1]`.
     pub fn sample(&self, r: f64) -> PathPose {
         match self {
@@ -274,6 +297,11 @@ impl JointPath {
     /// Total length (rad).
     pub fn length(&self) -> f64 {
         self.starts.last().copied().unwrap_or(0.0)
+    }
+
+    /// The `r` of each interior waypoint without a blend (at rest there).
+    pub fn rests(&self) -> Vec<f64> {
+        rests(&self.starts, &self.blends)
     }
 
     /// The joints at `r ∈ [0, 1]`. A path of zero length stays at its start.

@@ -84,6 +84,9 @@ pub struct PathSamples {
     /// paths.
     ds: Vec<f64>,
     dds: Vec<f64>,
+    /// Grid points where the path is at rest: its corners without a blend, where it turns on
+    /// the spot.
+    rests: Vec<usize>,
 }
 
 /// The limits a timing respects: each joint's speed (rad/s) and acceleration (rad/s²) and, for
@@ -135,13 +138,17 @@ impl TimingLimits {
 }
 
 impl PathSamples {
-    /// A joint path's exact derivatives on a grid of `GRID_PER_SEGMENT` per segment.
+    /// A joint path's exact derivatives on a grid of `GRID_PER_SEGMENT` per segment, plus its
+    /// corners without a blend (at rest there; the derivative there is the outgoing one).
     pub fn of_joint_path(path: &JointPath, segments: usize) -> Self {
         let n = GRID_PER_SEGMENT * segments.max(1);
-        let mut samples = Self::with_capacity(n + 1);
-        for i in 0..=n {
-            let r = i as f64 / n as f64;
+        let grid = with_rests((0..=n).map(|i| i as f64 / n as f64), &path.rests());
+        let mut samples = Self::with_capacity(grid.len());
+        for (r, rest) in grid {
             let p = path.sample(r);
+            if rest {
+                samples.rests.push(samples.r.len());
+            }
             samples.r.push(r);
             samples.q.push(p.position);
             samples.dq.push(p.derivative);
@@ -165,13 +172,27 @@ impl PathSamples {
         samples.r.push(0.0);
         samples.q.push(*q0);
         samples.segment.push(0);
-        for i in 1..=n {
+        for (r_b, rest) in with_rests((1..=n).map(|i| i as f64 / n as f64), &path.rests()) {
             let (r_a, q_a) = (samples.r[samples.r.len() - 1], samples.q[samples.q.len() - 1]);
-            let r_b = i as f64 / n as f64;
             let q_b = ik_near(model, path, r_b, &q_a)?;
             samples.refine(model, path, (r_a, q_a), (r_b, q_b), 0)?;
+            if rest {
+                samples.rests.push(samples.r.len() - 1);
+            }
         }
-        samples.differentiate();
+        // Differences within each stretch between rests: a kink is not smeared into its
+        // neighbours' second derivatives.
+        let mut bounds = vec![0];
+        bounds.extend(samples.rests.iter().copied());
+        bounds.push(samples.r.len() - 1);
+        let (mut dq, mut ddq) =
+            (vec![Joints::zeros(); samples.r.len()], vec![Joints::zeros(); samples.r.len()]);
+        for w in bounds.windows(2) {
+            let (d, dd) = differences(&samples.r[w[0]..=w[1]], &samples.q[w[0]..=w[1]]);
+            dq[w[0]..=w[1]].copy_from_slice(&d);
+            ddq[w[0]..=w[1]].copy_from_slice(&dd);
+        }
+        (samples.dq, samples.ddq) = (dq, ddq);
         samples.measure_tool_path(path);
         Ok(samples)
     }
@@ -185,6 +206,7 @@ impl PathSamples {
             segment: Vec::with_capacity(n),
             ds: Vec::new(),
             dds: Vec::new(),
+            rests: Vec::new(),
         }
     }
 
@@ -245,33 +267,6 @@ impl PathSamples {
         Ok(())
     }
 
-    /// Second-order differences on the (non-uniform) grid (the three-point formulas, exact for
-    /// quadratics); one-sided at the ends.
-    fn differentiate(&mut self) {
-        let n = self.r.len();
-        self.dq = vec![Joints::zeros(); n];
-        self.ddq = vec![Joints::zeros(); n];
-        if n < 3 {
-            if n == 2 {
-                let slope = (self.q[1] - self.q[0]) / (self.r[1] - self.r[0]);
-                self.dq = vec![slope; 2];
-            }
-            return;
-        }
-        for i in 1..n - 1 {
-            let (h0, h1) = (self.r[i] - self.r[i - 1], self.r[i + 1] - self.r[i]);
-            let (a, b, c) = (self.q[i - 1], self.q[i], self.q[i + 1]);
-            self.dq[i] = (c * (h0 * h0) - a * (h1 * h1) + b * (h1 * h1 - h0 * h0)) / (h0 * h1 * (h0 + h1));
-            self.ddq[i] = ((c - b) / h1 - (b - a) / h0) * (2.0 / (h0 + h1));
-        }
-        // The ends: the slope of the quadratic through the first (last) three points.
-        let m = n - 1;
-        self.dq[0] = self.dq[1] - self.ddq[1] * (self.r[1] - self.r[0]);
-        self.ddq[0] = self.ddq[1];
-        self.dq[m] = self.dq[m - 1] + self.ddq[m - 1] * (self.r[m] - self.r[m - 1]);
-        self.ddq[m] = self.ddq[m - 1];
-    }
-
     /// How many grid points.
     pub fn len(&self) -> usize {
         self.r.len()
@@ -297,7 +292,18 @@ impl PathSamples {
         let i = self.r.partition_point(|&x| x <= r).clamp(1, self.r.len() - 1);
         let (r0, r1) = (self.r[i - 1], self.r[i]);
         let w = if r1 > r0 { ((r - r0) / (r1 - r0)).clamp(0.0, 1.0) } else { 0.0 };
-        (self.dq[i - 1] * (1.0 - w) + self.dq[i] * w, self.ddq[i - 1] * (1.0 - w) + self.ddq[i] * w)
+        let (dq1, ddq1) = self.arriving(i);
+        (self.dq[i - 1] * (1.0 - w) + dq1 * w, self.ddq[i - 1] * (1.0 - w) + ddq1 * w)
+    }
+
+    /// `q'`, `q''` at grid point `i` as the interval before it sees them: at a rest (a corner
+    /// without a blend, whose own derivative is the outgoing one) the incoming side's.
+    fn arriving(&self, i: usize) -> (Joints, Joints) {
+        if self.rests.binary_search(&i).is_ok() {
+            (self.dq[i - 1], self.ddq[i - 1])
+        } else {
+            (self.dq[i], self.ddq[i])
+        }
     }
 
     /// `q(r)`, cubic Hermite between grid points with the grid's `q'` (rad): continuous in
@@ -314,13 +320,55 @@ impl PathSamples {
         self.q[i - 1] * (2.0 * w3 - 3.0 * w2 + 1.0)
             + self.dq[i - 1] * ((w3 - 2.0 * w2 + w) * h)
             + self.q[i] * (-2.0 * w3 + 3.0 * w2)
-            + self.dq[i] * ((w3 - w2) * h)
+            + self.arriving(i).0 * ((w3 - w2) * h)
     }
 
     fn segment_at(&self, r: f64) -> usize {
         let i = self.r.partition_point(|&x| x <= r).min(self.r.len() - 1);
         self.segment[i]
     }
+}
+
+/// `grid` (increasing, in [0, 1]) with the `rests` (r values) added, each point flagged when
+/// it is a rest; a rest within 1e-9 of a grid point replaces it.
+fn with_rests(grid: impl Iterator<Item = f64>, rests: &[f64]) -> Vec<(f64, bool)> {
+    let mut points: Vec<(f64, bool)> = grid.map(|r| (r, false)).collect();
+    for &rest in rests {
+        match points.iter().position(|&(r, _)| r >= rest - 1e-9) {
+            Some(i) if (points[i].0 - rest).abs() <= 1e-9 => points[i] = (rest, true),
+            Some(i) => points.insert(i, (rest, true)),
+            None => points.push((rest, true)),
+        }
+    }
+    points
+}
+
+/// Second-order differences of `q` on the (non-uniform) grid `r` (the three-point formulas,
+/// exact for quadratics); at the ends the slope of the quadratic through the first (last)
+/// three points.
+fn differences(r: &[f64], q: &[Joints]) -> (Vec<Joints>, Vec<Joints>) {
+    let n = r.len();
+    let mut dq = vec![Joints::zeros(); n];
+    let mut ddq = vec![Joints::zeros(); n];
+    if n < 3 {
+        if n == 2 {
+            let slope = (q[1] - q[0]) / (r[1] - r[0]);
+            dq = vec![slope; 2];
+        }
+        return (dq, ddq);
+    }
+    for i in 1..n - 1 {
+        let (h0, h1) = (r[i] - r[i - 1], r[i + 1] - r[i]);
+        let (a, b, c) = (q[i - 1], q[i], q[i + 1]);
+        dq[i] = (c * (h0 * h0) - a * (h1 * h1) + b * (h1 * h1 - h0 * h0)) / (h0 * h1 * (h0 + h1));
+        ddq[i] = ((c - b) / h1 - (b - a) / h0) * (2.0 / (h0 + h1));
+    }
+    let m = n - 1;
+    dq[0] = dq[1] - ddq[1] * (r[1] - r[0]);
+    ddq[0] = ddq[1];
+    dq[m] = dq[m - 1] + ddq[m - 1] * (r[m] - r[m - 1]);
+    ddq[m] = ddq[m - 1];
+    (dq, ddq)
 }
 
 fn unwrap_near(q: &Joints, near: &Joints) -> Joints {
@@ -462,6 +510,10 @@ pub fn time_optimal_within(samples: &PathSamples, limits: &TimingLimits) -> Resu
             largest_feasible(speed, |x| acceleration_bounds(samples, i, x, limits).is_some())
         })
         .collect();
+    let mut x_max = x_max;
+    for &i in &samples.rests {
+        x_max[i] = 0.0;
+    }
     // Smoothing lets the speed overshoot a narrow dip (near a singularity) and the path's
     // curvature adds to the accelerations: the smallest uniform slow-down that keeps every
     // sample within the limits removes both. (Lowering the caps only where a limit breaks and
@@ -565,8 +617,32 @@ fn parameterize(
     }
     rate.push(0.0);
     // Box filter of ṙ over the window (zero before and after): continuous r̈, bounded jerk.
+    // Each stretch between rests (a corner without a blend, where the path turns on the spot)
+    // is smoothed on its own, so the arm is at rest at the corner instead of passing it at the
+    // filter's residual speed, which the kink would turn into a joint-velocity step.
     let window = (SMOOTHING_FRACTION * optimal).clamp(SMOOTHING_MIN, SMOOTHING_MAX);
     let m = ((window / step).round() as usize).max(1);
+    let mut cuts: Vec<(usize, f64)> = Vec::with_capacity(samples.rests.len() + 1);
+    for &i in &samples.rests {
+        let k = ((t[i] / step).round() as usize).min(rate.len() - 1);
+        if k > cuts.last().map_or(0, |c| c.0) {
+            cuts.push((k, samples.r[i]));
+        }
+    }
+    cuts.push((rate.len(), 1.0));
+    let mut profile: Vec<[f64; 3]> = Vec::with_capacity(rate.len() + cuts.len() * m);
+    let (mut k0, mut r0) = (0, 0.0);
+    for (k1, r1) in cuts {
+        profile.extend(smoothed_stretch(&rate[k0..k1], m, step, (r0, r1)));
+        (k0, r0) = (k1, r1);
+    }
+    Ok((profile, step, optimal))
+}
+
+/// `[r, ṙ, r̈]` of one stretch of the profile from `r0` to `r1` at rest at both ends: `rate`
+/// (its `ṙ` every `step`) box-filtered over `m` samples and integrated, scaled so that `r`
+/// ends at `r1` exactly.
+fn smoothed_stretch(rate: &[f64], m: usize, step: f64, (r0, r1): (f64, f64)) -> Vec<[f64; 3]> {
     let total = rate.len() + m;
     let mut smoothed = Vec::with_capacity(total);
     let mut sum = 0.0;
@@ -577,7 +653,6 @@ fn parameterize(
         }
         smoothed.push(sum / m as f64);
     }
-    // Integrate, normalised so that r ends at 1 exactly.
     let mut r = Vec::with_capacity(total);
     let mut acc = 0.0;
     r.push(0.0);
@@ -585,21 +660,21 @@ fn parameterize(
         acc += 0.5 * (smoothed[k - 1] + smoothed[k]) * step;
         r.push(acc);
     }
-    let end = acc.max(f64::MIN_POSITIVE);
+    let scale = (r1 - r0) / acc.max(f64::MIN_POSITIVE);
     let mut profile: Vec<[f64; 3]> = (0..total)
         .map(|k| {
             let (prev, next) = (smoothed[k.saturating_sub(1)], smoothed[(k + 1).min(total - 1)]);
             let span = if k == 0 || k + 1 == total { step } else { 2.0 * step };
-            [r[k] / end, smoothed[k] / end, (next - prev) / span / end]
+            [r0 + r[k] * scale, smoothed[k] * scale, (next - prev) / span * scale]
         })
         .collect();
     if let Some(first) = profile.first_mut() {
-        *first = [0.0, 0.0, first[2]];
+        *first = [r0, 0.0, first[2]];
     }
     if let Some(last) = profile.last_mut() {
-        *last = [1.0, 0.0, last[2]];
+        *last = [r1, 0.0, last[2]];
     }
-    Ok((profile, step, optimal))
+    profile
 }
 
 /// Largest joint jerk (rad/s³) along a timed path, by differences of the joint accelerations.
@@ -714,5 +789,45 @@ mod tests {
         }
         let timed = time_optimal(&samples, model.limits(), 1.0).unwrap();
         assert!(timed.profile.duration() > 0.2 && timed.profile.duration() < 2.0);
+    }
+
+    #[test]
+    fn a_corner_without_a_blend_is_timed_as_two_moves_from_rest_to_rest() {
+        let limits = *RobotModel::ur10().limits();
+        let (a, b) = (Joints::new(0.5, -0.3, 0.2, 0.0, 0.0, 0.0), Joints::new(0.5, 0.3, 0.6, 0.4, 0.0, 0.0));
+        let path = JointPath::new(&[Joints::zeros(), a, b], 0.0);
+        let samples = PathSamples::of_joint_path(&path, 2);
+        let timed = time_optimal(&samples, &limits, 1.0).unwrap();
+        let first = time_optimal(&joint_line(a), &limits, 1.0).unwrap().profile.duration();
+        let second = time_optimal(&joint_line(b - a), &limits, 1.0).unwrap().profile.duration();
+        let d = timed.profile.duration();
+        // Before, the kink was invisible to the grid and the whole profile was slowed ~20x.
+        assert!((d - (first + second)).abs() < 0.05 * (first + second), "{d} s vs {first} + {second} s");
+        // At rest at the corner.
+        let corner = path.rests()[0];
+        let (profile, _) = timed.profile.samples();
+        let at = profile.iter().find(|s| s[0] >= corner - 1e-12).unwrap();
+        assert!(at[1].abs() < 1e-9 && (at[0] - corner).abs() < 1e-9, "{at:?}");
+    }
+
+    #[test]
+    fn a_cartesian_corner_without_a_blend_comes_to_rest_and_keeps_the_limits() {
+        let model = RobotModel::ur10();
+        let q0 = Joints::new(-0.6, -1.4, 1.6, -1.8, -0.9, 0.4);
+        let start = crate::kinematics::forward(&model, &q0);
+        let at =
+            |d: [f64; 3]| EffectorPose { position: start.position + nalgebra::Vector3::from(d), ..start };
+        let poses = [start, at([0.0, 0.15, 0.0]), at([0.1, 0.15, 0.0])];
+        let path =
+            CartesianPath::Blended(Arc::new(super::super::path::BlendedCartesianPath::new(&poses, 0.0)));
+        let samples = PathSamples::of_cartesian_path(&model, &path, &q0, 2).unwrap();
+        let corner = path.rests()[0];
+        assert!(samples.rests.len() == 1 && (samples.grid()[samples.rests[0]] - corner).abs() < 1e-12);
+        let timed = time_optimal(&samples, model.limits(), 1.0).unwrap();
+        let (profile, _) = timed.profile.samples();
+        let there = profile.iter().find(|s| s[0] >= corner - 1e-12).unwrap();
+        assert!(there[1].abs() < 1e-9, "{there:?}");
+        // Two 0.15/0.1 m lines from rest to rest: well under the seconds the kink cost before.
+        assert!(timed.profile.duration() < 1.6, "{}", timed.profile.duration());
     }
 }
