@@ -304,6 +304,9 @@ class RTDEControlInterface:
             except RuntimeError:
                 pass
             finally:
+                # The state the operation ended on, for the receive side, before it shows ended.
+                with contextlib.suppress(RuntimeError):
+                    self._state()
                 with self._lock:
                     self._last_finished = -2 if self._last_finished == -1 else -1
                     self._progress = self._last_finished
