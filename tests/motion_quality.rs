@@ -326,7 +326,9 @@ fn capped(speed: Option<f64>, acceleration: Option<f64>) -> Timing {
 
 #[tokio::test]
 async fn a_joint_move_with_ur_speed_and_acceleration_runs_its_leading_joint_at_them() {
-    let s = session_from(HOME);
+    // 4 times real time, not 20: at 20 the recorders of the tests running beside this one
+    // fell behind the sample broadcast on a 2-core machine.
+    let s = session_scaled(HOME, 4.0);
     let model = RobotModel::ur10();
     let (v, a) = (0.5, 1.0);
     // Joint 0 leads (1 rad); joint 2 moves 0.4 rad and is scaled to arrive with it.
@@ -364,7 +366,9 @@ async fn a_joint_move_with_ur_speed_and_acceleration_runs_its_leading_joint_at_t
 
 #[tokio::test]
 async fn a_cartesian_move_with_ur_speed_and_acceleration_keeps_the_tcp_within_them() {
-    let s = session_from(HOME);
+    // 4 times real time, not 20: at 20 the recorders of the tests running beside this one
+    // fell behind the sample broadcast on a 2-core machine.
+    let s = session_scaled(HOME, 4.0);
     let (v, a) = (0.1, 0.4);
     let start = s.state().desired.map(|p| p.position);
     let here = urmotion::kinematics::forward(&RobotModel::ur10(), &Joints::from(HOME)).position;
