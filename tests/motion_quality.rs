@@ -9,7 +9,7 @@ mod common;
 use std::sync::Arc;
 
 use nalgebra::Vector3;
-use tokio::sync::broadcast::error::TryRecvError;
+use tokio::sync::broadcast::error::RecvError;
 use urmotion::backend::CommandMode;
 use urmotion::backend::sim::SimulatedArm;
 use urmotion::kinematics::Joints;
@@ -56,18 +56,20 @@ impl Recorder {
     }
 
     async fn until_ended(mut self, s: &Session, id: MoveId) -> (MoveStatus, Vec<StateSample>) {
+        // Awaits each sample (a spinning try_recv loop took a core per test, and the tests
+        // beside it then fell behind the broadcast); done once a sample comes after the end.
         loop {
-            match self.samples.try_recv() {
-                Ok(sample) => self.kept.push(sample.sample().clone()),
-                Err(TryRecvError::Empty) => {
+            match self.samples.recv().await {
+                Ok(sample) => {
+                    let tick = sample.sample().tick;
+                    self.kept.push(sample.sample().clone());
                     let status = s.move_status(id).unwrap();
-                    if status.phase.is_terminal() && s.state().tick > status_tick(&status) {
+                    if status.phase.is_terminal() && tick > status_tick(&status) {
                         return (status, self.kept);
                     }
-                    tokio::task::yield_now().await;
                 }
-                Err(TryRecvError::Lagged(n)) => panic!("the recorder fell {n} samples behind"),
-                Err(TryRecvError::Closed) => panic!("the session ended"),
+                Err(RecvError::Lagged(n)) => panic!("the recorder fell {n} samples behind"),
+                Err(RecvError::Closed) => panic!("the session ended"),
             }
         }
     }
@@ -138,7 +140,9 @@ async fn a_speed_scale_move_is_as_fast_as_the_limits_allow_and_breaks_none() {
 
 #[tokio::test]
 async fn a_path_through_waypoints_passes_each_within_its_blend_radius_without_stopping() {
-    let s = session_from(HOME);
+    // 5 times real time: at 20, the samples published while the path's preflight ran on a
+    // loaded 2-core machine now and then overran the recorder's broadcast buffer.
+    let s = session_scaled(HOME, 5.0);
     let start = s.state().pose.position;
     let corners = [
         start + Vector3::new(0.15, 0.0, 0.0),
