@@ -179,3 +179,41 @@ def test_disconnect_and_reconnect(control):
     control.disconnect()
     assert not control.isConnected()
     assert control.reconnect() and control.isConnected() and control.isSteady()
+
+
+def test_speed_l_tcp_speed_tcp_and_payload_and_move_l_fk(control, server, client):
+    host, port = server.grpc.rsplit(":", 1)
+    receive = compat_receive.RTDEReceiveInterface(host)
+    try:
+        control.moveJ([-0.3, -1.4, 1.5, -1.7, -1.57, 0.2])
+        start = receive.getActualTCPPose()
+        t0 = receive.getTimestamp()
+        # speedL: 5 cm/s along base x, ramped at 0.25 m/s² (0.2 s), held for 0.4 s more.
+        speeds = []
+        for _ in range(75):
+            t = control.initPeriod()
+            control.speedL([0.05, 0, 0, 0, 0, 0], 0.25)
+            speeds.append(receive.getActualTCPSpeed())
+            control.waitPeriod(t)
+        control.speedStop()
+        moved = np.array(receive.getActualTCPPose()[:3]) - np.array(start[:3])
+        assert 0.015 < moved[0] < 0.035 and abs(moved[1]) < 1e-3 and abs(moved[2]) < 1e-3, moved
+        assert abs(max(s[0] for s in speeds) - 0.05) < 0.005, max(s[0] for s in speeds)
+        assert receive.getTimestamp() > t0 and control.isSteady()
+        # moveL_FK: linear to where these joints put the TCP.
+        q = [-0.35, -1.35, 1.45, -1.7, -1.57, 0.2]
+        assert control.moveL_FK(q)
+        np.testing.assert_allclose(receive.getActualTCPPose()[:3], control.getForwardKinematics(q)[:3], atol=2e-4)
+        # setTcp: poses are the tool's from then on; setPayload takes the mass and keeps the CoG.
+        flange = control.getForwardKinematics()
+        assert control.setTcp([0, 0, 0.1, 0, 0, 0])
+        tool = control.getForwardKinematics()
+        np.testing.assert_allclose(tool[:3], control.poseTrans(flange, [0, 0, 0.1, 0, 0, 0])[:3], atol=1e-9)
+        assert control.setPayload(2.0, [0, 0, 0.05]) and control.setPayload(3.0)
+        robot = client.robots()[0]
+        assert robot["payload"]["mass"] == 3.0 and list(robot["payload"]["cog"]) == [0, 0, 0.05]
+        assert not receive.isProtectiveStopped() and not receive.isEmergencyStopped()
+        assert receive.getSpeedScaling() == 1.0
+        control.setTcp([0, 0, 0, 0, 0, 0])
+    finally:
+        receive.disconnect()
