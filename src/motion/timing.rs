@@ -497,7 +497,7 @@ pub fn time_optimal(
 pub fn time_optimal_within(samples: &PathSamples, limits: &TimingLimits) -> Result<TimedPath, TimingError> {
     let n = samples.len();
     // The largest x each grid point allows on its own: speed, then acceleration feasibility.
-    let x_max: Vec<f64> = (0..n)
+    let mut x_max: Vec<f64> = (0..n)
         .map(|i| {
             let dq = &samples.dq[i];
             let (ds, _) = samples.tool_at(i);
@@ -510,7 +510,7 @@ pub fn time_optimal_within(samples: &PathSamples, limits: &TimingLimits) -> Resu
             largest_feasible(speed, |x| acceleration_bounds(samples, i, x, limits).is_some())
         })
         .collect();
-    let mut x_max = x_max;
+    // A corner without a blend is passed at rest.
     for &i in &samples.rests {
         x_max[i] = 0.0;
     }
@@ -827,6 +827,22 @@ mod tests {
         let (profile, _) = timed.profile.samples();
         let there = profile.iter().find(|s| s[0] >= corner - 1e-12).unwrap();
         assert!(there[1].abs() < 1e-9, "{there:?}");
+        // The joints the arm will be sent stay within the speed and acceleration limits, also
+        // through the kink.
+        let (_, step) = timed.profile.samples();
+        let limits = model.limits();
+        let q: Vec<Joints> = profile.iter().map(|s| samples.joints_at(s[0])).collect();
+        for k in 1..q.len() - 1 {
+            let speed = (q[k] - q[k - 1]) / step;
+            let accel = (q[k + 1] - q[k] * 2.0 + q[k - 1]) / (step * step);
+            for j in 0..6 {
+                assert!(speed[j].abs() <= limits.speed_max[j] * (1.0 + 1e-6), "speed {speed} at {k}");
+                assert!(
+                    accel[j].abs() <= limits.acceleration_max[j] * (1.0 + 1e-6),
+                    "acceleration {accel} at {k}"
+                );
+            }
+        }
         // Two 0.15/0.1 m lines from rest to rest: well under the seconds the kink cost before.
         assert!(timed.profile.duration() < 1.6, "{}", timed.profile.duration());
     }

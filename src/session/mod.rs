@@ -538,30 +538,7 @@ impl Session {
         target: servo::ServoTarget,
         deadman: std::time::Duration,
     ) -> Result<(), SessionError> {
-        if !target.is_finite() {
-            return Err(SessionError::invalid("target", "every number must be finite"));
-        }
-        if let Some((field, problem)) = target.tracking().and_then(servo::Tracking::problem) {
-            return Err(SessionError::invalid(field, problem));
-        }
-        if let servo::ServoTarget::JointPosition { joints, .. } = &target {
-            let limits = self.model();
-            let limits = limits.limits();
-            if let Some(j) =
-                (0..6).find(|&j| !(limits.position_min[j]..=limits.position_max[j]).contains(&joints[j]))
-            {
-                return Err(SessionError::invalid(
-                    format!("joint_target.joints[{j}]"),
-                    format!(
-                        "{:.4} rad is outside joint {}'s range [{:.4}, {:.4}] rad",
-                        joints[j],
-                        j + 1,
-                        limits.position_min[j],
-                        limits.position_max[j]
-                    ),
-                ));
-            }
-        }
+        validate::validate_servo_target(&self.model(), &target)?;
         let setpoint = self.arm().servo_setpoint(token, target, deadman).ok_or(SessionError::Servoing)?;
         self.inner.outbox.servo(ServoCommand { setpoint, deadman });
         Ok(())

@@ -1,13 +1,14 @@
 //! Streaming (Servo): what a client streams — velocities, or position targets with UR's
 //! `servoj` parameters — and how a tick turns it into a safe joint-velocity command.
 //!
-//! A position target is reached `time` after it arrives, as UR's servoj: the reference moves
-//! from the previous target to it at the rate `q̇_ff` (their difference over `time`) and then
-//! holds, and the arm tracks it as `q̇ = q̇_ff + k·(q_ref − q)` (for a pose, the same with the
-//! TCP's position and orientation errors through the damped inverse); the stiffness is
-//! `k = (gain / 300) / lookahead_time` 1/s, at most `1/dt`. UR does not publish its servoj law;
-//! this one keeps the parameters' sense (a higher `gain` tracks harder, a longer
-//! `lookahead_time` smooths more) and, at ur_rtde's example values (`gain` 300,
+//! A position target is reached one span after it arrives, as UR's servoj: the span is the
+//! command's `time`, or the interval since the previous command if that is longer. The
+//! reference moves from the previous target to it at the rate `q̇_ff` (their difference over
+//! the span) and then holds, and the arm tracks it as `q̇ = q̇_ff + k·(q_ref − q)` (for a pose,
+//! the same with the TCP's position and orientation errors through the damped inverse); the
+//! stiffness is `k = (gain / 300) / lookahead_time` 1/s, at most `1/dt`. UR does not publish
+//! its servoj law; this one keeps the parameters' sense (a higher `gain` tracks harder, a
+//! longer `lookahead_time` smooths more) and, at ur_rtde's example values (`gain` 300,
 //! `lookahead_time` 0.1 s), closes a step with a 0.1 s time constant. docs/control-law.md,
 //! "Servo".
 
@@ -178,9 +179,7 @@ impl ServoSetpoint {
         };
         Self { target, feedforward, span }
     }
-}
 
-impl ServoSetpoint {
     /// The setpoint a stop closes in on within `stop_time` (s): the target, its reference no
     /// longer moving, tracked at least stiffly enough to be within 1 % of it by then
     /// (`k ≥ 5/stop_time`; the stop's envelope still bounds the speed).
@@ -209,8 +208,6 @@ pub fn servo_command(
     since: f64,
     dt: f64,
 ) -> (Joints, bool) {
-    // Where the target's own motion is now, and its rate: the command is reached `time` after
-    // it arrived (UR's servoj), moving from the previous one at the feedforward rate.
     // The reference reaches the target one span after it arrived, moving at the feedforward
     // rate until then. (A client faster than the loop sends several targets a tick; the loop
     // sees the latest, and the rate carries the reference on through the tick.)
@@ -219,16 +216,19 @@ pub fn servo_command(
         let rate = if remaining > 0.0 { setpoint.feedforward } else { Vector6::zeros() };
         (setpoint.feedforward * remaining, rate)
     };
+    // The joint velocities of a base-frame twist, through the damped inverse at `q`.
+    let of_twist = |j: &nalgebra::Matrix6<f64>, v: Vector3<f64>, w: Vector3<f64>| {
+        let twist = Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z);
+        damped_least_squares(j, &twist, TWIST_DAMPING).unwrap_or_else(Joints::zeros)
+    };
     let requested = match &setpoint.target {
         ServoTarget::Joints(v) => *v,
         ServoTarget::Twist { linear, angular, frame } => {
             let (pose, j) = forward_and_jacobian(model, q);
-            let (v, w) = match frame {
-                TwistFrame::Base => (*linear, *angular),
-                TwistFrame::Tool => (pose.rotation * linear, pose.rotation * angular),
-            };
-            let twist = Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z);
-            damped_least_squares(&j, &twist, TWIST_DAMPING).unwrap_or_else(Joints::zeros)
+            match frame {
+                TwistFrame::Base => of_twist(&j, *linear, *angular),
+                TwistFrame::Tool => of_twist(&j, pose.rotation * linear, pose.rotation * angular),
+            }
         }
         ServoTarget::JointPosition { joints, tracking } => {
             let (behind, rate) = reference();
@@ -242,8 +242,7 @@ pub fn servo_command(
             let rotation = nalgebra::Rotation3::new(-behind.fixed_rows::<3>(3).into_owned()) * pose.rotation;
             let e_p = (position - actual.position) * k;
             let e_o = rotation_vector(&(rotation * actual.rotation.inverse())) * k;
-            let twist = rate + Vector6::new(e_p.x, e_p.y, e_p.z, e_o.x, e_o.y, e_o.z);
-            damped_least_squares(&j, &twist, TWIST_DAMPING).unwrap_or_else(Joints::zeros)
+            of_twist(&j, rate.fixed_rows::<3>(0) + e_p, rate.fixed_rows::<3>(3) + e_o)
         }
     };
     let limits = model.limits();

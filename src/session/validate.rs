@@ -3,6 +3,7 @@
 
 use super::error::SessionError;
 use super::moves::{MAX_DURATION, MAX_SETTLE_TIMEOUT, MoveRequest, MoveTarget, Timing};
+use super::servo::{ServoTarget, Tracking};
 use crate::kinematics::Joints;
 use crate::model::RobotModel;
 use crate::motion::path::{MAX_WAYPOINTS, ROTATION_LENGTH};
@@ -15,6 +16,33 @@ pub const MAX_BLEND_RADIUS: f64 = 1.0;
 pub fn validate_move(model: &RobotModel, request: &MoveRequest, dt: f64) -> Result<(), SessionError> {
     validate_request(model, request)?;
     validate_gains_for_step(request, dt)
+}
+
+/// Checks a servo command: every number finite; a position target's servoj parameters in UR's
+/// ranges and its joints within the model's ranges.
+pub fn validate_servo_target(model: &RobotModel, target: &ServoTarget) -> Result<(), SessionError> {
+    if !target.is_finite() {
+        return Err(SessionError::invalid("target", "every number must be finite"));
+    }
+    if let Some((field, problem)) = target.tracking().and_then(Tracking::problem) {
+        return Err(SessionError::invalid(field, problem));
+    }
+    if let ServoTarget::JointPosition { joints, .. } = target {
+        let limits = model.limits();
+        if let Some(j) = (0..6).find(|&j| !limits.contains_position(j, joints[j])) {
+            return Err(SessionError::invalid(
+                format!("joint_target.joints[{j}]"),
+                format!(
+                    "{:.4} rad is outside joint {}'s range [{:.4}, {:.4}] rad",
+                    joints[j],
+                    j + 1,
+                    limits.position_min[j],
+                    limits.position_max[j]
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn finite_in(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<(), SessionError> {

@@ -189,6 +189,23 @@ pub struct Tolerance {
 }
 
 /// The options of a move as JSON gives them.
+/// The domain request of either move body, to `target`, with `model`'s defaults.
+fn domain_request(
+    target: MoveTarget,
+    timing: TimingFields,
+    gains: &Gains,
+    tolerance: &Tolerance,
+    settle_timeout: Option<f64>,
+    model: &RobotModel,
+) -> Result<MoveRequest, SessionError> {
+    Ok(MoveRequest::new(
+        target,
+        Timing::from_fields(timing)?,
+        move_options(gains, tolerance, settle_timeout),
+        model,
+    ))
+}
+
 pub fn move_options(gains: &Gains, tolerance: &Tolerance, settle_timeout: Option<f64>) -> MoveOptions {
     MoveOptions {
         kp: gains.kp,
@@ -402,17 +419,8 @@ impl MoveBody {
 
     /// The domain request, to `target` (the resolved goal), with `model`'s defaults.
     pub fn to_request(&self, target: MoveTarget, model: &RobotModel) -> Result<MoveRequest, SessionError> {
-        Ok(MoveRequest::new(
-            target,
-            Timing::from_fields(TimingFields::new(
-                self.duration,
-                self.speed_scale,
-                self.speed,
-                self.acceleration,
-            ))?,
-            move_options(&self.gains, &self.tolerance, self.settle_timeout),
-            model,
-        ))
+        let timing = TimingFields::new(self.duration, self.speed_scale, self.speed, self.acceleration);
+        domain_request(target, timing, &self.gains, &self.tolerance, self.settle_timeout, model)
     }
 }
 
@@ -530,17 +538,8 @@ impl JointMoveBody {
 
     /// The domain request, to `target` (the resolved goal), with `model`'s defaults.
     pub fn to_request(&self, target: MoveTarget, model: &RobotModel) -> Result<MoveRequest, SessionError> {
-        Ok(MoveRequest::new(
-            target,
-            Timing::from_fields(TimingFields::new(
-                self.duration,
-                self.speed_scale,
-                self.speed,
-                self.acceleration,
-            ))?,
-            move_options(&self.gains, &self.tolerance, self.settle_timeout),
-            model,
-        ))
+        let timing = TimingFields::new(self.duration, self.speed_scale, self.speed, self.acceleration);
+        domain_request(target, timing, &self.gains, &self.tolerance, self.settle_timeout, model)
     }
 }
 
