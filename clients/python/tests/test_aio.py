@@ -1,6 +1,7 @@
 """The asyncio client (urmotion.aio) against the real binary: the same methods as the
 synchronous Client, streams as async iterators, moves and servoing side by side."""
 import asyncio
+import contextlib
 import inspect
 import math
 
@@ -65,9 +66,15 @@ async def test_servo_takes_an_async_generator_of_joint_targets(server):
         start = (await client.state()).joints
 
         async def ramp():
-            for k in range(125):  # 1 s at 125 Hz: joint 1 by 0.1 rad
-                yield JointTarget(start + np.array([0.1 * k / 124, 0, 0, 0, 0, 0]), time=0.008)
-                await asyncio.sleep(0.008)
+            # One target per state sample (the arm's 125 Hz clock paces the commands): joint 1
+            # by 0.1 rad over 125 of them.
+            async with contextlib.aclosing(client.stream_state(rate=125)) as states:
+                k = 0
+                async for _ in states:
+                    yield JointTarget(start + np.array([0.1 * k / 124, 0, 0, 0, 0, 0]), time=0.008)
+                    k += 1
+                    if k == 125:
+                        return
 
         replies = [r async for r in client.servo(ramp())]
         assert replies and not any(r.clamped for r in replies)

@@ -128,7 +128,7 @@ class _ServoStream:
         self._queue: "queue.Queue" = queue.Queue()
         self._closed = threading.Event()
         self._ended = threading.Event()
-        self._first_reply = threading.Event()
+        self._answered = threading.Event()  # a first reply came, or the stream ended
         self._error: Optional[UrmotionError] = None
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -141,8 +141,8 @@ class _ServoStream:
         self._queue.put(first)
         self._thread.start()
         # The server answers the first command with a state, or refuses the stream.
-        while not (self._first_reply.wait(0.01) or self._ended.is_set()):
-            pass
+        if not self._answered.wait(timeout=5.0):
+            raise RuntimeError("urmotion did not answer the Servo stream within 5 s")
         self.raise_error()
 
     def raise_error(self) -> None:
@@ -181,11 +181,12 @@ class _ServoStream:
     def _run(self) -> None:
         try:
             for _ in self._client.servo(self._commands(), deadman_ms=DEADMAN_MS):
-                self._first_reply.set()
+                self._answered.set()
         except UrmotionError as error:
             self._error = error
         finally:
             self._ended.set()
+            self._answered.set()
 
     def close(self) -> None:
         """Ends the stream and waits until the server has brought the arm to rest (its replies
@@ -511,6 +512,8 @@ class RTDEControlInterface:
             raise refused(error) from None
         if not asynchronous:
             self._wait_async()
+            # Until the arm is at rest (the stop takes 0.2 s; at most 2 s). Polled: a state
+            # stream opened here could outlive the call and hold up the channel's close at exit.
             deadline = time.monotonic() + 2.0
             while self._state().mode in ("moving", "stopping") and time.monotonic() < deadline:
                 time.sleep(0.005)
