@@ -17,7 +17,7 @@ echo "$out"; expect '"phase":"succeeded"' "$out"
 
 echo "# watch the arm: state samples and move events (Server-Sent Events), 2 s of them"
 out=$(curl -s -N --max-time 2 "$BASE/v1/robots/ur10/events?rate=5" || true)
-echo "$out" | head -n 4 | cut -c 1-160; expect 'event: state' "$out"
+head -n 4 <<<"$out" | cut -c 1-160; expect 'event: state' "$out"
 
 echo "# a dry run: the predicted path, peak joint speeds against limits; nothing moves"
 out=$(curl -s -X POST "$BASE/v1/robots/ur10/moves" \
