@@ -171,7 +171,7 @@ async fn a_directory_that_cannot_be_written_is_reported_and_the_server_serves_on
     let moved = post_json(
         &client,
         &server.url("/v1/robots/ur10/moves?wait=true"),
-        &json!({"target": {"position": [-0.6, -0.2, 0.55]}, "duration": 0.5}),
+        &json!({"target": {"position": [-0.6, -0.2, 0.55]}, "duration": 1.0}),
     )
     .await;
     assert_eq!(moved["phase"], "succeeded", "{moved}");

@@ -553,3 +553,85 @@ async fn time_optimal_moves_and_a_preemption_over_rtde_keep_the_joint_limits() {
     let first = get(&client, &server.url(&format!("/v1/robots/ur10/moves/{}", first["id"]))).await;
     assert_eq!(first["phase"], "preempted");
 }
+
+/// The scenario of issue 30, item 1, over the UR emulator: a Servo stream of joint targets
+/// ramping joint 1; a protective stop; the stream keeps sending. The stream is told (its
+/// replies end with `backend_fault` and the reason); once unlocked and cleared by another
+/// client, the arm stays idle and nothing moves, and the old stream's targets are refused.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_protective_stop_ends_a_servo_stream_and_clearing_it_moves_nothing() {
+    use futures_util::StreamExt;
+    use urmotion::api::grpc::pb;
+    use urmotion::api::grpc::pb::motion_client::MotionClient;
+
+    let emulator = UrEmulator::start(&[]);
+    let server = serve(&emulator, &[]);
+    let http = reqwest::Client::new();
+    let mut motion = MotionClient::connect(format!("http://{}", server.grpc)).await.unwrap();
+    let start = numbers(&get(&http, &server.url("/v1/robots/ur10/state")).await["joints"]["position"]);
+    let target = move |k: f64| {
+        let mut q = start.clone();
+        q[0] += 0.2 * 0.008 * k;
+        pb::ServoCommand {
+            robot_id: "ur10".into(),
+            target: Some(pb::servo_command::Target::JointTarget(pb::JointTarget {
+                joints: q,
+                ..Default::default()
+            })),
+            deadman_ms: Some(1000),
+        }
+    };
+    let (tx, rx) = tokio::sync::mpsc::channel(4);
+    tx.send(target(0.0)).await.unwrap();
+    let mut replies =
+        motion.servo(tokio_stream::wrappers::ReceiverStream::new(rx)).await.unwrap().into_inner();
+    // The client sends one target per reply, 0.2 rad/s on joint 1, and goes on after the stop.
+    let sender = tokio::spawn(async move {
+        let mut k = 1.0;
+        let mut told = None;
+        while let Some(reply) = replies.next().await {
+            match reply {
+                Ok(_) => {
+                    k += 2.5; // replies come at 50 Hz: 2.5 cycles of 8 ms each
+                    if tx.send(target(k)).await.is_err() {
+                        break;
+                    }
+                }
+                Err(status) => {
+                    told = Some(status);
+                    break;
+                }
+            }
+        }
+        // Still sending after the fault, as the client of the scenario does.
+        for _ in 0..20 {
+            k += 2.5;
+            if tx.send(target(k)).await.is_err() {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        told
+    });
+    wait_for(&http, &server.url("/v1/robots/ur10/state"), Duration::from_secs(5), |s| {
+        s["mode"] == "servoing" && numbers(&s["joints"]["commanded_velocity"])[0] > 0.1
+    })
+    .await;
+    assert_eq!(emulator.dashboard("emulator protective_stop"), "ok: protective stop");
+    let told = tokio::time::timeout(Duration::from_secs(10), sender).await.unwrap().unwrap();
+    let status = told.expect("the stream is told that the arm faulted");
+    assert_eq!(status.metadata().get("urmotion-code").unwrap(), "backend_fault", "{status:?}");
+    assert!(status.message().contains("PROTECTIVE_STOP"), "{}", status.message());
+
+    assert_eq!(emulator.dashboard("unlock protective stop"), "Protective stop releasing");
+    let (code, state) = clear_fault(&http, &server).await;
+    assert_eq!(code, 200, "{state}");
+    // Cleared: idle, and nothing is commanded for the next 50 controller cycles.
+    let cleared = state["tick"].as_u64().unwrap();
+    let sse = http.get(server.url("/v1/robots/ur10/events?rate=125")).send().await.unwrap();
+    let events = read_sse(sse, |name, v| name == "state" && v["tick"].as_u64().unwrap() > cleared + 50).await;
+    for (_, s) in events.iter().filter(|(n, _)| n == "state") {
+        assert_eq!(s["mode"], "idle", "{s}");
+        assert!(numbers(&s["joints"]["commanded_velocity"]).iter().all(|v| *v == 0.0), "{s}");
+    }
+}

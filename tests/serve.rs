@@ -505,13 +505,13 @@ mod grpc {
             })),
             deadman_ms: Some(100),
         };
-        // Joint 1 asked for 5 rad/s, past its 2.09 rad/s limit.
-        tx.send(command("ur10", [5.0, 0.0, 0.0, 0.0, 0.0, 0.0])).await.unwrap();
+        // Joint 1 asked for 4 rad/s, past its 2.09 rad/s limit (within twice it: scaled, not refused).
+        tx.send(command("ur10", [4.0, 0.0, 0.0, 0.0, 0.0, 0.0])).await.unwrap();
         let mut replies =
             motion.servo(tokio_stream::wrappers::ReceiverStream::new(rx)).await.unwrap().into_inner();
         let mut clamped_seen = false;
         for _ in 0..10 {
-            tx.send(command("", [5.0, 0.0, 0.0, 0.0, 0.0, 0.0])).await.unwrap();
+            tx.send(command("", [4.0, 0.0, 0.0, 0.0, 0.0, 0.0])).await.unwrap();
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
         // While it streams: servoing, clamped to the limit (the replies come at 50 Hz).

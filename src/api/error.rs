@@ -25,8 +25,14 @@ pub enum ErrorCode {
     JointLimit,
     /// A joint would exceed its speed limit.
     JointSpeedLimit,
+    /// A joint would exceed its acceleration limit.
+    JointAccelerationLimit,
     /// Someone else holds the arm.
     Busy,
+    /// A stop came while the move was being checked.
+    Stopped,
+    /// A Servo stream's hold on the arm has ended (a stop, the deadman).
+    StreamEnded,
     /// No such robot, move or route.
     NotFound,
     /// A known route with another method.
@@ -68,7 +74,12 @@ impl ErrorCode {
             Self::JointSpeedLimit => {
                 ("joint_speed_limit", StatusCode::UNPROCESSABLE_ENTITY, G::FailedPrecondition)
             }
+            Self::JointAccelerationLimit => {
+                ("joint_acceleration_limit", StatusCode::UNPROCESSABLE_ENTITY, G::FailedPrecondition)
+            }
             Self::Busy => ("busy", StatusCode::CONFLICT, G::Aborted),
+            Self::Stopped => ("stopped", StatusCode::CONFLICT, G::Aborted),
+            Self::StreamEnded => ("stream_ended", StatusCode::CONFLICT, G::Aborted),
             Self::NotFound => ("not_found", StatusCode::NOT_FOUND, G::NotFound),
             Self::MethodNotAllowed => {
                 ("method_not_allowed", StatusCode::METHOD_NOT_ALLOWED, G::Unimplemented)
@@ -111,6 +122,11 @@ impl ErrorCode {
             SessionError::JointSpeedLimit { .. } => {
                 (Self::JointSpeedLimit, "A joint would exceed its speed limit")
             }
+            SessionError::JointAccelerationLimit { .. } => {
+                (Self::JointAccelerationLimit, "A joint would exceed its acceleration limit")
+            }
+            SessionError::Stopped => (Self::Stopped, "A stop came during the preflight"),
+            SessionError::StreamEnded { .. } => (Self::StreamEnded, "The stream no longer holds the arm"),
             SessionError::Busy { .. } => (Self::Busy, "A move is running"),
             SessionError::Servoing => (Self::Busy, "A Servo stream is commanding the arm"),
             SessionError::Configuring => (Self::Busy, "The TCP or payload is being set"),
@@ -157,10 +173,11 @@ pub struct Problem {
     /// The offending field, for `invalid_request`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub field: Option<String>,
-    /// The joint (1–6), for `joint_limit` and `joint_speed_limit`.
+    /// The joint (1–6), for `joint_limit`, `joint_speed_limit` and `joint_acceleration_limit`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub joint: Option<usize>,
-    /// The shortest duration that respects the speed limits (s), for `joint_speed_limit`.
+    /// The shortest duration that respects the speed (and acceleration) limits (s), for
+    /// `joint_speed_limit` and `joint_acceleration_limit`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shortest_duration: Option<f64>,
     /// The running move, for `busy`.
@@ -195,7 +212,8 @@ impl Problem {
         match e {
             SessionError::InvalidRequest { field, .. } => p.field = Some(field.clone()),
             SessionError::JointLimit { joint, .. } => p.joint = Some(*joint),
-            SessionError::JointSpeedLimit { joint, shortest_duration, .. } => {
+            SessionError::JointSpeedLimit { joint, shortest_duration, .. }
+            | SessionError::JointAccelerationLimit { joint, shortest_duration, .. } => {
                 p.joint = Some(*joint);
                 p.shortest_duration = *shortest_duration;
             }

@@ -38,8 +38,9 @@ pub async fn post_move(
     ApiQuery(query): ApiQuery<WaitQuery>,
     ApiJson(body): ApiJson<MoveBody>,
 ) -> Result<Response, AppError> {
-    let request = body.to_request(session.resolve(&body.goal()?)?, &session.model())?;
-    submit(session, id, request, body.preempt, body.dry_run, query.wait, peer).await
+    let (target, rig) = session.resolve(&body.goal()?)?;
+    let request = body.to_request(target, &rig.model)?;
+    submit(session, id, (request, rig.generation), body.preempt, body.dry_run, query.wait, peer).await
 }
 
 /// Submits a quintic move in joint space, to joints (or by an offset, `relative`) or to the
@@ -60,14 +61,16 @@ pub async fn post_joint_move(
     ApiQuery(query): ApiQuery<WaitQuery>,
     ApiJson(body): ApiJson<JointMoveBody>,
 ) -> Result<Response, AppError> {
-    let request = body.to_request(session.resolve(&body.goal()?)?, &session.model())?;
-    submit(session, id, request, body.preempt, body.dry_run, query.wait, peer).await
+    let (target, rig) = session.resolve(&body.goal()?)?;
+    let request = body.to_request(target, &rig.model)?;
+    submit(session, id, (request, rig.generation), body.preempt, body.dry_run, query.wait, peer).await
 }
 
+/// Runs (or dry-runs) `request`, whose goal was resolved against the rig of `generation`.
 async fn submit(
     session: Session,
     robot: String,
-    request: MoveRequest,
+    (request, generation): (MoveRequest, u64),
     preempt: bool,
     dry_run: bool,
     wait: bool,
@@ -80,7 +83,7 @@ async fn submit(
         return Ok(Json(PredictionView::new(&prediction, verdict, &session.model())).into_response());
     }
     let origin = Origin { transport: Transport::Http, peer: peer.0 };
-    let status = session.submit(request, preempt, origin).await?;
+    let status = session.submit_resolved(request, Some(generation), preempt, origin).await?;
     if wait {
         let ended = session.wait_for_end(status.id).await?;
         return Ok(Json(MoveView::new(&robot, &ended)).into_response());

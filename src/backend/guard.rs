@@ -102,14 +102,17 @@ impl Backend for GuardedBackend {
             JointCommand::Velocity(qdot) => *qdot,
             JointCommand::Position(target) => (target - q) / self.dt,
         };
-        if !qdot.iter().all(|x| x.is_finite()) {
-            return Err(BackendError::NonFiniteCommand);
-        }
-        if let Some(reason) = self.violation(&q, &qdot) {
+        let refusal = if qdot.iter().all(|x| x.is_finite()) {
+            self.violation(&q, &qdot).map(|reason| BackendError::LimitViolation { reason })
+        } else {
+            Some(BackendError::NonFiniteCommand)
+        };
+        if let Some(refusal) = refusal {
+            // Every refusal tells the arm to hold first (best effort: the refusal, which faults
+            // the session, is what matters).
             let hold = self.inner.command_mode().command(&q, &Joints::zeros(), self.dt);
-            // Best effort: the arm is told to hold; the refusal is what matters.
             let _ = self.inner.command(&hold);
-            return Err(BackendError::LimitViolation { reason });
+            return Err(refusal);
         }
         self.inner.command(command)
     }
@@ -137,6 +140,17 @@ mod tests {
         assert_eq!(state.position, Joints::zeros(), "nothing moved");
         assert_eq!(state.velocity, Some(Joints::zeros()));
         assert!(arm.command(&JointCommand::Velocity(Joints::repeat(0.5))).is_ok());
+    }
+
+    #[test]
+    fn a_non_finite_command_is_not_sent_and_the_arm_holds() {
+        let mut arm = guarded(Joints::zeros(), CommandMode::Velocity);
+        arm.read().unwrap();
+        arm.command(&JointCommand::Velocity(Joints::repeat(0.5))).unwrap();
+        let nan = JointCommand::Velocity(Joints::new(f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0));
+        assert_eq!(arm.command(&nan), Err(BackendError::NonFiniteCommand));
+        // Told to hold, not left running its last command.
+        assert_eq!(arm.read().unwrap().velocity, Some(Joints::zeros()));
     }
 
     #[test]

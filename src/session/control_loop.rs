@@ -22,9 +22,9 @@ use super::plan::{Plan, PlanStep};
 use super::published::{SharedSample, TapItem, TapSender};
 use super::relay::Publisher;
 use super::retarget::{Leg, retarget_window};
-use super::safety::{SafetyConfig, limit_velocity_step, scale_to_speed_limits};
+use super::safety::{SafetyConfig, hold_within_range, limit_velocity_step, scale_to_speed_limits};
 use super::sample::{CurrentMove, Mode, StateSample};
-use super::servo::{ServoSetpoint, servo_command, within_envelope};
+use super::servo::{ServoSetpoint, same_direction, servo_command, within_envelope};
 use crate::backend::{Backend, BackendError, JointCommand, JointState};
 use crate::kinematics::{EffectorPose, Joints, forward, forward_and_jacobian};
 use crate::metrics::{Metrics, RobotLabel};
@@ -740,8 +740,18 @@ impl ControlLoop {
                 } else {
                     let envelope = from.abs() * (1.0 - s / STOP_TIME);
                     match hold {
+                        // Toward the stream's last target: never against the way each joint
+                        // was going when the stop began, never a step over a·Δt toward it, and
+                        // within the ramp's envelope (a slowing is a stop, always allowed).
                         Some(target) => {
                             let (toward, _) = servo_command(&self.model, &q, target, f64::INFINITY, self.dt);
+                            let toward = same_direction(&toward, from);
+                            let (toward, _) = limit_velocity_step(
+                                self.model.limits(),
+                                &self.last_command,
+                                &toward,
+                                elapsed,
+                            );
                             within_envelope(&toward, &envelope)
                         }
                         None => from * (1.0 - s / STOP_TIME),
@@ -749,21 +759,9 @@ impl ControlLoop {
                 }
             }
             Activity::Moving { id, leg, .. } => {
-                let (id, t, blending) = (*id, leg.elapsed, leg.blending());
+                let (id, t) = (*id, leg.elapsed);
                 match leg.step(&self.model, &q, self.dt, &mut self.estimate) {
-                    Ok(mut step) => {
-                        // While one move takes over from another, the command's step from the
-                        // last tick is held within the acceleration limits (retarget.rs).
-                        if blending {
-                            let (limited, was) = limit_velocity_step(
-                                self.model.limits(),
-                                &self.last_command,
-                                &step.qdot,
-                                self.dt,
-                            );
-                            step.qdot = limited;
-                            clamped |= was;
-                        }
+                    Ok(step) => {
                         desired = Some(step.desired);
                         actual = Some(step.actual);
                         errors = (step.position_error, step.orientation_error);
@@ -797,8 +795,19 @@ impl ControlLoop {
                 (Some(pose), Conditioning::of(&j, &mut self.estimate), Gains::default().damping, 0)
             }
         };
-        let (qdot, factor) = scale_to_speed_limits(self.model.limits(), &qdot);
+        let limits = self.model.limits();
+        let (mut qdot, factor) = scale_to_speed_limits(limits, &qdot);
         clamped |= factor < 1.0;
+        // Every command of a move or a stream steps from the last one by at most a·Δt, Δt the
+        // controller time since it (a late tick: the cycles the controller ran meanwhile);
+        // stops slow down at their own rate (docs/architecture.md, "Stops, faults and the
+        // deadman"). A joint that would then leave its range is held at once.
+        if matches!(self.activity, Activity::Moving { .. } | Activity::Servo { .. }) {
+            qdot = limit_velocity_step(limits, &self.last_command, &qdot, elapsed).0;
+            let (held, was_held) = hold_within_range(limits, &q, &qdot, self.dt);
+            qdot = held;
+            clamped |= was_held;
+        }
         let command = self.backend.command_mode().command(&q, &qdot, self.dt);
         if let Err(e) = self.backend.command(&command) {
             self.fault(&e);
@@ -931,6 +940,7 @@ impl ControlLoop {
             Activity::Fault { .. } => Mode::Fault,
             _ => Mode::Idle,
         };
+        // Nothing is commanded in fault, while recovering or configuring.
         let sample = StateSample {
             time: self.now(),
             tick: self.tick,
@@ -938,6 +948,10 @@ impl ControlLoop {
             current_move: None,
             loop_period: measured_period,
             fault: self.fault_reason(),
+            commanded_velocities: Joints::zeros(),
+            commanded_joints: previous.joints,
+            desired: None,
+            clamped: false,
             ..previous
         };
         self.send(sample);

@@ -92,6 +92,40 @@ pub enum SessionError {
         "the TCP changed while this move was being checked; submit it again (its pose is now the new TCP's)"
     )]
     ToolChanged,
+    /// A stop (or a fault cleared) came while the move was waiting for or in its preflight.
+    #[error(
+        "stopped: a stop came while this move was being checked, so it was not started; submit it again to run it"
+    )]
+    Stopped,
+    /// A Servo stream's hold on the arm has ended; its commands are refused.
+    #[error("this Servo stream no longer holds the arm: {reason}")]
+    StreamEnded {
+        /// Why, and what to do.
+        reason: String,
+    },
+    /// A joint would accelerate harder than its limit (a `duration` move too short).
+    #[error(
+        "joint {joint} would need {peak:.2} rad/s² at t = {time:.3} s{}, above its acceleration limit of {limit:.2} rad/s²; {}",
+        approaching(waypoint),
+        match shortest_duration {
+            Some(d) => format!("the shortest duration that respects every speed and acceleration limit is {d:.2} s, or give speed_scale instead of duration"),
+            None => "give speed_scale (a fraction of the fastest timing the limits allow) instead of duration".to_owned(),
+        }
+    )]
+    JointAccelerationLimit {
+        /// The waypoint being approached then, for paths.
+        waypoint: Option<usize>,
+        /// Joint number, 1 (base) to 6 (wrist 3).
+        joint: usize,
+        /// Peak acceleration it would need (rad/s²).
+        peak: f64,
+        /// Its limit (rad/s²).
+        limit: f64,
+        /// When the peak comes (s).
+        time: f64,
+        /// A duration at which the dry run stays under every speed and acceleration limit (s).
+        shortest_duration: Option<f64>,
+    },
     /// A Servo stream is commanding the arm.
     #[error("a Servo stream is commanding the arm; end that stream (or stop the robot) first")]
     Servoing,

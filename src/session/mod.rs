@@ -81,6 +81,26 @@ impl std::fmt::Debug for PreflightHook {
     }
 }
 
+/// What a submission noted when it arrived, checked again when it is admitted.
+#[derive(Debug, Clone, Copy)]
+struct Admission {
+    stop_epoch: u64,
+    generation: u64,
+}
+
+impl Admission {
+    /// Refused if a stop (or a fault cleared) came since, or the TCP/payload changed.
+    fn still_holds(&self, arm: &Arm) -> Result<(), SessionError> {
+        if arm.stop_epoch() != self.stop_epoch {
+            return Err(SessionError::Stopped);
+        }
+        if arm.rig.generation != self.generation {
+            return Err(SessionError::ToolChanged);
+        }
+        Ok(())
+    }
+}
+
 /// How a session is set up.
 #[derive(Debug, Clone)]
 pub struct SessionConfig {
@@ -390,7 +410,15 @@ impl Session {
     /// the arm is decided after the preflight, under the arm lock.
     pub fn start_move(&self, request: MoveRequest, preempt: bool) -> Result<MoveStatus, SessionError> {
         self.rate_limit()?;
-        self.preflight_and_start(request, preempt, Origin::default())
+        let admission = self.admission(None);
+        self.preflight_and_start(request, preempt, Origin::default(), admission)
+    }
+
+    /// What a submission notes when it arrives: the stop epoch, and the TCP/payload generation
+    /// its goal was resolved against (the one in force when none is given).
+    fn admission(&self, generation: Option<u64>) -> Admission {
+        let arm = self.arm();
+        Admission { stop_epoch: arm.stop_epoch(), generation: generation.unwrap_or(arm.rig.generation) }
     }
 
     fn preflight_and_start(
@@ -398,9 +426,13 @@ impl Session {
         request: MoveRequest,
         preempt: bool,
         origin: Origin,
+        admission: Admission,
     ) -> Result<MoveStatus, SessionError> {
         // Refuse early what would be refused anyway, before spending the preflight on it.
-        let rig = self.admit(Claim::Move { preempt }, |arm, _| Ok(arm.rig))?;
+        let rig = self.admit(Claim::Move { preempt }, |arm, _| {
+            admission.still_holds(arm)?;
+            Ok(arm.rig)
+        })?;
         validate::validate_move(&rig.model, &request, self.inner.info.dt)?;
         let state = self.state();
         let prediction = prediction::check(&rig.model, &request, &state.joints, self.inner.info.dt)?;
@@ -409,10 +441,9 @@ impl Session {
         }
         let schedule = prediction.schedule;
         self.admit(Claim::Move { preempt }, |arm, _| {
-            // Checked against another TCP than the one now in force: the target means another pose.
-            if arm.rig.generation != rig.generation {
-                return Err(SessionError::ToolChanged);
-            }
+            // A stop came while it was checked, or it was checked against another TCP than the
+            // one now in force (the target means another pose): refused.
+            admission.still_holds(arm)?;
             // Accepted now, after the preflight (which takes a while for a long move).
             let status = arm.book.accept(request.clone(), origin, schedule.law.duration(), self.state().time);
             if let Err(e) = self
@@ -441,9 +472,27 @@ impl Session {
         preempt: bool,
         origin: Origin,
     ) -> Result<MoveStatus, SessionError> {
+        self.submit_resolved(request, None, preempt, origin).await
+    }
+
+    /// [`submit`](Self::submit) of a request whose goal was resolved against the rig of
+    /// `generation` ([`Session::resolve`]): refused with [`SessionError::ToolChanged`] unless
+    /// that rig is still in force when it is admitted.
+    pub async fn submit_resolved(
+        &self,
+        request: MoveRequest,
+        generation: Option<u64>,
+        preempt: bool,
+        origin: Origin,
+    ) -> Result<MoveStatus, SessionError> {
         self.rate_limit()?;
+        // Noted before the wait for a preflight worker: a stop while it waits refuses it too.
+        let admission = self.admission(generation);
         let session = self.clone();
-        self.inner.preflight.run(move || session.preflight_and_start(request, preempt, origin)).await
+        self.inner
+            .preflight
+            .run(move || session.preflight_and_start(request, preempt, origin, admission))
+            .await
     }
 
     /// Waits until move `id` has ended and returns its final record.
@@ -468,8 +517,9 @@ impl Session {
     /// as `stopped`. Always accepted; returns the move it stops, if any.
     pub fn stop(&self) -> Result<Option<MoveId>, SessionError> {
         let mut arm = self.arm();
-        // A stop also ends any Servo stream's hold on the arm: its next command is refused.
-        arm.revoke_servo();
+        // A stop also ends any Servo stream's hold on the arm (its next command is refused) and
+        // refuses every move still in its preflight.
+        arm.stopped();
         self.inner.outbox.stop();
         Ok(arm.book.active())
     }
@@ -538,9 +588,17 @@ impl Session {
         target: servo::ServoTarget,
         deadman: std::time::Duration,
     ) -> Result<(), SessionError> {
-        validate::validate_servo_target(&self.model(), &target)?;
-        let setpoint = self.arm().servo_setpoint(token, target, deadman).ok_or(SessionError::Servoing)?;
+        let mut arm = self.arm();
+        validate::validate_servo_target(&arm.rig.model, &target)?;
+        let (mode, fault) = {
+            let state = self.inner.state.borrow();
+            (state.mode, state.fault.clone())
+        };
+        let setpoint = arm.servo_setpoint(token, target, deadman, mode, fault.as_deref())?;
+        // Its sequence number is taken under the arm lock, so a stop admitted after this
+        // command is applied after it, never before (commands.rs).
         self.inner.outbox.servo(ServoCommand { setpoint, deadman });
+        drop(arm);
         Ok(())
     }
 
@@ -554,6 +612,7 @@ impl Session {
 
     /// Stops the arm, ends the loop and waits for its thread.
     pub fn shutdown(&self) {
+        self.arm().shut_down();
         self.inner.outbox.shutdown();
         let thread = self.inner.thread.lock().unwrap_or_else(|p| p.into_inner()).take();
         if let Some(thread) = thread {
@@ -561,10 +620,12 @@ impl Session {
         }
     }
 
-    /// The target `goal` names for the arm as it is now (its joints and TCP): what a face
-    /// builds its move request with.
-    pub fn resolve(&self, goal: &Goal) -> Result<MoveTarget, SessionError> {
-        goal::resolve(&self.model(), goal, &self.state().joints)
+    /// The target `goal` names for the arm as it is now (its joints and TCP), with the rig it
+    /// was resolved against: what a face builds its move request with, and submits with
+    /// [`submit_resolved`](Self::submit_resolved) so that it runs only under that rig.
+    pub fn resolve(&self, goal: &Goal) -> Result<(MoveTarget, Rig), SessionError> {
+        let rig = self.rig();
+        Ok((goal::resolve(&rig.model, goal, &self.state().joints)?, rig))
     }
 
     /// Checks every number of a request against the model and this robot's loop step.

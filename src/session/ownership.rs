@@ -95,6 +95,47 @@ pub struct Arm {
     last_token: u64,
     /// A recovery runs.
     recovering: bool,
+    /// Advanced by every stop, every fault cleared and the shutdown: a move whose preflight
+    /// began under an older epoch is refused at admission (docs/architecture.md, "Stops,
+    /// faults and the deadman").
+    stop_epoch: u64,
+    /// Why the last stream to lose the arm lost it, with its token: what its next command is
+    /// told.
+    servo_ended: Option<(u64, ServoEnd)>,
+}
+
+/// Why a Servo stream lost its hold on the arm.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ServoEnd {
+    /// A stop (any face, the dashboard, the shutdown).
+    Stopped,
+    /// The arm faulted, with the reason.
+    Fault(String),
+    /// No command came for the deadman and then [`super::servo::RESUME_WINDOW`] more.
+    Expired,
+}
+
+impl ServoEnd {
+    /// The refusal a command of the stream gets.
+    pub fn error(&self) -> SessionError {
+        match self {
+            Self::Stopped => SessionError::StreamEnded {
+                reason: "a stop ended this stream's hold on the arm; open a new stream to servo again".into(),
+            },
+            Self::Fault(reason) => SessionError::BackendFault {
+                reason: format!(
+                    "{reason} (this stream's hold on the arm has ended; clear the fault, then open a new stream)"
+                ),
+            },
+            Self::Expired => SessionError::StreamEnded {
+                reason: format!(
+                    "no command came for the deadman and {} s more, so the stream let go of the arm; \
+                     open a new stream to servo again",
+                    super::servo::RESUME_WINDOW.as_secs_f64()
+                ),
+            },
+        }
+    }
 }
 
 impl Arm {
@@ -108,7 +149,20 @@ impl Arm {
             servo_previous: None,
             last_token: 0,
             recovering: false,
+            stop_epoch: 0,
+            servo_ended: None,
         }
+    }
+
+    /// The stop epoch: what a preflight notes when it begins.
+    pub fn stop_epoch(&self) -> u64 {
+        self.stop_epoch
+    }
+
+    /// A stop: the epoch advances and any stream's hold ends.
+    pub fn stopped(&mut self) {
+        self.stop_epoch += 1;
+        self.end_servo_hold(ServoEnd::Stopped);
     }
 
     /// Who holds the arm, given the mode of the loop's latest sample.
@@ -144,6 +198,9 @@ impl Arm {
         let in_fault = || SessionError::BackendFault { reason: fault.unwrap_or("unknown").to_owned() };
         match (claim, holder) {
             (Claim::ClearFault, Holder::Fault) => {
+                // Nothing that held or waited for the arm before the fault survives its clearing.
+                self.stop_epoch += 1;
+                self.end_servo_hold(ServoEnd::Fault(fault.unwrap_or("unknown").to_owned()));
                 self.recovering = true;
                 Ok(Grant::Recover)
             }
@@ -153,7 +210,10 @@ impl Arm {
             (Claim::ClearFault, _) => Ok(Grant::Nothing),
             (_, Holder::Recovering) => Err(SessionError::Recovering),
             (_, Holder::Configuring) => Err(SessionError::Configuring),
-            (_, Holder::Fault) => Err(in_fault()),
+            (_, Holder::Fault) => {
+                self.end_servo_hold(ServoEnd::Fault(fault.unwrap_or("unknown").to_owned()));
+                Err(in_fault())
+            }
             (_, Holder::Servo(_)) => Err(SessionError::Servoing),
             (Claim::Move { preempt: false } | Claim::Servo | Claim::Configure, Holder::Move(active)) => {
                 Err(SessionError::Busy { active })
@@ -178,25 +238,53 @@ impl Arm {
         self.servo == Some(token)
     }
 
+    /// Ends the hold of the stream holding the arm, if any, saying why.
+    fn end_servo_hold(&mut self, why: ServoEnd) {
+        if let Some(token) = self.servo.take() {
+            self.servo_ended = Some((token, why));
+        }
+        self.servo_previous = None;
+    }
+
     /// The setpoint of stream `token`'s command `target`, its feedforward from the stream's
-    /// previous command if that came within `deadman`; `None` if the stream does not hold the
-    /// arm. Every command passes here, also those the loop never takes (the latest wins there).
+    /// previous command if that came within `deadman`. Refused (with why) if the stream does
+    /// not hold the arm: it never did, a stop or a fault ended its hold, or it went quiet for
+    /// longer than the deadman and [`super::servo::RESUME_WINDOW`] (then its hold ends here).
+    /// `loop_mode` and `fault` are the latest sample's. Every command passes here, also those
+    /// the loop never takes (the latest wins there).
     pub fn servo_setpoint(
         &mut self,
         token: u64,
         target: ServoTarget,
         deadman: Duration,
-    ) -> Option<ServoSetpoint> {
+        loop_mode: Mode,
+        fault: Option<&str>,
+    ) -> Result<ServoSetpoint, SessionError> {
         if !self.servo_holds(token) {
-            return None;
+            return Err(match &self.servo_ended {
+                Some((ended, why)) if *ended == token => why.error(),
+                _ => SessionError::Servoing,
+            });
+        }
+        if loop_mode == Mode::Fault {
+            self.end_servo_hold(ServoEnd::Fault(fault.unwrap_or("unknown").to_owned()));
+            return Err(self.servo_ended.as_ref().map_or(SessionError::Servoing, |(_, why)| why.error()));
         }
         let now = Instant::now();
+        // The deadman has brought the arm to rest; a late command may resume it only within
+        // the resume window (docs/architecture.md, "Stops, faults and the deadman").
+        if let Some((_, at)) = self.servo_previous {
+            if now.duration_since(at) > deadman + super::servo::RESUME_WINDOW {
+                self.end_servo_hold(ServoEnd::Expired);
+                return Err(ServoEnd::Expired.error());
+            }
+        }
         // Real time between commands: a session run faster than real time (tests) should
         // servo with velocities, whose commands carry no span.
         let previous = self.servo_previous.filter(|(_, at)| now.duration_since(*at) <= deadman);
         self.servo_previous = Some((target, now));
         let interval = previous.map_or(0.0, |(_, at)| now.duration_since(at).as_secs_f64());
-        Some(ServoSetpoint::following(previous.as_ref().map(|(t, _)| t), interval, target))
+        Ok(ServoSetpoint::following(previous.as_ref().map(|(t, _)| t), interval, target))
     }
 
     /// Ends the hold of stream `token`; `true` if it held the arm.
@@ -209,10 +297,9 @@ impl Arm {
         held
     }
 
-    /// A stop ends any stream's hold on the arm.
-    pub fn revoke_servo(&mut self) {
-        self.servo = None;
-        self.servo_previous = None;
+    /// The session shuts down: nothing waiting for the arm may start.
+    pub fn shut_down(&mut self) {
+        self.stopped();
     }
 
     /// The recovery has ended, either way.
@@ -296,7 +383,7 @@ mod tests {
         let mut arm = Arm::new(RobotModel::ur10(), Payload::default());
         assert_eq!(arm.admit(Claim::Servo, Mode::Idle, None), Ok(Grant::Servo(1)));
         assert_eq!(arm.admit(Claim::Configure, Mode::Servoing, None), Err(SessionError::Servoing));
-        arm.revoke_servo();
+        arm.stopped();
         // The stream has ended, but the loop's latest sample still servoes: its stop is to come.
         assert_eq!(arm.admit(Claim::Configure, Mode::Servoing, None), Err(SessionError::Stopping));
         let id = arm.book.accept(request(), Origin::default(), 1.0, 0.0).id;
@@ -321,7 +408,7 @@ mod tests {
         let mut arm = Arm::new(RobotModel::ur10(), Payload::default());
         assert_eq!(arm.holder(Mode::Stopping), Holder::Stopping);
         assert_eq!(arm.admit(Claim::Servo, Mode::Stopping, None), Ok(Grant::Servo(1)));
-        arm.revoke_servo();
+        arm.stopped();
         assert_eq!(arm.admit(Claim::Move { preempt: false }, Mode::Stopping, None), Ok(Grant::Move));
     }
 }

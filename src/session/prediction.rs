@@ -100,6 +100,8 @@ pub struct Prediction {
     pub peak_segment: [usize; 6],
     /// Largest `|q̈|` per joint (rad/s²), from the commanded speeds tick to tick.
     pub peak_joint_acceleration: [f64; 6],
+    /// When each acceleration peak comes (s), and the waypoint being approached then.
+    pub peak_acceleration_at: [(f64, usize); 6],
     /// The model's acceleration limits (rad/s²).
     pub acceleration_limit: [f64; 6],
     /// The model's speed limits (rad/s).
@@ -157,6 +159,23 @@ impl Prediction {
             .filter(|(_, ratio)| *ratio > 1.0)
             .max_by(|a, b| a.1.total_cmp(&b.1))
     }
+
+    /// The worst acceleration overshoot: joint index and `peak / limit`, when above 1.
+    pub fn worst_acceleration_ratio(&self) -> Option<(usize, f64)> {
+        (0..6)
+            .map(|j| (j, self.peak_joint_acceleration[j] / self.acceleration_limit[j]))
+            .filter(|(_, ratio)| *ratio > 1.0)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    /// How much longer a time-scaled move must last to keep every limit: joint speeds scale
+    /// with `1/t_f`, accelerations with `1/t_f²`. `None` within the limits.
+    fn stretch_needed(&self) -> Option<f64> {
+        let speed = self.worst_speed_ratio().map_or(1.0, |(_, r)| r);
+        let acceleration = self.worst_acceleration_ratio().map_or(1.0, |(_, r)| r.sqrt());
+        let stretch = speed.max(acceleration);
+        (stretch > 1.0).then_some(stretch)
+    }
 }
 
 /// How many loop steps one preflight step spans for a loop of step `dt` (s).
@@ -213,6 +232,7 @@ pub fn roll_out(
     let mut peak_time = [0.0f64; 6];
     let mut peak_segment = [0usize; 6];
     let mut peak_acceleration = [0.0f64; 6];
+    let mut peak_acceleration_at = [(0.0f64, 0usize); 6];
     let mut previous_qdot: Option<(Joints, f64)> = None;
     let mut range: [(f64, f64); 6] = std::array::from_fn(|j| (q0[j], q0[j]));
     let mut position_violation = None;
@@ -245,7 +265,11 @@ pub fn roll_out(
                 peak_segment[j] = step.segment;
             }
             if let Some((previous, h)) = previous_qdot {
-                peak_acceleration[j] = peak_acceleration[j].max((step.qdot[j] - previous[j]).abs() / h);
+                let acceleration = (step.qdot[j] - previous[j]).abs() / h;
+                if acceleration > peak_acceleration[j] {
+                    peak_acceleration[j] = acceleration;
+                    peak_acceleration_at[j] = (t, step.segment);
+                }
             }
             range[j] = (range[j].0.min(q[j]), range[j].1.max(q[j]));
             if position_violation.is_none() {
@@ -290,6 +314,7 @@ pub fn roll_out(
         peak_time,
         peak_segment,
         peak_joint_acceleration: peak_acceleration,
+        peak_acceleration_at,
         acceleration_limit: limits.acceleration_max,
         speed_limit: limits.speed_max,
         position_range: range,
@@ -383,6 +408,21 @@ pub fn verdict(
         let shortest = if quintic { shortest_duration(model, request, q0, dt, prediction) } else { None };
         return speed_refusal(model, request, prediction, shortest);
     }
+    // A `duration` sets the time law whatever the joints can do: it is refused above the
+    // acceleration limits as above the speed limits. The time-optimal and capped timings are
+    // planned within them (timing.rs).
+    if let (Timing::Duration(_), Some((j, _))) = (request.timing, prediction.worst_acceleration_ratio()) {
+        let shortest = if quintic { shortest_duration(model, request, q0, dt, prediction) } else { None };
+        let (time, segment) = prediction.peak_acceleration_at[j];
+        return Err(SessionError::JointAccelerationLimit {
+            waypoint: waypoints.then_some(segment),
+            joint: j + 1,
+            peak: prediction.peak_joint_acceleration[j],
+            limit: limits.acceleration_max[j],
+            time,
+            shortest_duration: shortest,
+        });
+    }
     Ok(())
 }
 
@@ -407,9 +447,10 @@ fn speed_refusal(
 }
 
 /// The shortest duration, to 0.01 s, at which the dry run keeps every joint under its speed
-/// limit, if there is one below [`MAX_DURATION`]. Joint speeds of a time-scaled path scale with
-/// `1/t_f`; the feedback terms do not, so the estimate is checked by rolling out again (a few
-/// rounds at most). Near a singularity the peak does not fall with the duration: then `None`.
+/// and acceleration limits, if there is one below [`MAX_DURATION`]. Joint speeds of a
+/// time-scaled path scale with `1/t_f` and accelerations with `1/t_f²`; the feedback terms do
+/// not, so the estimate is checked by rolling out again (a few rounds at most). Near a
+/// singularity the peak does not fall with the duration: then `None`.
 fn shortest_duration(
     model: &RobotModel,
     request: &MoveRequest,
@@ -418,7 +459,7 @@ fn shortest_duration(
     first: &Prediction,
 ) -> Option<f64> {
     let mut duration = first.duration;
-    let mut ratio = first.worst_speed_ratio().map_or(1.0, |(_, r)| r);
+    let mut ratio = first.stretch_needed().unwrap_or(1.0);
     for _ in 0..4 {
         duration = ((duration * ratio * 1.01) * 100.0).ceil() / 100.0;
         if duration > MAX_DURATION {
@@ -426,9 +467,9 @@ fn shortest_duration(
         }
         let longer = MoveRequest { timing: Timing::Duration(duration), ..request.clone() };
         match predict(model, &longer, q0, dt) {
-            Ok(p) => match p.worst_speed_ratio() {
+            Ok(p) => match p.stretch_needed() {
                 None => return Some(duration),
-                Some((_, r)) => ratio = r,
+                Some(r) => ratio = r,
             },
             Err(_) => return None,
         }

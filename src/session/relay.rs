@@ -133,9 +133,11 @@ fn relay(
                     jitter.observe((sample.loop_period - nominal).abs());
                     let published = PublishedSample::new(sample.clone());
                     shared.offer(TapItem::Sample(published.clone()));
+                    // The latest state first: whoever hears a sample finds it (or a later
+                    // one) in the state, so a decision on it sees what was heard.
+                    shared.state.send_replace(sample);
                     // Lagging receivers skip samples; none at all is fine.
                     let _ = shared.samples.send(published.clone());
-                    shared.state.send_replace(sample);
                     batch.push(published);
                     if batch.len() >= batch_size {
                         flush(&mut batch);

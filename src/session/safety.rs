@@ -33,6 +33,23 @@ pub fn scale_to_speed_limits(limits: &JointLimits, qdot: &Joints) -> (Joints, f6
     if ratio > 1.0 { (qdot / ratio, 1.0 / ratio) } else { (*qdot, 1.0) }
 }
 
+/// `qdot` with every joint that would leave its position range within `dt` (s) from `q` held
+/// (zero), and whether one was.
+pub fn hold_within_range(limits: &JointLimits, q: &Joints, qdot: &Joints, dt: f64) -> (Joints, bool) {
+    let mut held = *qdot;
+    let mut any = false;
+    for j in 0..6 {
+        let next = q[j] + qdot[j] * dt;
+        let leaving = (next > limits.position_max[j] && qdot[j] > 0.0)
+            || (next < limits.position_min[j] && qdot[j] < 0.0);
+        if leaving {
+            held[j] = 0.0;
+            any = true;
+        }
+    }
+    (held, any)
+}
+
 /// Limits the change from `previous` to `qdot` (rad/s) so that no joint's commanded velocity
 /// steps by more than its acceleration limit times `dt` (s), scaling the change uniformly (the
 /// joints keep changing together). Returns the limited command and whether it was limited.

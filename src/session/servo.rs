@@ -16,7 +16,7 @@ use std::time::Duration;
 
 use nalgebra::{Vector3, Vector6};
 
-use super::safety::scale_to_speed_limits;
+use super::safety::{hold_within_range, scale_to_speed_limits};
 use crate::kinematics::{EffectorPose, Joints, forward_and_jacobian};
 use crate::model::RobotModel;
 use crate::motion::{AxisAngle, damped_least_squares};
@@ -25,6 +25,12 @@ use crate::motion::{AxisAngle, damped_least_squares};
 pub const DEFAULT_DEADMAN: Duration = Duration::from_millis(100);
 /// Longest deadman a client may ask for.
 pub const MAX_DEADMAN: Duration = Duration::from_millis(1000);
+/// How long after the deadman has fired a late command may still resume the stream's motion;
+/// after that the stream has let go of the arm and its commands are refused (`stream_ended`).
+pub const RESUME_WINDOW: Duration = Duration::from_millis(1000);
+/// Commands are accepted up to this multiple of the model's speed limits (and scaled down to
+/// them, `clamped`); beyond it they are refused as a mistake of units or of sign.
+pub const MAX_OVERSPEED: f64 = 2.0;
 /// Damping of the least-squares inverse for twists (the seed's `k`).
 const TWIST_DAMPING: f64 = 0.01;
 
@@ -246,16 +252,15 @@ pub fn servo_command(
         }
     };
     let limits = model.limits();
-    let (mut command, factor) = scale_to_speed_limits(limits, &requested);
-    let mut clamped = factor < 1.0;
-    for j in 0..6 {
-        let next = q[j] + command[j] * dt;
-        if next > limits.position_max[j] || next < limits.position_min[j] {
-            command[j] = 0.0;
-            clamped = true;
-        }
-    }
-    (command, clamped)
+    let (command, factor) = scale_to_speed_limits(limits, &requested);
+    let (command, held) = hold_within_range(limits, q, &command, dt);
+    (command, factor < 1.0 || held)
+}
+
+/// `command` with every joint that would move against `way` (the velocity when a stop began)
+/// held instead: a stop never reverses a joint.
+pub fn same_direction(command: &Joints, way: &Joints) -> Joints {
+    Joints::from_fn(|j, _| if command[j] * way[j] > 0.0 { command[j] } else { 0.0 })
 }
 
 /// `command` scaled down uniformly (direction kept) so that no joint exceeds its `envelope`

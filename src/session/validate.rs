@@ -3,7 +3,7 @@
 
 use super::error::SessionError;
 use super::moves::{MAX_DURATION, MAX_SETTLE_TIMEOUT, MoveRequest, MoveTarget, Timing};
-use super::servo::{ServoTarget, Tracking};
+use super::servo::{MAX_OVERSPEED, ServoTarget, Tracking};
 use crate::kinematics::Joints;
 use crate::model::RobotModel;
 use crate::motion::path::{MAX_WAYPOINTS, ROTATION_LENGTH};
@@ -18,8 +18,9 @@ pub fn validate_move(model: &RobotModel, request: &MoveRequest, dt: f64) -> Resu
     validate_gains_for_step(request, dt)
 }
 
-/// Checks a servo command: every number finite; a position target's servoj parameters in UR's
-/// ranges and its joints within the model's ranges.
+/// Checks a servo command: every number finite; velocities within [`MAX_OVERSPEED`] × the
+/// model's (a twist: of its reach times its fastest joint); a position target's servoj
+/// parameters in UR's ranges, its joints within the model's ranges, its pose within reach.
 pub fn validate_servo_target(model: &RobotModel, target: &ServoTarget) -> Result<(), SessionError> {
     if !target.is_finite() {
         return Err(SessionError::invalid("target", "every number must be finite"));
@@ -27,8 +28,55 @@ pub fn validate_servo_target(model: &RobotModel, target: &ServoTarget) -> Result
     if let Some((field, problem)) = target.tracking().and_then(Tracking::problem) {
         return Err(SessionError::invalid(field, problem));
     }
+    let limits = model.limits();
+    let fastest_joint = limits.speed_max.iter().copied().fold(0.0, f64::max);
+    match target {
+        ServoTarget::Joints(v) => {
+            if let Some(j) = (0..6).find(|&j| v[j].abs() > MAX_OVERSPEED * limits.speed_max[j]) {
+                return Err(SessionError::invalid(
+                    format!("joint_velocities[{j}]"),
+                    format!(
+                        "{:.3} rad/s is more than {MAX_OVERSPEED} × joint {}'s speed limit ({:.3} rad/s); \
+                         commands up to the limit run as asked, up to {MAX_OVERSPEED} × are scaled down",
+                        v[j],
+                        j + 1,
+                        limits.speed_max[j]
+                    ),
+                ));
+            }
+        }
+        ServoTarget::Twist { linear, angular, .. } => {
+            // No point of the arm moves faster than its reach times the fastest joint.
+            let (v_max, w_max) =
+                (MAX_OVERSPEED * model.reach() * fastest_joint, MAX_OVERSPEED * fastest_joint);
+            if linear.norm() > v_max {
+                return Err(SessionError::invalid(
+                    "twist.linear",
+                    format!(
+                        "|v| = {:.3} m/s is more than {MAX_OVERSPEED} × what the {} can do ({:.2} m/s: its reach times its \
+                         fastest joint); give metres per second",
+                        linear.norm(),
+                        model.name(),
+                        v_max / MAX_OVERSPEED
+                    ),
+                ));
+            }
+            if angular.norm() > w_max {
+                return Err(SessionError::invalid(
+                    "twist.angular",
+                    format!(
+                        "|ω| = {:.3} rad/s is more than {MAX_OVERSPEED} × the fastest joint's speed limit ({:.3} rad/s); \
+                         give radians per second",
+                        angular.norm(),
+                        fastest_joint
+                    ),
+                ));
+            }
+        }
+        ServoTarget::Pose { pose, .. } => check_position(model, "pose_target.position", &pose.position)?,
+        ServoTarget::JointPosition { .. } => {}
+    }
     if let ServoTarget::JointPosition { joints, .. } = target {
-        let limits = model.limits();
         if let Some(j) = (0..6).find(|&j| !limits.contains_position(j, joints[j])) {
             return Err(SessionError::invalid(
                 format!("joint_target.joints[{j}]"),

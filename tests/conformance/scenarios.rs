@@ -29,6 +29,8 @@ pub enum Scenario {
     Path,
     Stop,
     Preemption,
+    MoveAfterStop,
+    ServoStep,
     FaultAndRecovery,
     ServoDeadman,
     TcpHonoured,
@@ -37,13 +39,15 @@ pub enum Scenario {
 
 impl Scenario {
     /// The watchdog kills the service, so it runs last.
-    pub const ALL: [Self; 10] = [
+    pub const ALL: [Self; 12] = [
         Self::CartesianMove,
         Self::JointMove,
         Self::TimeOptimalMove,
         Self::Path,
         Self::Stop,
         Self::Preemption,
+        Self::MoveAfterStop,
+        Self::ServoStep,
         Self::FaultAndRecovery,
         Self::ServoDeadman,
         Self::TcpHonoured,
@@ -58,6 +62,8 @@ impl Scenario {
             Self::Path => "path with blends: closest approach to each waypoint",
             Self::Stop => "stop during a move: time to rest",
             Self::Preemption => "preemption: largest commanded velocity step",
+            Self::MoveAfterStop => "move started during a stop ramp: largest commanded velocity step",
+            Self::ServoStep => "Servo velocity step from rest: largest commanded velocity step",
             Self::FaultAndRecovery => "fault mid-move, then recovery",
             Self::ServoDeadman => "Servo deadman: time to rest after the last command",
             Self::TcpHonoured => "TCP set and honoured",
@@ -82,6 +88,10 @@ impl Scenario {
             Self::Preemption => {
                 "no joint's commanded velocity steps by more than its acceleration limit × the cycle"
             }
+            Self::MoveAfterStop => {
+                "from its first tick, the new move's commanded velocity steps by at most a × the cycle"
+            }
+            Self::ServoStep => "a stream asking 0 → 1 rad/s at once is ramped: at most a × the cycle a tick",
             Self::FaultAndRecovery => {
                 "the move ends `failed` with the reason; once cleared, the next move `succeeded`"
             }
@@ -103,6 +113,8 @@ impl Scenario {
             Self::Path => path(arm).await,
             Self::Stop => stop(arm).await,
             Self::Preemption => preemption(arm).await,
+            Self::MoveAfterStop => move_after_stop(arm).await,
+            Self::ServoStep => servo_step(arm).await,
             Self::FaultAndRecovery => fault_and_recovery(arm).await,
             Self::ServoDeadman => servo_deadman(arm).await,
             Self::TcpHonoured => tcp_honoured(arm).await,
@@ -247,25 +259,97 @@ async fn preemption(arm: &mut Arm) -> Outcome {
     let done = arm.ended(&second["id"], Duration::from_secs(15)).await;
     let first = arm.ended(&first["id"], Duration::from_secs(1)).await;
     let end = arm.idle(from).await;
-    let samples = arm.samples.since(from);
+    let worst = worst_step(arm, &arm.samples.since(from)[..end - from], |_, _| true);
+    let ok = first["phase"] == "preempted" && done["phase"] == "succeeded" && worst <= 1.0 + 1e-6;
+    measured(format!("{:.2} × a·dt", worst), ok, format!("{first} then {done}"))
+}
+
+/// The largest step of the commanded velocity between consecutive ticks for which `counts`
+/// holds, as a fraction of each joint's acceleration limit times the controller time between
+/// them (one cycle, or the cycles a late tick found the controller ran).
+fn worst_step(arm: &Arm, samples: &[Value], counts: impl Fn(&Value, &Value) -> bool) -> f64 {
     let limits = arm.limits("acceleration_limits");
     let dt = arm.dt();
     let mut worst: f64 = 0.0;
-    for pair in samples[..end - from].windows(2) {
+    for pair in samples.windows(2) {
         // Only consecutive ticks: a sample the stream skipped would double the step.
-        if pair[1]["tick"].as_u64() != pair[0]["tick"].as_u64().map(|t| t + 1) {
+        if pair[1]["tick"].as_u64() != pair[0]["tick"].as_u64().map(|t| t + 1) || !counts(&pair[0], &pair[1])
+        {
             continue;
         }
+        let elapsed = match (pair[0]["backend_time"].as_f64(), pair[1]["backend_time"].as_f64()) {
+            (Some(a), Some(b)) => (b - a).max(dt),
+            _ => dt,
+        };
         let (a, b) = (
             numbers(&pair[0]["joints"]["commanded_velocity"]),
             numbers(&pair[1]["joints"]["commanded_velocity"]),
         );
         for j in 0..6 {
-            worst = worst.max((b[j] - a[j]).abs() / (limits[j] * dt));
+            worst = worst.max((b[j] - a[j]).abs() / (limits[j] * elapsed));
         }
     }
-    let ok = first["phase"] == "preempted" && done["phase"] == "succeeded" && worst <= 1.0 + 1e-6;
-    measured(format!("{:.2} × a·dt", worst), ok, format!("{first} then {done}"))
+    worst
+}
+
+async fn move_after_stop(arm: &mut Arm) -> Outcome {
+    let from = arm.samples.len();
+    let (status, first) = arm.post("/moves", &relative([0.0, 0.2, 0.0], 2.0)).await;
+    assert_eq!(status, 202, "{first}");
+    let running = arm.under_way(from, 1.0).await;
+    let (status, answer) = arm.post("/stop", &json!({})).await;
+    assert!(matches!(status, 200 | 202), "{status} {answer}");
+    arm.samples.first(running, Duration::from_secs(5), |s| s["mode"] == "stopping").await;
+    // At once, while the arm is still slowing down: a move the other way.
+    let mut back = relative([0.0, -0.1, 0.0], 2.0);
+    back["preempt"] = json!(true);
+    let (status, second) = arm.post("/moves", &back).await;
+    assert_eq!(status, 202, "{second}");
+    let done = arm.ended(&second["id"], Duration::from_secs(15)).await;
+    let end = arm.idle(from).await;
+    let id = second["id"].clone();
+    let worst = worst_step(arm, &arm.samples.since(from)[..end - from], |_, b| b["current_move"]["id"] == id);
+    let ok = done["phase"] == "succeeded" && worst <= 1.0 + 1e-6;
+    measured(format!("{:.2} × a·dt", worst), ok, format!("{done}"))
+}
+
+async fn servo_step(arm: &mut Arm) -> Outcome {
+    use urmotion::api::grpc::pb;
+    use urmotion::api::grpc::pb::motion_client::MotionClient;
+    let mut motion = MotionClient::connect(format!("http://{}", arm.server.grpc)).await.unwrap();
+    let (tx, rx) = tokio::sync::mpsc::channel(64);
+    let command = |robot: &str| pb::ServoCommand {
+        robot_id: robot.into(),
+        target: Some(pb::servo_command::Target::JointVelocities(pb::JointVelocities {
+            values: vec![0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+        })),
+        deadman_ms: Some(200),
+    };
+    let from = arm.samples.len();
+    tx.send(command(&arm.robot)).await.unwrap();
+    let mut replies =
+        motion.servo(tokio_stream::wrappers::ReceiverStream::new(rx)).await.unwrap().into_inner();
+    // One command per reply until the commanded speed has reached 1 rad/s.
+    loop {
+        let state = replies.message().await.unwrap().unwrap().state.unwrap();
+        if state.commanded_velocities[5] >= 1.0 - 1e-9 {
+            break;
+        }
+        tx.send(command("")).await.unwrap();
+    }
+    let reached = arm
+        .samples
+        .first(from, Duration::from_secs(5), |s| numbers(&s["joints"]["commanded_velocity"])[5] >= 1.0 - 1e-9)
+        .await
+        .0;
+    drop(tx);
+    while let Ok(Some(_)) = replies.message().await {}
+    let worst = worst_step(arm, &arm.samples.since(from)[..=reached - from], |_, b| b["mode"] == "servoing");
+    measured(
+        format!("{:.2} × a·dt", worst),
+        worst <= 1.0 + 1e-6,
+        format!("1 rad/s reached at sample {reached}"),
+    )
 }
 
 async fn fault_and_recovery(arm: &mut Arm) -> Outcome {

@@ -9,8 +9,8 @@ from urmotion import JointVelocities, Twist
 
 def test_servo_clamps_and_the_stream_ending_rests_the_arm(client):
     def commands():
-        for _ in range(25):  # 0.5 s at 50 Hz; joint 1 asked for 5 rad/s (limit 2.09)
-            yield JointVelocities([5.0, 0, 0, 0, 0, 0])
+        for _ in range(25):  # 0.5 s at 50 Hz; joint 1 asked for 4 rad/s (limit 2.09; above 2x it is refused)
+            yield JointVelocities([4.0, 0, 0, 0, 0, 0])
             time.sleep(0.02)
 
     replies = list(client.servo(commands()))
@@ -20,7 +20,7 @@ def test_servo_clamps_and_the_stream_ending_rests_the_arm(client):
     assert all(r.state.commanded_velocities[0] <= 2.0944 + 1e-9 for r in servoing)
     state = wait_for_state(client, lambda s: s.mode == "idle")
     assert np.all(state.commanded_velocities == 0)
-    assert state.joints[0] > 0.5  # it did turn: about 2.09 rad/s for ~0.5 s
+    assert state.joints[0] > 0.5  # it did turn: up to 2.09 rad/s (ramped at 5 rad/s²) for ~0.5 s
 
 
 def test_deadman_rests_a_quiet_client(client):

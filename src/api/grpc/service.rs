@@ -62,11 +62,14 @@ impl MotionService {
         self.state.auth().check(header, writes).map_err(|e| Status::from(AppError::from(e)))
     }
 
-    /// Runs a move and streams its feedback to its end.
+    /// Runs a move (its goal resolved against the rig of `generation`) and streams its feedback
+    /// to its end.
+    #[allow(clippy::too_many_arguments)]
     async fn run_move(
         &self,
         robot: String,
         request: MoveRequest,
+        generation: u64,
         preempt: bool,
         dry_run: bool,
         rate: Option<f64>,
@@ -83,7 +86,10 @@ impl MotionService {
         // Subscribe before the move starts, so no event of it is missed.
         let mut items = spawn_producer(&self.state, &robot, session.clone(), rate, StreamPermit::uncounted());
         let origin = Origin { transport: Transport::Grpc, peer };
-        let status = session.submit(request, preempt, origin).await.map_err(session_status)?;
+        let status = session
+            .submit_resolved(request, Some(generation), preempt, origin)
+            .await
+            .map_err(session_status)?;
         let id = status.id;
         let (tx, rx) = mpsc::channel(64);
         tokio::spawn(async move {
@@ -179,9 +185,9 @@ impl Motion for MotionService {
         let r = request.into_inner();
         // An unknown robot is NOT_FOUND whatever the target says.
         let session = self.robot(&r.robot_id)?;
-        let target = session.resolve(&convert::cartesian_goal(&r)?).map_err(session_status)?;
-        let request = convert::cartesian_move(&r, target, &session.model())?;
-        self.run_move(r.robot_id, request, r.preempt, r.dry_run, r.rate, peer).await
+        let (target, rig) = session.resolve(&convert::cartesian_goal(&r)?).map_err(session_status)?;
+        let request = convert::cartesian_move(&r, target, &rig.model)?;
+        self.run_move(r.robot_id, request, rig.generation, r.preempt, r.dry_run, r.rate, peer).await
     }
 
     type JointMoveStream = BoxStream<pb::MoveFeedback>;
@@ -194,9 +200,9 @@ impl Motion for MotionService {
         let peer = request.remote_addr();
         let r = request.into_inner();
         let session = self.robot(&r.robot_id)?;
-        let target = session.resolve(&convert::joint_goal(&r)?).map_err(session_status)?;
-        let request = convert::joint_move(&r, target, &session.model())?;
-        self.run_move(r.robot_id, request, r.preempt, r.dry_run, r.rate, peer).await
+        let (target, rig) = session.resolve(&convert::joint_goal(&r)?).map_err(session_status)?;
+        let request = convert::joint_move(&r, target, &rig.model)?;
+        self.run_move(r.robot_id, request, rig.generation, r.preempt, r.dry_run, r.rate, peer).await
     }
 
     async fn stop(&self, request: Request<pb::StopRequest>) -> Result<Response<pb::StopResponse>, Status> {
@@ -359,6 +365,19 @@ impl Motion for MotionService {
                             let feedback =
                                 pb::ServoFeedback { clamped: s.clamped, state: Some(convert::state(&robot, &s)) };
                             if tx.send(Ok(feedback)).await.is_err() {
+                                break;
+                            }
+                            // A fault ends the stream's hold on the arm: the replies end with
+                            // its code and reason (after the sample that shows it), and a new
+                            // stream is needed once it is cleared.
+                            if s.mode == Mode::Fault {
+                                let reason = s.fault.as_deref().unwrap_or("unknown").to_owned();
+                                let ended = crate::session::SessionError::BackendFault {
+                                    reason: format!(
+                                        "{reason} (this stream's hold on the arm has ended; clear the fault, then open a new stream)"
+                                    ),
+                                };
+                                let _ = tx.send(Err(session_status(ended))).await;
                                 break;
                             }
                             if ending.is_some() && !matches!(s.mode, Mode::Servoing | Mode::Stopping) {
