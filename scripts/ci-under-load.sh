@@ -8,6 +8,8 @@
 #                 of every 100 ms and sleeping the rest (default 50; 0 runs no load: a baseline)
 #   --minutes N   safety stop: each busy loop ends by itself after N minutes (default 120)
 #   --log DIR     where the log and the report go (default target/ci-under-load/)
+#   --tests-only  only .ci/run's stages that run tests (URMOTION_CI_TESTS_ONLY=1: no
+#                 formatting, lint, README table or fuzzing stage)
 #
 # The busy loops run at this script's priority (nice 0 from an ordinary shell; the report
 # says which) and are killed by an EXIT trap when the script ends (Ctrl-C stops the suite and
@@ -28,6 +30,7 @@ while (($#)); do
     --duty) duty="${2:?--duty needs a percentage}"; shift 2 ;;
     --minutes) minutes="${2:?--minutes needs a number}"; shift 2 ;;
     --log) log_dir="${2:?--log needs a directory}"; shift 2 ;;
+    --tests-only) export URMOTION_CI_TESTS_ONLY=1; shift ;;
     -h | --help) usage; exit 0 ;;
     *) echo "unknown argument: $1" >&2; usage >&2; exit 2 ;;
   esac
@@ -71,6 +74,7 @@ if ((duty > 0)); then
   done
 fi
 load_desc="$cores busy loops at $duty % duty, nice $(nice), for at most $minutes min"
+[[ -z "${URMOTION_CI_TESTS_ONLY:-}" ]] || load_desc+="; test stages only"
 ((duty > 0)) || load_desc="no load (--duty 0)"
 echo "== under load: $load_desc; log $log"
 

@@ -514,7 +514,7 @@ async fn time_optimal_moves_and_a_preemption_over_rtde_keep_the_joint_limits() {
         &json!({"target": {"position": [-0.45, -0.35, 0.45]}, "speed_scale": 0.6}),
     )
     .await;
-    let planned = first["duration"].as_f64().unwrap();
+    let planned = first["duration"].as_f64().unwrap_or_else(|| panic!("{first}"));
     assert!(planned > 0.3 && planned < 3.0, "{first}");
     under_way(&client, &server, planned * 0.4).await;
     let second = post_json(

@@ -92,12 +92,23 @@ impl Backend for GuardedBackend {
 
     fn read(&mut self) -> Result<JointState, BackendError> {
         let state = self.inner.read()?;
+        if !state.position.iter().all(|x| x.is_finite()) {
+            // Nothing can be checked (nor held in position) against such a reading.
+            self.measured = None;
+            return Err(BackendError::NotReady {
+                reason: "the arm reported non-finite joint positions".into(),
+            });
+        }
         self.measured = Some(state.position);
         Ok(state)
     }
 
     fn command(&mut self, command: &JointCommand) -> Result<(), BackendError> {
-        let Some(q) = self.measured else { return self.inner.command(command) };
+        let Some(q) = self.measured else {
+            return Err(BackendError::NotReady {
+                reason: "commanded before the arm's joints were read".into(),
+            });
+        };
         let qdot = match command {
             JointCommand::Velocity(qdot) => *qdot,
             JointCommand::Position(target) => (target - q) / self.dt,

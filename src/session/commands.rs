@@ -155,10 +155,8 @@ impl Inbox {
     /// Hands every command waiting to `apply`, in admission order, and says whether a
     /// shutdown was asked for. Never blocks, never allocates.
     pub fn take(&mut self, mut apply: impl FnMut(Command)) -> Signal {
-        let stop = self.stop.load(Ordering::Acquire);
-        let mut stop = (stop > self.stops_taken).then_some(stop);
-        self.stops_taken = self.stops_taken.max(stop.unwrap_or(0));
-        let mut servo = if self.servo.update() { *self.servo.peek_output_buffer() } else { None };
+        let mut stop = None;
+        let mut servo = None;
         let mut disconnected = false;
         loop {
             let next = match self.channel.try_recv() {
@@ -170,32 +168,61 @@ impl Inbox {
                 }
             };
             let before = next.as_ref().map_or(u64::MAX, |(sequence, _)| *sequence);
-            // A stop and a servo command that were admitted before `next` go first, in order.
-            loop {
-                let stop_first = stop.filter(|s| *s < before);
-                let servo_first = servo.filter(|(s, _)| *s < before);
-                match (stop_first, servo_first) {
-                    (Some(s), Some((v, _))) if s < v => {
-                        apply(Command::Stop);
-                        stop = None;
-                    }
-                    (_, Some((_, command))) => {
-                        apply(Command::Servo(command));
-                        servo = None;
-                    }
-                    (Some(_), None) => {
-                        apply(Command::Stop);
-                        stop = None;
-                    }
-                    (None, None) => break,
-                }
-            }
+            // A stop or servo command admitted before `next` was published before `next` was
+            // sent (both under the arm lock), so it is visible now that `next` is received:
+            // look again after every item, or a stop read before the channel was drained would
+            // be applied after a move admitted later than it.
+            Self::apply_before(before, &mut stop, &mut servo, &mut apply);
+            self.look(&mut stop, &mut servo);
+            Self::apply_before(before, &mut stop, &mut servo, &mut apply);
             match next {
                 Some((_, command)) => apply(Command::Loop(command)),
                 None => break,
             }
         }
         if disconnected || self.shutdown.load(Ordering::Acquire) { Signal::Shutdown } else { Signal::Running }
+    }
+
+    /// Notes a stop not taken yet and the latest servo command. Stops coalesce in one atomic:
+    /// a pending stop is the earliest seen and the latest, so one applied at the earliest
+    /// place is applied again after anything admitted between the two.
+    fn look(&mut self, stop: &mut Option<(u64, u64)>, servo: &mut Option<Sequenced<ServoCommand>>) {
+        let latest = self.stop.load(Ordering::Acquire);
+        if latest > self.stops_taken {
+            self.stops_taken = latest;
+            *stop = Some((stop.map_or(latest, |(first, _)| first), latest));
+        }
+        if self.servo.update() {
+            if let Some(command) = *self.servo.peek_output_buffer() {
+                *servo = Some(command);
+            }
+        }
+    }
+
+    /// Applies the noted stop and servo command admitted before `before`, in their order.
+    fn apply_before(
+        before: u64,
+        stop: &mut Option<(u64, u64)>,
+        servo: &mut Option<Sequenced<ServoCommand>>,
+        apply: &mut impl FnMut(Command),
+    ) {
+        loop {
+            let stop_first = stop.filter(|(first, _)| *first < before);
+            let servo_first = servo.filter(|(s, _)| *s < before);
+            match (stop_first, servo_first) {
+                (Some((first, last)), servo) if servo.is_none_or(|(v, _)| first < v) => {
+                    apply(Command::Stop);
+                    // A stop twice in a row changes nothing; the latest matters when something
+                    // admitted between the two comes first.
+                    *stop = (last > first).then_some((last, last));
+                }
+                (_, Some((_, command))) => {
+                    apply(Command::Servo(command));
+                    *servo = None;
+                }
+                (_, None) => break,
+            }
+        }
     }
 }
 
@@ -263,6 +290,70 @@ mod tests {
         assert_eq!(seen.len(), 2, "{seen:?}");
         assert!(seen[0].contains("0.3") && seen[1] == "stop", "{seen:?}");
         assert!(taken(&mut inbox).is_empty(), "nothing is taken twice");
+    }
+
+    /// A client stops then starts, the pair under one lock (the session's arm lock), while the
+    /// loop takes as fast as it can: the stop is never applied after the start admitted behind
+    /// it, however the two threads interleave (the stop is looked for again once the start is
+    /// received). Each round waits until the loop has taken twice after the start.
+    #[test]
+    fn a_stop_admitted_before_a_start_is_never_taken_after_it() {
+        let (outbox, mut inbox) = inbox();
+        let arm = Mutex::new(());
+        let acknowledged = AtomicU64::new(0);
+        // Set when the loop's side ends, by a failed assertion too: the client stops waiting.
+        let loop_gone = AtomicBool::new(false);
+        struct Gone<'a>(&'a AtomicBool);
+        impl Drop for Gone<'_> {
+            fn drop(&mut self) {
+                self.0.store(true, Ordering::Release);
+            }
+        }
+        const ROUNDS: u64 = 20_000;
+        std::thread::scope(|scope| {
+            scope.spawn(|| {
+                for id in 1..=ROUNDS {
+                    {
+                        let _held = arm.lock().unwrap_or_else(|p| p.into_inner());
+                        outbox.stop();
+                        outbox.send(start(id)).unwrap();
+                    }
+                    while acknowledged.load(Ordering::Acquire) < id {
+                        if loop_gone.load(Ordering::Acquire) {
+                            return;
+                        }
+                        std::thread::yield_now();
+                    }
+                }
+            });
+            let _gone = Gone(&loop_gone);
+            let mut started = 0;
+            while started < ROUNDS {
+                let mut took_start = false;
+                for _ in 0..2 {
+                    inbox.take(|command| match command {
+                        Command::Stop => {
+                            assert!(
+                                !took_start,
+                                "the stop admitted before start {started} was applied after it"
+                            )
+                        }
+                        Command::Loop(LoopCommand::Start { id, .. }) => {
+                            assert_eq!(id, started + 1);
+                            started = id;
+                            took_start = true;
+                        }
+                        other => panic!("unexpected {other:?}"),
+                    });
+                    if !took_start {
+                        break;
+                    }
+                }
+                if took_start {
+                    acknowledged.store(started, Ordering::Release);
+                }
+            }
+        });
     }
 
     #[test]

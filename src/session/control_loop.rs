@@ -194,6 +194,18 @@ pub(crate) struct ControlLoop {
     last_sample: StateSample,
     /// The running estimate of `σ_min(J)`, moved to the measured joints every tick.
     estimate: SmallestSingularValue,
+    /// What starts once the stop ramp under way has brought the arm to rest: a move or a
+    /// stream admitted during the ramp takes over from rest, so it neither cuts the stop short
+    /// nor runs farther than the stop would have.
+    after_stop: Option<AfterStop>,
+}
+
+/// A command admitted while a stop ramp runs, waiting for its end.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug)]
+enum AfterStop {
+    Move { id: MoveId, request: MoveRequest, schedule: super::schedule::Schedule },
+    Servo(ServoCommand),
 }
 
 /// What one tick measured and commanded, for its sample.
@@ -256,6 +268,7 @@ impl ControlLoop {
             publisher,
             last_sample,
             estimate: SmallestSingularValue::default(),
+            after_stop: None,
         }
     }
 
@@ -288,6 +301,14 @@ impl ControlLoop {
     /// Applies the commands waiting, in admission order; `false` when the loop must end now
     /// (a shutdown while in fault: the arm cannot be commanded, so there is no stop to wait for).
     fn take_commands(&mut self, inbox: &mut Inbox) -> bool {
+        // Admitted during the stop ramp that has just ended: before anything admitted since.
+        if matches!(self.activity, Activity::Idle) {
+            match self.after_stop.take() {
+                Some(AfterStop::Move { id, request, schedule }) => self.start(id, request, schedule),
+                Some(AfterStop::Servo(command)) => self.servo(command),
+                None => {}
+            }
+        }
         let signal = inbox.take(|command| match command {
             Command::Loop(LoopCommand::Start { id, request }) => {
                 let (request, schedule) = *request;
@@ -330,7 +351,15 @@ impl ControlLoop {
             self.end_move(id, MovePhase::Failed, Some("the TCP or payload is being set".into()), None);
             return;
         }
-        if let Activity::Moving { id: old, .. } | Activity::Stopping { id: Some(old), .. } = self.activity {
+        if let Activity::Stopping { .. } = self.activity {
+            // It starts from rest once the ramp is done; one waiting already gives way to it.
+            if let Some(AfterStop::Move { id: old, .. }) = self.after_stop.take() {
+                self.end_move(old, MovePhase::Preempted, Some(format!("preempted by move {id}")), None);
+            }
+            self.after_stop = Some(AfterStop::Move { id, request, schedule });
+            return;
+        }
+        if let Activity::Moving { id: old, .. } = self.activity {
             self.end_move(old, MovePhase::Preempted, Some(format!("preempted by move {id}")), None);
         }
         let q = match self.backend.read() {
@@ -379,6 +408,16 @@ impl ControlLoop {
     }
 
     fn begin_stop(&mut self) {
+        // A stop also ends what was waiting for the last one to end.
+        match self.after_stop.take() {
+            Some(AfterStop::Move { id, .. }) => self.end_move(
+                id,
+                MovePhase::Stopped,
+                Some("stopped by request before it started".into()),
+                None,
+            ),
+            Some(AfterStop::Servo(_)) | None => {}
+        }
         match self.activity {
             // A second stop changes nothing (a shutdown is `shutting_down`, not the ramp's).
             // In fault nothing is commanded, so there is nothing to ramp down.
@@ -418,10 +457,14 @@ impl ControlLoop {
     /// shutting down (the session refuses those before they get here).
     fn servo(&mut self, command: ServoCommand) {
         let ServoCommand { setpoint, deadman } = command;
+        if let Activity::Stopping { .. } = self.activity {
+            if !self.shutting_down && !matches!(self.after_stop, Some(AfterStop::Move { .. })) {
+                self.after_stop = Some(AfterStop::Servo(command));
+            }
+            return;
+        }
         match self.activity {
-            Activity::Idle | Activity::Servo { .. } | Activity::Stopping { id: None, .. }
-                if !self.shutting_down =>
-            {
+            Activity::Idle | Activity::Servo { .. } if !self.shutting_down => {
                 self.activity =
                     Activity::Servo { setpoint, received: Instant::now(), received_tick: self.tick, deadman };
             }
@@ -782,8 +825,9 @@ impl ControlLoop {
                     }
                     Err(e) => {
                         self.end_move(id, MovePhase::Failed, Some(format!("controller: {e}")), Some(&q));
+                        // The ramp starts from the last command: no step to zero and back.
                         self.activity = self.stopping(None);
-                        Joints::zeros()
+                        self.last_command
                     }
                 }
             }
@@ -821,6 +865,7 @@ impl ControlLoop {
                     self.end_move(id, MovePhase::Stopped, Some("stopped by request".into()), Some(&q));
                 }
                 if !self.shutting_down {
+                    // What waited for the ramp starts at the next tick (`take_commands`).
                     self.activity = Activity::Idle;
                 }
             }
@@ -887,7 +932,8 @@ impl ControlLoop {
                 Some(format!("settle_timeout: not within tolerance {timeout} s after t_f")),
                 Some(q),
             );
-            self.activity = Activity::Idle;
+            // Still correcting an error beyond the tolerance: brought to rest by the ramp.
+            self.activity = self.stopping(None);
         }
     }
 
@@ -920,6 +966,9 @@ impl ControlLoop {
         }
         tracing::error!(robot = %self.robot.robot, %error, "backend fault");
         if let Activity::Moving { id, .. } | Activity::Stopping { id: Some(id), .. } = self.activity {
+            self.end_move(id, MovePhase::Failed, Some(format!("backend_fault: {error}")), None);
+        }
+        if let Some(AfterStop::Move { id, .. }) = self.after_stop.take() {
             self.end_move(id, MovePhase::Failed, Some(format!("backend_fault: {error}")), None);
         }
         self.activity = Activity::Fault { reason: error.to_string().into(), link: Link::after(error) };

@@ -94,7 +94,7 @@ pub enum SessionError {
     ToolChanged,
     /// A stop (or a fault cleared) came while the move was waiting for or in its preflight.
     #[error(
-        "stopped: a stop came while this move was being checked, so it was not started; submit it again to run it"
+        "stopped: a stop (or a fault cleared, or the shutdown) came while this move was being checked, so it was not started; submit it again once the arm is idle"
     )]
     Stopped,
     /// A Servo stream's hold on the arm has ended; its commands are refused.

@@ -91,6 +91,8 @@ pub struct Arm {
     /// That stream's last command and when it came: a position target's feedforward is its
     /// change from the one before (servo.rs).
     servo_previous: Option<(ServoTarget, Instant)>,
+    /// That stream's deadman.
+    servo_deadman: Duration,
     /// The last token given out.
     last_token: u64,
     /// A recovery runs.
@@ -147,6 +149,7 @@ impl Arm {
             configuring: false,
             servo: None,
             servo_previous: None,
+            servo_deadman: Duration::ZERO,
             last_token: 0,
             recovering: false,
             stop_epoch: 0,
@@ -194,6 +197,12 @@ impl Arm {
         loop_mode: Mode,
         fault: Option<&str>,
     ) -> Result<Grant, SessionError> {
+        // A stream quiet for longer than its deadman and the resume window holds nothing.
+        if let Some((_, at)) = self.servo_previous {
+            if self.servo.is_some() && at.elapsed() > self.servo_deadman + super::servo::RESUME_WINDOW {
+                self.end_servo_hold(ServoEnd::Expired);
+            }
+        }
         let holder = self.holder(loop_mode);
         let in_fault = || SessionError::BackendFault { reason: fault.unwrap_or("unknown").to_owned() };
         match (claim, holder) {
@@ -263,6 +272,12 @@ impl Arm {
         if !self.servo_holds(token) {
             return Err(match &self.servo_ended {
                 Some((ended, why)) if *ended == token => why.error(),
+                // An older stream, whose end was overwritten by a later one's.
+                _ if token <= self.last_token => SessionError::StreamEnded {
+                    reason:
+                        "its hold on the arm has ended (a stop, a fault or its deadman); open a new stream"
+                            .into(),
+                },
                 _ => SessionError::Servoing,
             });
         }
@@ -283,6 +298,7 @@ impl Arm {
         // servo with velocities, whose commands carry no span.
         let previous = self.servo_previous.filter(|(_, at)| now.duration_since(*at) <= deadman);
         self.servo_previous = Some((target, now));
+        self.servo_deadman = deadman;
         let interval = previous.map_or(0.0, |(_, at)| now.duration_since(at).as_secs_f64());
         Ok(ServoSetpoint::following(previous.as_ref().map(|(t, _)| t), interval, target))
     }

@@ -250,6 +250,16 @@ impl Arm {
             .0
     }
 
+    /// The samples of move `id` (from sample `from` on): the index of its first sample and of the
+    /// first idle one after it. Keyed on the move, not on the order of the requests: a stream
+    /// that lags (a loaded machine) may still be delivering the previous scenario's samples.
+    pub async fn span(&self, from: usize, id: &Value) -> (usize, usize) {
+        let (first, _) =
+            self.samples.first(from, Duration::from_secs(15), |s| s["current_move"]["id"] == *id).await;
+        let end = self.samples.first(first, Duration::from_secs(15), |s| s["mode"] == "idle").await.0;
+        (first, end)
+    }
+
     /// The first idle sample after the arm has moved (from sample `from` on): the end of a
     /// move or a stop.
     pub async fn idle(&self, from: usize) -> usize {

@@ -159,8 +159,8 @@ async fn time_optimal_move(arm: &mut Arm) -> Outcome {
     let done = move_and_wait(arm, "/moves", body).await;
     let limits = arm.limits("speed_limits");
     let accelerations = arm.limits("acceleration_limits");
-    let end = arm.idle(from).await;
-    let samples = &arm.samples.since(from)[..end - from];
+    let (first, end) = arm.span(from, &done["id"]).await;
+    let samples = &arm.samples.since(first)[..end - first];
     let peak = samples
         .iter()
         .flat_map(|s| numbers(&s["joints"]["commanded_velocity"]).into_iter().zip(limits.clone()))
@@ -258,8 +258,9 @@ async fn preemption(arm: &mut Arm) -> Outcome {
     assert_eq!(status, 202, "{second}");
     let done = arm.ended(&second["id"], Duration::from_secs(15)).await;
     let first = arm.ended(&first["id"], Duration::from_secs(1)).await;
-    let end = arm.idle(from).await;
-    let worst = worst_step(arm, &arm.samples.since(from)[..end - from], |_, _| true);
+    let (start, _) = arm.span(from, &first["id"]).await;
+    let (_, end) = arm.span(start, &second["id"]).await;
+    let worst = worst_step(arm, &arm.samples.since(start)[..end - start], |_, _| true);
     let ok = first["phase"] == "preempted" && done["phase"] == "succeeded" && worst <= 1.0 + 1e-6;
     measured(format!("{:.2} × a·dt", worst), ok, format!("{first} then {done}"))
 }
@@ -306,11 +307,15 @@ async fn move_after_stop(arm: &mut Arm) -> Outcome {
     let (status, second) = arm.post("/moves", &back).await;
     assert_eq!(status, 202, "{second}");
     let done = arm.ended(&second["id"], Duration::from_secs(15)).await;
-    let end = arm.idle(from).await;
     let id = second["id"].clone();
-    let worst = worst_step(arm, &arm.samples.since(from)[..end - from], |_, b| b["current_move"]["id"] == id);
-    let ok = done["phase"] == "succeeded" && worst <= 1.0 + 1e-6;
-    measured(format!("{:.2} × a·dt", worst), ok, format!("{done}"))
+    let (start, end) = arm.span(from, &id).await;
+    // From the sample before the new move's first: its first step is counted.
+    let start = start.saturating_sub(1).max(from);
+    let samples = &arm.samples.since(start)[..end - start];
+    let pairs = samples.windows(2).filter(|w| w[1]["current_move"]["id"] == id).count();
+    let worst = worst_step(arm, samples, |_, b| b["current_move"]["id"] == id);
+    let ok = done["phase"] == "succeeded" && worst <= 1.0 + 1e-6 && pairs >= 3;
+    measured(format!("{:.2} × a·dt", worst), ok, format!("{done}; {pairs} samples of the new move"))
 }
 
 async fn servo_step(arm: &mut Arm) -> Outcome {
@@ -344,12 +349,11 @@ async fn servo_step(arm: &mut Arm) -> Outcome {
         .0;
     drop(tx);
     while let Ok(Some(_)) = replies.message().await {}
-    let worst = worst_step(arm, &arm.samples.since(from)[..=reached - from], |_, b| b["mode"] == "servoing");
-    measured(
-        format!("{:.2} × a·dt", worst),
-        worst <= 1.0 + 1e-6,
-        format!("1 rad/s reached at sample {reached}"),
-    )
+    let samples = &arm.samples.since(from)[..=reached - from];
+    let pairs = samples.windows(2).filter(|w| w[1]["mode"] == "servoing").count();
+    let worst = worst_step(arm, samples, |_, b| b["mode"] == "servoing");
+    let ok = worst <= 1.0 + 1e-6 && pairs >= 3;
+    measured(format!("{:.2} × a·dt", worst), ok, format!("1 rad/s reached after {pairs} samples"))
 }
 
 async fn fault_and_recovery(arm: &mut Arm) -> Outcome {
