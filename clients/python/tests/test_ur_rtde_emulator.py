@@ -108,9 +108,9 @@ def test_ur_rtde_watches_the_arm_the_service_drives(cb3):
         server.close()
     # The service ended its program on the way out (the program acts on it next control step).
     deadline = time.monotonic() + 1.0
-    while cb3.dashboard("programState").startswith("PLAYING") and time.monotonic() < deadline:
+    while cb3.dashboard("running") == "Program running: true" and time.monotonic() < deadline:
         time.sleep(0.01)
-    assert cb3.dashboard("programState").startswith("STOPPED")
+    assert cb3.dashboard("running") == "Program running: false"
 
 
 def test_the_python_client_clears_a_fault_once_the_arm_is_ready(cb3):

@@ -9,7 +9,8 @@
 use std::collections::HashMap;
 
 use crate::backend::rtde::codec::{ControllerVersion, Value};
-use crate::backend::rtde::program::{ProgramParameters, mode, register, state};
+use crate::backend::rtde::primary::ProgramEvent;
+use crate::backend::rtde::program::{PROGRAM_NAME, ProgramParameters, mode, register, state};
 use crate::backend::rtde::urscript;
 use crate::backend::rtde::variables::register_index;
 use crate::kinematics::{Joints, forward_and_jacobian};
@@ -124,6 +125,11 @@ pub struct Controller {
     last_stop_reason: Option<String>,
     /// The payload the last program set (`set_payload`).
     payload: crate::model::Payload,
+    /// Programs started and stopped since the last [`Controller::take_program_events`], as the
+    /// primary interface announces them.
+    program_events: Vec<ProgramEvent>,
+    /// Programs started since the controller started.
+    programs_started: u64,
 }
 
 impl Controller {
@@ -157,7 +163,24 @@ impl Controller {
             input_updates: HashMap::new(),
             last_stop_reason: None,
             payload: crate::model::Payload::default(),
+            program_events: Vec::new(),
+            programs_started: 0,
         }
+    }
+
+    /// The programs started and stopped since the last call, in order.
+    pub fn take_program_events(&mut self) -> Vec<ProgramEvent> {
+        std::mem::take(&mut self.program_events)
+    }
+
+    /// Programs started since the controller started (urmotion's and the others).
+    pub fn programs_started(&self) -> u64 {
+        self.programs_started
+    }
+
+    /// The name of the program that runs, if one does.
+    pub fn program_name(&self) -> Option<&'static str> {
+        self.program.as_ref().map(|_| PROGRAM_NAME)
     }
 
     /// The payload the running (or last) program set.
@@ -226,6 +249,10 @@ impl Controller {
     }
 
     /// A script arrived on the script port. Returns what happened, for the log.
+    ///
+    /// A main program (`def name():`) replaces the running one, as on a controller. The only
+    /// one this emulator runs is urmotion's; another starts (the primary interface announces
+    /// it) and ends at once, urmotion's stopped.
     pub fn load_program(&mut self, text: &str) -> Result<(), String> {
         let name = text.lines().next().unwrap_or_default().trim().to_string();
         // The controller compiles a program before it runs it: a call it does not know stops
@@ -238,8 +265,12 @@ impl Controller {
         }
         let Some(params) = ProgramParameters::parse(text) else {
             // A main program replaces the running one; a `sec` program runs beside it.
-            if name.starts_with("def ") {
+            if let Some(def) = name.strip_prefix("def ") {
+                let def = def.split('(').next().unwrap_or_default().trim();
                 self.stop_program(&format!("replaced by `{name}`"));
+                self.programs_started += 1;
+                self.program_events.push(ProgramEvent::started(def));
+                self.program_events.push(ProgramEvent::stopped(def));
             }
             return Err(format!(
                 "`{name}` is not urmotion's program; this emulator runs only that one (src/backend/rtde/urmotion_speedj.script)"
@@ -269,8 +300,14 @@ impl Controller {
         if base + register::ACCELERATION >= REGISTERS {
             return Err(format!("register_base {base} leaves the register file"));
         }
-        // A new program replaces a running one (docs/protocols.md, RTDE §10). Its `set_tcp` and
-        // `set_payload` take effect at once: actual_TCP_pose is the new TCP's from this step.
+        // A new program replaces a running one (docs/protocols.md, RTDE §10), which ends where it
+        // is: its registers keep what it last wrote. Its `set_tcp` and `set_payload` take
+        // effect at once: actual_TCP_pose is the new TCP's from this step.
+        if self.program.is_some() {
+            self.program_events.push(ProgramEvent::stopped(PROGRAM_NAME));
+        }
+        self.programs_started += 1;
+        self.program_events.push(ProgramEvent::started(PROGRAM_NAME));
         self.output_int[base + register::MODE] = state::HELD;
         self.model = self.model.with_tool(params.tooling.tool);
         self.payload = params.tooling.payload;
@@ -290,6 +327,7 @@ impl Controller {
         if let Some(program) = self.program.take() {
             let base = program.params.register_base;
             self.output_int[base + register::MODE] = state::EXITED;
+            self.program_events.push(ProgramEvent::stopped(PROGRAM_NAME));
             tracing::info!(reason, "program stopped");
             self.last_stop_reason = Some(reason.to_string());
         }
@@ -607,9 +645,39 @@ mod tests {
         let (mut c, _) = running(Joints::zeros());
         assert!(c.load_program("sec side():\n  textmsg(1)\nend\n").is_err());
         assert!(c.program_running(), "a secondary program runs beside the main one");
+        assert_eq!(
+            c.take_program_events(),
+            [ProgramEvent::started(PROGRAM_NAME)],
+            "a `sec` is not announced"
+        );
         let e = c.load_program("def mine():\n  sync()\nend\n").unwrap_err();
         assert!(e.contains("not urmotion's program"));
         assert!(!c.program_running(), "another main program replaces urmotion's");
+        assert_eq!(
+            c.take_program_events(),
+            [
+                ProgramEvent::stopped(PROGRAM_NAME),
+                ProgramEvent::started("mine"),
+                ProgramEvent::stopped("mine")
+            ],
+            "as the primary interface announces them"
+        );
+        assert_eq!(c.programs_started(), 2);
+        // urmotion's program replacing urmotion's: the first ends where it is.
+        let (mut c, p) = running(Joints::zeros());
+        c.take_program_events();
+        let mut other = p;
+        other.register_base = 31;
+        c.load_program(&other.render()).unwrap();
+        assert_eq!(
+            c.take_program_events(),
+            [ProgramEvent::stopped(PROGRAM_NAME), ProgramEvent::started(PROGRAM_NAME)]
+        );
+        assert_eq!(
+            c.snapshot().output_int[25],
+            state::HELD,
+            "the first one's state register is left as it was"
+        );
     }
 
     #[test]

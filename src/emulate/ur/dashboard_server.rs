@@ -11,7 +11,11 @@
 //! | `emulator freeze on` / `off` | stop / resume sending RTDE output packages |
 //! | `emulator delay MS` | hold every output package back MS milliseconds |
 //! | `emulator drop_connections` | close every RTDE connection |
-//! | `emulator state` | one line: joints, TCP, payload, calibration, modes, program |
+//! | `emulator state` | one line: joints, TCP, payload, calibration, modes, program, programs started |
+//!
+//! As on a controller, `programState` and `get loaded program` are about the teach pendant's
+//! program (a `.urp`; the emulator has none): a program sent to the script port shows in
+//! `running` (and in `runtime_state`, and the primary interface's key messages), not there.
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -23,7 +27,6 @@ use tokio_util::sync::CancellationToken;
 use super::Emulator;
 use super::controller::{robot_mode, safety_mode};
 use crate::backend::rtde::controller_state::{robot_mode_name, safety_mode_name};
-use crate::backend::rtde::program::PROGRAM_NAME;
 
 /// The greeting every connection gets first.
 pub const GREETING: &str = "Connected: Universal Robots Dashboard Server";
@@ -57,10 +60,9 @@ pub fn answer(emulator: &Emulator, command: &str) -> (String, bool) {
         "robotmode" => format!("Robotmode: {}", robot_mode_name(c.robot_mode())),
         "safetymode" => format!("Safetymode: {}", safety_mode_name(c.safety_mode())),
         "safetystatus" => format!("Safetystatus: {}", safety_mode_name(c.safety_mode())),
-        "programState" => {
-            let state = if c.program_running() { "PLAYING" } else { "STOPPED" };
-            format!("{state} {PROGRAM_NAME}.urp")
-        }
+        // The pendant's program: none loaded (`<unnamed>`), so stopped whatever script runs.
+        "programState" => "STOPPED <unnamed>".into(),
+        "get loaded program" => "No program loaded".into(),
         "running" => format!("Program running: {}", c.program_running()),
         "power on" => {
             if c.power_on() {
@@ -180,6 +182,8 @@ fn emulator_switch(emulator: &Emulator, switch: &str) -> String {
                 "robot_mode": s.robot_mode,
                 "safety_mode": s.safety_mode,
                 "program_running": s.program_running,
+                "program": controller.program_name(),
+                "programs_started": controller.programs_started(),
                 "output_int_registers": s.output_int.to_vec(),
                 "last_stop_reason": controller.last_stop_reason(),
                 "powered": s.robot_mode != robot_mode::POWER_OFF,

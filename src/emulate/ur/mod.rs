@@ -3,11 +3,13 @@
 //! - [`controller`] — the arm and urmotion's program, stepped each control cycle (pure).
 //! - [`outputs`] — every RTDE output variable from a step's snapshot.
 //! - [`rtde_server`] — RTDE (30004): handshake, recipes, the output stream, input packages.
-//! - [`script_server`] — the secondary (30002) and primary (30001) interfaces: receive programs.
+//! - [`script_server`] — the secondary (30002) and primary (30001) interfaces: receive programs;
+//!   the primary one also announces each program started and stopped.
 //! - [`dashboard_server`] — the dashboard server (29999), plus the fault switches.
 //!
 //! A pacer thread steps the controller at its cycle and publishes a snapshot per step on a
-//! `watch`; every RTDE connection streams from it.
+//! `watch`; every RTDE connection streams from it. The programs started and stopped since the
+//! last step go out on a `broadcast` first, to every primary-interface connection.
 
 pub mod controller;
 pub mod dashboard_server;
@@ -22,10 +24,11 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
 use tokio::net::TcpListener;
-use tokio::sync::watch;
+use tokio::sync::{broadcast, watch};
 use tokio_util::sync::CancellationToken;
 
 use self::controller::{Controller, Snapshot};
+use crate::backend::rtde::primary::ProgramEvent;
 use crate::kinematics::Joints;
 use crate::model::RobotModel;
 use crate::session::clock::Pacer;
@@ -63,6 +66,8 @@ pub struct Switches {
 pub struct Emulator {
     controller: Mutex<Controller>,
     snapshots: watch::Sender<Arc<Snapshot>>,
+    /// Programs started and stopped, with the controller's time (µs), for the primary interface.
+    program_events: broadcast::Sender<(u64, ProgramEvent)>,
     switches: Mutex<Switches>,
     /// Bumped to make every RTDE connection close.
     drops: watch::Sender<u64>,
@@ -77,6 +82,7 @@ impl Emulator {
         Self {
             controller: Mutex::new(controller),
             snapshots: watch::channel(snapshot).0,
+            program_events: broadcast::channel(64).0,
             switches: Mutex::new(Switches::default()),
             drops: watch::channel(0).0,
             owners: Mutex::new(HashMap::new()),
@@ -154,11 +160,17 @@ pub async fn run(
             let mut pacer = Pacer::new(emulator.controller().dt(), 1.0, true);
             while running.load(Ordering::Relaxed) {
                 pacer.wait();
-                let snapshot = {
+                let (snapshot, events) = {
                     let mut c = emulator.controller();
                     c.step();
-                    c.snapshot()
+                    (c.snapshot(), c.take_program_events())
                 };
+                // Announced before the step's package shows the change.
+                let micros = (snapshot.timestamp * 1e6) as u64;
+                for event in events {
+                    // No primary-interface client: nobody to tell.
+                    let _ = emulator.program_events.send((micros, event));
+                }
                 emulator.snapshots.send_replace(Arc::new(snapshot));
             }
         })?
@@ -166,8 +178,8 @@ pub async fn run(
 
     let tasks = [
         tokio::spawn(rtde_server::serve(rtde, emulator.clone(), shutdown.clone())),
-        tokio::spawn(script_server::serve(script, emulator.clone(), shutdown.clone())),
-        tokio::spawn(script_server::serve(primary, emulator.clone(), shutdown.clone())),
+        tokio::spawn(script_server::serve(script, emulator.clone(), shutdown.clone(), false)),
+        tokio::spawn(script_server::serve(primary, emulator.clone(), shutdown.clone(), true)),
         tokio::spawn(dashboard_server::serve(dashboard, emulator.clone(), shutdown.clone())),
     ];
     shutdown.cancelled().await;
