@@ -190,6 +190,44 @@ async fn a_stopped_program_faults_the_session() {
     assert_eq!(done["phase"], "succeeded", "{done}");
 }
 
+/// Another tool sends its own program to the controller: urmotion's is replaced, and the
+/// service's fault names the program that took its place (the controller announces each
+/// program it starts on its primary interface), instead of guessing at the cause.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_program_that_replaces_urmotions_is_named_in_the_fault() {
+    use std::io::Write;
+    let emulator = UrEmulator::start(&[]);
+    let server = serve(&emulator, &[]);
+    let client = reqwest::Client::new();
+    let mut script = std::net::TcpStream::connect(emulator.script).unwrap();
+    script.write_all(b"def other_tool():\n  while True:\n    sync()\n  end\nend\n").unwrap();
+    let state = fault_state(&client, &server).await;
+    let fault = state["fault"].as_str().unwrap();
+    assert!(fault.contains("the controller started `other_tool` in its place"), "{fault}");
+    assert!(!fault.contains("teach pendant or the dashboard server"), "no guess at the cause: {fault}");
+    // Clearing the fault sends urmotion's program again, and it drives the arm.
+    let (status, _) = clear_fault(&client, &server).await;
+    assert_eq!(status, 200);
+    let done = move_and_wait(&client, &server, [-0.5, -0.3, 0.5]).await;
+    assert_eq!(done["phase"], "succeeded", "{done}");
+    // urmotion's own program at another register_base, as `urmotion check` used to send it
+    // beside a service: the fault says another urmotion sent it.
+    let other = urmotion::backend::rtde::program::ProgramParameters::new(
+        31,
+        Duration::from_millis(8),
+        Duration::from_millis(100),
+    );
+    let mut script = std::net::TcpStream::connect(emulator.script).unwrap();
+    script.write_all(other.render().as_bytes()).unwrap();
+    let state = fault_state(&client, &server).await;
+    let fault = state["fault"].as_str().unwrap();
+    assert!(
+        fault.contains("the controller started `urmotion_speedj` in its place (urmotion's program again"),
+        "{fault}"
+    );
+    assert!(!fault.contains("another RTDE client"), "{fault}");
+}
+
 /// The pendant's speed slider at 30 %: the same move takes longer (on the controller's own
 /// clock) and still ends on target; at 0 it pauses (the arm
 /// holds still, the move stays running) and resumes when the slider comes back. No fault.
@@ -259,7 +297,7 @@ async fn the_speed_slider_slows_a_move_and_at_zero_pauses_it() {
 #[tokio::test(flavor = "multi_thread")]
 async fn killing_the_emulator_mid_move_faults_and_the_service_reconnects_after_a_restart() {
     let mut emulator = UrEmulator::start(&[]);
-    let (rtde, script, dashboard) = (emulator.rtde.port(), emulator.script.port(), emulator.dashboard.port());
+    let ports = [emulator.rtde, emulator.script, emulator.primary, emulator.dashboard].map(|a| a.port());
     let server = serve(&emulator, &[]);
     let client = reqwest::Client::new();
     // A client waiting on the move (`?wait=true`) hears why it ended.
@@ -275,7 +313,7 @@ async fn killing_the_emulator_mid_move_faults_and_the_service_reconnects_after_a
     let (status, problem) = clear_fault(&client, &server).await;
     assert_eq!(status, 409, "no controller to clear against: {problem}");
 
-    let emulator = UrEmulator::start_on(rtde, script, dashboard, &[]);
+    let emulator = UrEmulator::start_on(ports, &[]);
     // The loop reconnects by itself (with backoff) but stays in fault until a client clears.
     let reading = reconnected(&client, &server, &state).await;
     assert_eq!(reading["mode"], "fault", "{reading}");

@@ -148,14 +148,14 @@ fn field(line: &str, key: &str) -> SocketAddr {
 impl UrEmulator {
     /// Starts an emulator on 127.0.0.1 with free ports.
     pub fn start(extra: &[&str]) -> Self {
-        Self::start_on(0, 0, 0, extra)
+        Self::start_on([0; 4], extra)
     }
 
-    /// Starts an emulator on given ports (0: a free one).
-    pub fn start_on(rtde: u16, script: u16, dashboard: u16, extra: &[&str]) -> Self {
-        let (rtde, script, dashboard) = (rtde.to_string(), script.to_string(), dashboard.to_string());
+    /// Starts an emulator on given ports, RTDE, script, primary and dashboard (0: a free one).
+    pub fn start_on(ports: [u16; 4], extra: &[&str]) -> Self {
+        let [rtde, script, primary, dashboard] = ports.map(|p| p.to_string());
         let mut args = vec!["ur", "--listen", "127.0.0.1", "--rtde-port", &rtde, "--script-port", &script];
-        args.extend(["--primary-port", "0"]);
+        args.extend(["--primary-port", &primary]);
         args.extend(["--dashboard-port", &dashboard]);
         args.extend_from_slice(extra);
         let (process, line) = emulate(&args);
@@ -172,9 +172,10 @@ impl UrEmulator {
     /// The `--backend` value that drives this emulator.
     pub fn backend(&self) -> String {
         format!(
-            "rtde://127.0.0.1?rtde_port={}&script_port={}&dashboard_port={}",
+            "rtde://127.0.0.1?rtde_port={}&script_port={}&primary_port={}&dashboard_port={}",
             self.rtde.port(),
             self.script.port(),
+            self.primary.port(),
             self.dashboard.port()
         )
     }

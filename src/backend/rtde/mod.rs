@@ -6,7 +6,8 @@
 //! - [`connection`] — a blocking RTDE client (handshake, recipes, reader thread).
 //! - [`program`] — the URScript program (`urmotion_speedj.script`) and its registers.
 //! - [`urscript`] — the URScript functions it calls, as UR's manuals give them.
-//! - [`primary`] — the calibration the controller reports on its primary/secondary interface.
+//! - [`primary`] — the calibration the controller reports on its primary/secondary interface,
+//!   and the programs it announces starting and stopping.
 //! - [`controller_state`] — the output recipe decoded, and what stops the arm being commanded.
 //! - [`dashboard`] — a dashboard-server client.
 //! - [`address`] — `rtde://HOST?…`.
@@ -15,6 +16,10 @@
 //! controller's cycle) and sends one input package: a new sequence number, mode `speedj` and
 //! the joint velocities. The program acts on them in the next control step; when the sequence
 //! stops advancing it stops the arm itself.
+//!
+//! Beside it the backend listens to the primary interface, where the controller announces each
+//! program it starts: when urmotion's program stops answering, the fault names the program
+//! that replaced it.
 
 pub mod address;
 pub mod codec;
@@ -36,7 +41,8 @@ use self::codec::{ControllerVersion, Value};
 use self::connection::{InputRecipe, RtdeConnection, RtdeError};
 use self::controller_state::{ControllerState, OUTPUTS};
 use self::dashboard::Dashboard;
-use self::program::{ProgramParameters, mode, register};
+use self::primary::{ProgramFate, ProgramMonitor};
+use self::program::{PROGRAM_NAME, ProgramParameters, mode, register};
 use super::{Backend, BackendError, CommandMode, JointCommand, JointState};
 use crate::kinematics::Joints;
 use crate::model::{Calibration, CalibrationSource, RobotModel, Tooling};
@@ -47,6 +53,13 @@ const CONNECT_TIMEOUT: Duration = Duration::from_secs(2);
 const PROGRAM_START_TIMEOUT: Duration = Duration::from_secs(3);
 /// How long to wait for the KinematicsInfo (the controller sends robot state at 10 Hz).
 const CALIBRATION_TIMEOUT: Duration = Duration::from_secs(1);
+/// How long the primary interface may take to announce urmotion's program once it runs.
+const OWN_START_TIMEOUT: Duration = Duration::from_millis(300);
+/// How long a fault waits for the primary interface to announce what became of urmotion's
+/// program, when the RTDE stream showed it first (once per fault; the arm is not urmotion's then).
+const FATE_TIMEOUT: Duration = Duration::from_millis(150);
+/// After an announced end, how long a fault waits for the program that replaced it.
+const REPLACEMENT_TIMEOUT: Duration = Duration::from_millis(30);
 
 impl From<RtdeError> for BackendError {
     fn from(e: RtdeError) -> Self {
@@ -152,6 +165,12 @@ pub struct RtdeBackend {
     sent_since_start: u32,
     /// The controller's calibration, read when connecting.
     calibration: Option<Calibration>,
+    /// The programs the controller announces on its primary interface, when it is reachable.
+    monitor: Option<ProgramMonitor>,
+    /// The monitor's events before urmotion's program was last sent (or seen running).
+    program_mark: u64,
+    /// Whether the program's own start is among the events after the mark, not yet heard.
+    own_start_pending: bool,
 }
 
 /// The backend's output recipe: [`OUTPUTS`] and the program's two output registers.
@@ -220,6 +239,8 @@ impl RtdeBackend {
             ProgramParameters::new(address.register_base, step, address.watchdog).for_controller(version);
         params.tooling = *tooling;
         let calibration = Self::read_calibration(&address, model)?;
+        let monitor = Self::open_monitor(&address);
+        let program_mark = monitor.as_ref().map_or(0, ProgramMonitor::seen);
         let mut backend = Self {
             address,
             version,
@@ -230,6 +251,9 @@ impl RtdeBackend {
             sequence: 0,
             sent_since_start: 0,
             calibration,
+            monitor,
+            program_mark,
+            own_start_pending: false,
         };
         backend.attach(rtde)?;
         if let Err(error) = backend.read_fresh() {
@@ -281,6 +305,97 @@ impl RtdeBackend {
     /// The controller's calibration, if it sent one.
     pub fn calibration(&self) -> Option<Calibration> {
         self.calibration
+    }
+
+    /// A listener on the primary interface for the programs the controller starts; `None`,
+    /// with a warning, when it is not reachable (a fault then cannot name a replacing program).
+    fn open_monitor(address: &RtdeAddress) -> Option<ProgramMonitor> {
+        let opened = address
+            .socket(address.primary_port)
+            .and_then(|addr| ProgramMonitor::connect(addr, CONNECT_TIMEOUT).map_err(|e| e.to_string()));
+        match opened {
+            Ok(monitor) => Some(monitor),
+            Err(e) => {
+                tracing::warn!(host = %address.host, error = %e, "no primary interface: a fault cannot name a program that replaces urmotion's");
+                None
+            }
+        }
+    }
+
+    /// Once the program runs: its start, as the primary interface announces it, moves the mark
+    /// past it, so a later start is another program's.
+    fn hear_own_start(&mut self) {
+        let Some(monitor) = &self.monitor else { return };
+        if !self.own_start_pending {
+            return;
+        }
+        let own = |e: &primary::ProgramEvent| e.started && e.name == PROGRAM_NAME;
+        let events = monitor.after(self.program_mark, OWN_START_TIMEOUT, |e| e.iter().any(own));
+        if let Some(i) = events.iter().position(own) {
+            self.program_mark += i as u64 + 1;
+            self.own_start_pending = false;
+        }
+    }
+
+    /// What the controller announced of urmotion's program since it was sent; `wait`s a
+    /// moment for the announcement when there is none yet.
+    fn program_fate(&self, wait: bool) -> ProgramFate {
+        let Some(monitor) = &self.monitor else { return ProgramFate::Unknown };
+        let fate =
+            |events: &[primary::ProgramEvent]| primary::fate(events, PROGRAM_NAME, self.own_start_pending);
+        let timeout = if wait { FATE_TIMEOUT } else { Duration::ZERO };
+        let known = monitor.after(self.program_mark, timeout, |e| fate(e) != ProgramFate::Unknown);
+        match fate(&known) {
+            // The program that replaced it may be announced right after the end.
+            ProgramFate::Stopped if wait => {
+                fate(&monitor.after(self.program_mark, REPLACEMENT_TIMEOUT, |e| {
+                    matches!(fate(e), ProgramFate::Replaced(_))
+                }))
+            }
+            other => other,
+        }
+    }
+
+    /// Why urmotion's program is not running, from the state and what the controller announced.
+    fn program_gone(&self, state: &ControllerState) -> String {
+        let runtime = controller_state::runtime_state_name(state.runtime_state);
+        match self.program_fate(true) {
+            ProgramFate::Replaced(name) => format!(
+                "the urmotion program is not running on the controller (runtime state {runtime}): {}; clear the fault to send urmotion's program again (it replaces `{name}` if that still runs)",
+                replaced_by(&name)
+            ),
+            ProgramFate::Stopped => format!(
+                "the urmotion program is not running on the controller (runtime state {runtime}): it ended and the controller started no other program (its primary interface announced the end): it was stopped from the teach pendant or the dashboard server, or the controller's RTDE watchdog stopped it; clear the fault to send it again"
+            ),
+            ProgramFate::Unknown => state.obstacle().unwrap_or_else(|| {
+                format!("the urmotion program is not running on the controller (runtime state {runtime})")
+            }),
+        }
+    }
+
+    /// Why the program does not act on the commands (`lag` of them unanswered).
+    fn program_deaf(&self, lag: u32) -> String {
+        let base = self.address.register_base;
+        let unanswered = format!("the urmotion program has not acted on the last {lag} commands");
+        let listening = self.monitor.as_ref().map(|m| (m.addr(), m.ended()));
+        match (self.program_fate(true), listening) {
+            (ProgramFate::Replaced(name), _) => format!(
+                "{unanswered}: {}, so they reach no urmotion program; clear the fault to send urmotion's program again (it replaces `{name}`)",
+                replaced_by(&name)
+            ),
+            (_, Some((addr, None))) => format!(
+                "{unanswered}: they do not reach it, and the controller announced no other program on its primary interface ({addr}): another RTDE client or a fieldbus adapter may be writing input_int_register_{base}"
+            ),
+            (_, listening) => {
+                let why = match listening {
+                    Some((addr, Some(ended))) => format!("{addr}: {ended}"),
+                    _ => format!("port {}, not reachable", self.address.primary_port),
+                };
+                format!(
+                    "{unanswered}: they do not reach it; which program runs is unknown (no primary interface, {why}): another program may have replaced urmotion's, or another RTDE client writes input_int_register_{base}"
+                )
+            }
+        }
     }
 
     /// A new connection with the backend's recipes (after a lost one).
@@ -409,6 +524,11 @@ impl Backend for RtdeBackend {
     fn reconnect(&mut self) -> Result<(), BackendError> {
         self.open()?;
         self.read_fresh()?;
+        if self.monitor.as_ref().is_none_or(|m| m.ended().is_some()) {
+            self.monitor = Self::open_monitor(&self.address);
+            self.program_mark = self.monitor.as_ref().map_or(0, ProgramMonitor::seen);
+            self.own_start_pending = false;
+        }
         Ok(())
     }
 
@@ -423,7 +543,10 @@ impl Backend for RtdeBackend {
         if let Some(reason) = state.safety_obstacle() {
             return Err(BackendError::NotReady { reason });
         }
-        if !state.program_running() {
+        // Another program replacing urmotion's leaves its registers as they were: on a real
+        // controller they still read "running", so the announcement decides.
+        let replaced = matches!(self.program_fate(false), ProgramFate::Replaced(_));
+        if !state.program_running() || replaced {
             if self.version.is_e_series() {
                 if let Some(mut dashboard) = self.dashboard() {
                     if let Ok(answer) = dashboard.command("is in remote control") {
@@ -437,6 +560,10 @@ impl Backend for RtdeBackend {
             }
             // Hold first, so the program never sees a stale speedj left in the registers.
             self.send(mode::HOLD, &Joints::zeros())?;
+            if let Some(monitor) = &self.monitor {
+                self.program_mark = monitor.seen();
+                self.own_start_pending = true;
+            }
             self.send_program()?;
             let deadline = Instant::now() + PROGRAM_START_TIMEOUT;
             loop {
@@ -464,6 +591,7 @@ impl Backend for RtdeBackend {
                     });
                 }
             }
+            self.hear_own_start();
         }
         self.sent_since_start = 0;
         Ok(())
@@ -517,17 +645,27 @@ impl Backend for RtdeBackend {
         let Some(state) = self.latest else {
             return Err(BackendError::NotReady { reason: "no state from the controller yet".into() });
         };
-        if let Some(reason) = state.obstacle() {
+        if let Some(reason) = state.safety_obstacle() {
             return Err(BackendError::NotReady { reason });
         }
+        if !state.program_running() {
+            return Err(BackendError::NotReady { reason: self.program_gone(&state) });
+        }
         if let Some(lag) = self.lagging(&state) {
-            return Err(BackendError::NotReady {
-                reason: format!(
-                    "the urmotion program has not acted on the last {lag} commands: they do not reach it (another RTDE client writing its registers?)"
-                ),
-            });
+            return Err(BackendError::NotReady { reason: self.program_deaf(lag) });
         }
         self.send(mode::SPEEDJ, qd)
+    }
+}
+
+/// The program that took urmotion's place, in words.
+fn replaced_by(name: &str) -> String {
+    if name == PROGRAM_NAME {
+        format!(
+            "the controller started `{name}` in its place (urmotion's program again, sent by another urmotion: a second `urmotion serve` or a `urmotion check` on this controller)"
+        )
+    } else {
+        format!("the controller started `{name}` in its place (its primary interface announced it)")
     }
 }
 
