@@ -1,17 +1,25 @@
 //! `urmotion check rtde://…` against `urmotion emulate ur`: the commissioning report on a
-//! healthy controller, a slow link, a protective stop, taken registers, and with motion.
+//! healthy controller, a slow link, a protective stop, taken registers, with motion, and
+//! beside a running `urmotion serve` (which it leaves alone).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 mod common;
 
 use std::process::Command;
+use std::time::{Duration, Instant};
 
-use common::processes::UrEmulator;
+use common::processes::{Server, UrEmulator};
+use common::robot_http::get;
 use serde_json::Value;
 
 /// Runs `urmotion check` with `--json`: its exit code and report.
 fn check(emulator: &UrEmulator, extra: &[&str]) -> (i32, Value) {
-    let address = format!("{}&primary_port={}", emulator.backend(), emulator.primary.port());
+    check_with(emulator, "", extra)
+}
+
+/// `check` with `settings` (`&register_base=31`, …) added to the address.
+fn check_with(emulator: &UrEmulator, settings: &str, extra: &[&str]) -> (i32, Value) {
+    let address = format!("{}{settings}", emulator.backend());
     let output = Command::new(env!("CARGO_BIN_EXE_urmotion"))
         .args(["check", &address, "--json", "--seconds", "0.5", "--round-trips", "50"])
         .args(extra)
@@ -106,7 +114,14 @@ fn a_protective_stop_or_taken_registers_make_it_not_ready_with_the_reason() {
     assert_eq!(code, 1, "{taken}");
     let recipes = line(&taken, "RTDE recipes");
     assert_eq!(recipes["ok"], false);
-    assert!(recipes["detail"].as_str().unwrap().contains("`input_int_register_24` is in use"), "{recipes}");
+    let detail = recipes["detail"].as_str().unwrap();
+    assert!(detail.contains("`input_int_register_24` is in use"), "{recipes}");
+    // Not urmotion's handshake in them: another register_base is the way out, and the block
+    // urmotion takes from it says which ones avoid the taken register.
+    assert_eq!(line(&taken, "urmotion service")["ok"], true, "{taken}");
+    assert!(detail.contains("choose another register_base"), "{recipes}");
+    assert!(detail.contains("the 7 input_double_register_N to _N+6"), "{recipes}");
+    assert!(detail.contains("register_base 0 to 22 or 25 to 40"), "{recipes}");
     drop(other);
     let (code, freed) = check(&emulator, &[]);
     assert_eq!(code, 0, "{freed}");
@@ -137,4 +152,62 @@ fn with_motion_allowed_an_e_series_wiggles_joint_6_and_reports_its_stop_time() {
         software["detail"].as_str().unwrap().contains("but the model `ur10` cycles at 125 Hz"),
         "{software}"
     );
+}
+
+/// The emulator's state until `done` holds (or a panic after 10 s).
+fn emulator_until(emulator: &UrEmulator, what: &str, done: impl Fn(&Value) -> bool) -> Value {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let state = emulator.state();
+        if done(&state) {
+            return state;
+        }
+        assert!(Instant::now() < deadline, "timed out waiting for {what}; last: {state}");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// The sequence number urmotion's program at register_base 24 last acted on.
+fn acted_on(state: &Value) -> i64 {
+    state["output_int_registers"][24].as_i64().unwrap()
+}
+
+/// `urmotion serve` drives the arm (its program at register_base 24): `check` at the same
+/// registers, and at the other register_base the old advice led to, finds urmotion's program,
+/// says to stop the service first, and uploads nothing; the service keeps driving, no fault.
+#[tokio::test(flavor = "multi_thread")]
+async fn beside_a_running_service_check_uploads_nothing_and_says_to_stop_it() {
+    let emulator = UrEmulator::start(&[]);
+    let server = Server::start(&["--backend", &emulator.backend()]);
+    let client = reqwest::Client::new();
+    let state_url = server.url("/v1/robots/ur10/state");
+    // The service started its program before it listened; it commands it every cycle.
+    let running = emulator.state();
+    assert_eq!(running["program_running"], true, "{running}");
+    let programs = running["programs_started"].as_u64();
+    for settings in ["", "&register_base=31"] {
+        let (code, report) = check_with(&emulator, settings, &[]);
+        assert_eq!((code, &report["ready"]), (1, &Value::Bool(false)), "{settings}: {report}");
+        let service = line(&report, "urmotion service");
+        assert_eq!((&service["ok"], &service["required"]), (&Value::Bool(false), &Value::Bool(true)));
+        let detail = service["detail"].as_str().unwrap();
+        assert!(detail.contains("the controller runs urmotion's program (register_base 24"), "{service}");
+        assert!(detail.contains("stop `urmotion serve` (or its robot) first, then run check"), "{service}");
+        assert_eq!(service["value"]["register_base"], 24, "{service}");
+        // Another register_base is no way out here: no line advises one.
+        let text = report["checks"].to_string();
+        assert!(!text.contains("choose another register_base"), "{settings}: {report}");
+        assert!(report["round_trip_ms"].is_null(), "{report}");
+        // Nothing was uploaded: the service's program is the only one the controller started.
+        assert_eq!(programs, Some(1), "the service's program: {running}");
+        let after = emulator.state();
+        assert_eq!(after["programs_started"].as_u64(), programs, "{settings}: {after}");
+        // The service keeps driving its program: 50 more commands acted on (the service
+        // faults after 13 unanswered ones), and it is not in fault.
+        let from = acted_on(&after);
+        let later = emulator_until(&emulator, "50 more commands acted on", |s| acted_on(s) >= from + 50);
+        assert_eq!(later["program_running"], true, "{later}");
+        let state = get(&client, &state_url).await;
+        assert_eq!(state["mode"], "idle", "{settings}: the service is not disturbed: {state}");
+    }
 }

@@ -15,17 +15,28 @@ pub struct RtdeAddress {
     pub script_port: u16,
     /// Dashboard server port (29999).
     pub dashboard_port: u16,
-    /// Primary interface port (30001; only `urmotion check` looks at it).
+    /// Primary interface port (30001): `urmotion check` tests it, the backend listens there for
+    /// the programs the controller starts (to name one that replaces urmotion's).
     pub primary_port: u16,
     /// The program stops the arm when commands stop for this long.
     pub watchdog: Duration,
     /// The backend faults when no RTDE data arrives for this long.
     pub timeout: Duration,
-    /// First input/output register of the recipe (24..=40: 8 registers are used).
+    /// First input/output register of the recipe (0..=[`MAX_REGISTER_BASE`]; 24 and up is the
+    /// range meant for external RTDE clients). The recipe takes a block from it:
+    /// `input_int_register_N`, `_N+1` and the [`DOUBLE_REGISTERS`] `input_double_register_N`
+    /// to `_N+6`, and `output_int_register_N`, `_N+1`.
     pub register_base: usize,
     /// `speedj` acceleration of the leading joint (rad/s²).
     pub acceleration: f64,
 }
+
+/// The largest `register_base` (its block of doubles ends at register 46 of 0..=47).
+pub const MAX_REGISTER_BASE: usize = 40;
+/// Input int registers the recipe takes from the base: the sequence and the mode.
+pub const INT_REGISTERS: usize = 2;
+/// Input double registers the recipe takes from the base: six joint speeds and the acceleration.
+pub const DOUBLE_REGISTERS: usize = 7;
 
 const KEYS: &str = "rtde_port, script_port, dashboard_port, primary_port, watchdog_ms, timeout_ms, register_base, acceleration";
 
@@ -66,7 +77,9 @@ impl RtdeAddress {
                 "primary_port" => address.primary_port = number(1.0, 65535.0)? as u16,
                 "watchdog_ms" => address.watchdog = Duration::from_millis(number(10.0, 1000.0)? as u64),
                 "timeout_ms" => address.timeout = Duration::from_millis(number(10.0, 5000.0)? as u64),
-                "register_base" => address.register_base = number(0.0, 40.0)? as usize,
+                "register_base" => {
+                    address.register_base = number(0.0, MAX_REGISTER_BASE as f64)? as usize;
+                }
                 "acceleration" => address.acceleration = number(0.1, 40.0)?,
                 other => return Err(format!("`{text}`: unknown setting `{other}`; known: {KEYS}")),
             }

@@ -6,6 +6,12 @@
 //! trip through urmotion's own program in hold mode (the arm is held still; the program ends
 //! when the check does). With motion allowed it also wiggles the last wrist joint and measures
 //! how long the arm takes to stop.
+//!
+//! It never disturbs a running `urmotion serve`: before it claims registers or sends its
+//! program it watches every int register for urmotion's handshake (a program echoing a
+//! sequence number, its state register beside it), and if urmotion's program runs, or its
+//! registers are held by a client writing that handshake, it says to stop the service first
+//! and sends nothing.
 
 use std::io::Write;
 use std::net::{SocketAddr, TcpStream};
@@ -13,12 +19,13 @@ use std::time::{Duration, Instant};
 
 use serde_json::{Value as Json, json};
 
-use super::address::RtdeAddress;
+use super::address::{DOUBLE_REGISTERS, INT_REGISTERS, MAX_REGISTER_BASE, RtdeAddress};
 use super::codec::{ControllerVersion, Value};
 use super::connection::{InputRecipe, RtdeConnection, RtdeError};
 use super::controller_state::{ControllerState, robot_mode_name, runtime_state_name, safety_mode_name};
 use super::dashboard::Dashboard;
-use super::program::{ProgramParameters, mode};
+use super::program::{PROGRAM_NAME, ProgramParameters, mode, state as program_state};
+use super::variables::{REGISTERS, register_index};
 use super::{input_names, output_names, primary};
 use crate::model::{Calibration, CalibrationSource, RobotModel, StandardDh, Tooling};
 
@@ -33,6 +40,11 @@ const WIGGLE_SPEED: f64 = 0.2;
 const WIGGLE_SECONDS: f64 = 0.3;
 /// Below this every joint is at rest (rad/s).
 const AT_REST: f64 = 1e-3;
+/// How long the registers are watched for urmotion's program (a service advances its sequence
+/// number every cycle of its loop; the echo finds the program even when nothing advances it).
+const SCAN_WINDOW: Duration = Duration::from_millis(300);
+/// `runtime_state` while a program plays.
+const PLAYING: u32 = 2;
 
 /// What to check and against what.
 #[derive(Debug, Clone)]
@@ -168,10 +180,30 @@ pub fn check(settings: &CheckSettings) -> Report {
     };
     let version = rtde.version();
     check_version(&mut report, version, &settings.model);
+    // Before anything is claimed or sent: is urmotion's program running here?
+    let registers = match scan(addr, version.rate_hz()) {
+        Ok(samples) => {
+            if let Some(program) = urmotion_program(&samples) {
+                report.fail("urmotion service", program.running(), program.value());
+                return report;
+            }
+            samples.last().cloned()
+        }
+        Err(e) => {
+            report.add(
+                "urmotion service",
+                false,
+                false,
+                format!("registers not watched ({e}): whether a `urmotion serve` drives this arm is unknown"),
+                Json::Null,
+            );
+            None
+        }
+    };
     let dashboard = check_remote_control(&mut report, settings, version);
     check_calibration(&mut report, settings);
     check_tooling(&mut report, settings, addr);
-    let Some(mut link) = Link::attach(&mut report, rtde, settings, version) else {
+    let Some(mut link) = Link::attach(&mut report, rtde, settings, version, registers.as_ref()) else {
         return report;
     };
     let Some(state) = link.watch(&mut report, settings.watch) else {
@@ -408,6 +440,200 @@ fn check_state(report: &mut Report, state: &ControllerState) -> bool {
     robot_ok && safety_ok
 }
 
+/// The int registers and whether a program plays, in one output package.
+#[derive(Debug, Clone, PartialEq)]
+struct Registers {
+    playing: bool,
+    output: [i32; REGISTERS],
+    input: [i32; REGISTERS],
+}
+
+/// The scan's recipe: `runtime_state`, every output int register, every input int register.
+fn scan_names() -> Vec<String> {
+    let mut names = vec!["runtime_state".to_string()];
+    names.extend((0..REGISTERS).map(|i| format!("output_int_register_{i}")));
+    names.extend((0..REGISTERS).map(|i| format!("input_int_register_{i}")));
+    names
+}
+
+impl Registers {
+    fn from_values(values: &[Value]) -> Option<Self> {
+        let Some(Value::Uint32(runtime)) = values.first() else { return None };
+        let int = |i: usize| match values.get(i) {
+            Some(Value::Int32(v)) => Some(*v),
+            _ => None,
+        };
+        let mut registers =
+            Self { playing: *runtime == PLAYING, output: [0; REGISTERS], input: [0; REGISTERS] };
+        for i in 0..REGISTERS {
+            registers.output[i] = int(1 + i)?;
+            registers.input[i] = int(1 + REGISTERS + i)?;
+        }
+        Some(registers)
+    }
+
+    /// Whether the registers at `base` hold urmotion's handshake as a client leaves it: a
+    /// sequence number (not the controller's 0) that urmotion's program echoed up to a few
+    /// commands ago, a mode of urmotion's and a state of its program.
+    fn handshake_at(&self, base: usize) -> bool {
+        let (Some(sequence), Some(command)) = (self.input.get(base), self.input.get(base + 1)) else {
+            return false;
+        };
+        let (echoed, state) = (self.output[base], self.output[base + 1]);
+        *sequence != 0
+            && (0..=64).contains(&sequence.wrapping_sub(echoed))
+            && matches!(*command, mode::QUIT | mode::HOLD | mode::SPEEDJ)
+            && matches!(state, program_state::EXITED | program_state::STREAMING | program_state::HELD)
+    }
+}
+
+/// Watches the registers for [`SCAN_WINDOW`] on a connection of its own (outputs only: it
+/// claims nothing).
+fn scan(addr: SocketAddr, rate: f64) -> Result<Vec<Registers>, RtdeError> {
+    let mut rtde = RtdeConnection::connect(addr, CONNECT_TIMEOUT)?;
+    let names = scan_names();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    rtde.setup_outputs(rate, &names)?;
+    rtde.start()?;
+    let start = Instant::now();
+    let (mut seen, mut samples) = (0, Vec::new());
+    while start.elapsed() < SCAN_WINDOW || samples.len() < 3 {
+        let (count, registers) = rtde.next_output(seen, PACKAGE_TIMEOUT, Registers::from_values)?;
+        seen = count;
+        samples.push(registers.ok_or_else(|| RtdeError::Protocol {
+            addr,
+            reason: "a package of the register scan does not hold its variables".into(),
+        })?);
+    }
+    Ok(samples)
+}
+
+/// urmotion's program, found running in the registers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct UrmotionProgram {
+    /// Its register_base.
+    base: usize,
+    /// How often its sequence number advanced while watched (0: no client commands it).
+    commands: usize,
+    /// Packages watched.
+    samples: usize,
+}
+
+impl UrmotionProgram {
+    /// What to do about it.
+    fn running(&self) -> String {
+        let commanded = if self.commands > 0 {
+            format!(
+                ", its sequence number advanced {} times in {} packages: a live client commands it",
+                self.commands, self.samples
+            )
+        } else {
+            ", no client commanding it this moment".to_string()
+        };
+        format!(
+            "the controller runs urmotion's program (register_base {}{commanded}): a `urmotion serve` drives this arm, and the check's own program would replace its; stop `urmotion serve` (or its robot) first, then run check",
+            self.base
+        )
+    }
+
+    fn value(&self) -> Json {
+        json!({"program": PROGRAM_NAME, "register_base": self.base, "commands": self.commands})
+    }
+}
+
+/// urmotion's program in `samples`, if a program plays and some `output_int_register_{N+1}`
+/// holds its state (1 streaming, 2 held) while `output_int_register_N` echoes the sequence
+/// number in `input_int_register_N` (of that package or one of the two before) in most
+/// packages and the last: the handshake of urmotion's program at register_base N. The one
+/// commanded most if several.
+fn urmotion_program(samples: &[Registers]) -> Option<UrmotionProgram> {
+    let last = samples.last()?;
+    if !last.playing {
+        return None;
+    }
+    let echoes = |base: usize, i: usize| {
+        (i.saturating_sub(2)..=i).any(|j| samples[j].input[base] == samples[i].output[base])
+    };
+    (0..REGISTERS - 1)
+        .filter(|&base| matches!(last.output[base + 1], program_state::STREAMING | program_state::HELD))
+        .filter_map(|base| {
+            let echoed = (0..samples.len()).filter(|&i| echoes(base, i)).count();
+            let commands = samples.windows(2).filter(|w| w[0].input[base] != w[1].input[base]).count();
+            let handshake = echoes(base, samples.len() - 1) && echoed * 5 >= samples.len() * 4;
+            (handshake && (commands > 0 || last.input[base] != 0)).then_some(UrmotionProgram {
+                base,
+                commands,
+                samples: samples.len(),
+            })
+        })
+        .max_by_key(|p| (p.commands, std::cmp::Reverse(p.base)))
+}
+
+/// The register_base values (0..=[`MAX_REGISTER_BASE`]) whose block of input registers avoids
+/// every register in `taken`.
+fn free_bases(taken: &[String]) -> Vec<usize> {
+    let indices = |prefix: &str| -> Vec<usize> {
+        taken.iter().filter(|n| n.starts_with(prefix)).filter_map(|n| register_index(n)).collect()
+    };
+    let (ints, doubles) = (indices("input_int_register_"), indices("input_double_register_"));
+    (0..=MAX_REGISTER_BASE)
+        .filter(|b| {
+            !ints.iter().any(|i| (*b..b + INT_REGISTERS).contains(i))
+                && !doubles.iter().any(|d| (*b..b + DOUBLE_REGISTERS).contains(d))
+        })
+        .collect()
+}
+
+/// Ascending values as runs: `0 to 22 or 25 to 40`.
+fn spans(values: &[usize]) -> String {
+    let mut runs: Vec<(usize, usize)> = Vec::new();
+    for &v in values {
+        match runs.last_mut() {
+            Some((_, end)) if *end + 1 == v => *end = v,
+            _ => runs.push((v, v)),
+        }
+    }
+    let words: Vec<String> =
+        runs.iter().map(|(a, b)| if a == b { a.to_string() } else { format!("{a} to {b}") }).collect();
+    match words.split_last() {
+        None => String::new(),
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+    }
+}
+
+/// What to do about input registers `names` another client holds, at `base`.
+fn in_use(names: &[String], base: usize, registers: Option<&Registers>) -> (bool, String) {
+    let quoted: Vec<String> = names.iter().map(|n| format!("`{n}`")).collect();
+    let taken = if quoted.len() == 1 {
+        format!("{} is in use", quoted[0])
+    } else {
+        format!("{} are in use", quoted.join(", "))
+    };
+    if let Some(registers) = registers.filter(|r| r.handshake_at(base)) {
+        return (
+            true,
+            format!(
+                "{taken}, held by an RTDE client that writes urmotion's handshake (sequence number {} in input_int_register_{base}, which urmotion's program echoed): a `urmotion serve`, its program not running now (the service is in fault or restarting it); stop `urmotion serve` (or its robot) first, then run check",
+                registers.input[base]
+            ),
+        );
+    }
+    let free = free_bases(names);
+    let choice = if free.is_empty() {
+        "no register_base avoids them".to_string()
+    } else {
+        format!("register_base {} avoid the registers found in use here", spans(&free))
+    };
+    (
+        false,
+        format!(
+            "{taken} by another RTDE client or a fieldbus adapter (not urmotion: they hold no urmotion handshake); stop it or choose another register_base. urmotion takes a block from register_base N: input_int_register_N and _N+1 and the {DOUBLE_REGISTERS} input_double_register_N to _N+{}, so two bases closer than {DOUBLE_REGISTERS} overlap; {choice} (24 and up is the range meant for external RTDE clients; registers outside this block may be taken too: the check with the one you pick tells)",
+            DOUBLE_REGISTERS - 1
+        ),
+    )
+}
+
 /// The backend's recipes on one connection.
 struct Link {
     rtde: RtdeConnection,
@@ -420,11 +646,14 @@ struct Link {
 }
 
 impl Link {
+    /// Sets up the recipes; `registers` (the scan's last package) tell whose the registers are
+    /// when they are in use.
     fn attach(
         report: &mut Report,
         mut rtde: RtdeConnection,
         settings: &CheckSettings,
         version: ControllerVersion,
+        registers: Option<&Registers>,
     ) -> Option<Self> {
         let base = settings.address.register_base;
         let outputs = output_names(base);
@@ -436,13 +665,34 @@ impl Link {
         }
         let inputs = input_names(base);
         let names: Vec<&str> = inputs.iter().map(String::as_str).collect();
+        let scanned_free = |report: &mut Report| {
+            if registers.is_some() {
+                report.pass(
+                    "urmotion service",
+                    "none drives this arm: no urmotion program in its registers",
+                    Json::Null,
+                );
+            }
+        };
         let recipe = match rtde.setup_inputs(&names) {
             Ok(recipe) => recipe,
+            Err(RtdeError::InUse { names: taken, .. }) => {
+                let (urmotion, detail) = in_use(&taken, base, registers);
+                if urmotion {
+                    report.fail("urmotion service", detail, json!({"register_base": base, "in_use": taken}));
+                } else {
+                    scanned_free(report);
+                    report.fail("RTDE recipes", detail, json!(inputs));
+                }
+                return None;
+            }
             Err(e) => {
+                scanned_free(report);
                 report.fail("RTDE recipes", e.to_string(), json!(inputs));
                 return None;
             }
         };
+        scanned_free(report);
         if let Err(e) = rtde.start() {
             report.fail("RTDE recipes", e.to_string(), Json::Null);
             return None;
@@ -541,6 +791,29 @@ impl Link {
     /// Starts urmotion's program in hold mode, times commands through it, wiggles the arm when
     /// allowed, and ends the program.
     fn round_trip_and_wiggle(&mut self, report: &mut Report, settings: &CheckSettings) {
+        // Looked at again right before the program goes out: a service may have started since.
+        match scan(self.rtde.addr(), 1.0 / self.step) {
+            Ok(samples) => {
+                if let Some(program) = urmotion_program(&samples) {
+                    report.fail(
+                        "command round trip",
+                        format!("not measured: {}", program.running()),
+                        program.value(),
+                    );
+                    return;
+                }
+            }
+            Err(e) => {
+                report.fail(
+                    "command round trip",
+                    format!(
+                        "not measured: the registers could not be watched before sending the program ({e})"
+                    ),
+                    Json::Null,
+                );
+                return;
+            }
+        }
         if let Err(e) = self.start_program(&settings.address) {
             report.fail("command round trip", format!("not measured: {e}"), Json::Null);
             return;
@@ -690,5 +963,79 @@ impl Link {
                 return Err("urmotion's program did not end; stop it on the teach pendant".into());
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A package with urmotion's program at `base`: `sequence` written, `echoed` acted on.
+    fn package(base: usize, sequence: i32, echoed: i32, state: i32) -> Registers {
+        let mut r = Registers { playing: true, output: [0; REGISTERS], input: [0; REGISTERS] };
+        r.input[base] = sequence;
+        r.input[base + 1] = mode::SPEEDJ;
+        r.output[base] = echoed;
+        r.output[base + 1] = state;
+        r
+    }
+
+    #[test]
+    fn urmotions_program_is_its_handshake_at_any_register_base() {
+        // A service at 24 commands every package; the program echoes it one package late.
+        let live: Vec<Registers> =
+            (1..=30).map(|k| package(24, k, k - 1, program_state::STREAMING)).collect();
+        let found = urmotion_program(&live).unwrap();
+        assert_eq!((found.base, found.commands, found.samples), (24, 29, 30));
+        assert!(found.running().contains("stop `urmotion serve` (or its robot) first, then run check"));
+        // At another base, held, echoed in the same package.
+        let held: Vec<Registers> = (1..=30).map(|k| package(33, k, k, program_state::HELD)).collect();
+        assert_eq!(urmotion_program(&held).map(|p| p.base), Some(33));
+        // Nobody commands it, but it echoed a sequence a client wrote: still urmotion's.
+        let idle: Vec<Registers> = (0..30).map(|_| package(24, 7, 7, program_state::HELD)).collect();
+        assert_eq!(urmotion_program(&idle).map(|p| (p.base, p.commands)), Some((24, 0)));
+        // Not when no program plays, when nothing echoes, or on the controller's zeros.
+        let stopped: Vec<Registers> =
+            live.iter().map(|r| Registers { playing: false, output: r.output, input: r.input }).collect();
+        assert_eq!(urmotion_program(&stopped), None);
+        let deaf: Vec<Registers> = (1..=30).map(|k| package(24, k, 3, program_state::STREAMING)).collect();
+        assert_eq!(urmotion_program(&deaf), None, "another program left the state register");
+        let zeros: Vec<Registers> = (0..30).map(|_| package(24, 0, 0, program_state::HELD)).collect();
+        assert_eq!(urmotion_program(&zeros), None);
+        let other_state: Vec<Registers> = (1..=30).map(|k| package(24, k, k, 5)).collect();
+        assert_eq!(urmotion_program(&other_state), None);
+    }
+
+    #[test]
+    fn held_registers_are_urmotions_when_they_hold_its_handshake() {
+        // A service in fault: its program stopped after its last commands.
+        assert!(package(24, 812, 811, program_state::EXITED).handshake_at(24));
+        assert!(package(24, 812, 812, program_state::HELD).handshake_at(24));
+        assert!(!package(24, 0, 0, program_state::EXITED).handshake_at(24), "never written");
+        assert!(!package(24, 812, 3, program_state::EXITED).handshake_at(24), "not echoed");
+        let mut plc = package(24, 812, 812, program_state::EXITED);
+        plc.input[25] = 17;
+        assert!(!plc.handshake_at(24), "not a mode of urmotion's");
+        let (urmotion, detail) = in_use(&["input_int_register_24".into()], 24, Some(&package(24, 9, 9, 0)));
+        assert!(urmotion && detail.contains("stop `urmotion serve` (or its robot) first"), "{detail}");
+        assert!(!detail.contains("register_base"), "{detail}");
+    }
+
+    #[test]
+    fn another_register_base_is_one_whose_block_avoids_the_registers_in_use() {
+        // A whole block at 24 taken: doubles 24..=30 rule out 18..=30.
+        let mut block = vec!["input_int_register_24".to_string(), "input_int_register_25".to_string()];
+        block.extend((24..31).map(|i| format!("input_double_register_{i}")));
+        let free = free_bases(&block);
+        assert_eq!(spans(&free), "0 to 17 or 31 to 40");
+        assert!(!free.contains(&26), "register_base=26 needs input_double_register_26");
+        assert_eq!(spans(&free_bases(&["input_int_register_24".into()])), "0 to 22 or 25 to 40");
+        assert_eq!(spans(&[3, 5, 6, 9]), "3, 5 to 6 or 9");
+        assert_eq!(spans(&[]), "");
+        let (urmotion, detail) = in_use(&block[..1], 24, None);
+        assert!(!urmotion);
+        assert!(detail.contains("choose another register_base"), "{detail}");
+        assert!(detail.contains("the 7 input_double_register_N to _N+6"), "{detail}");
+        assert!(detail.contains("register_base 0 to 22 or 25 to 40 avoid"), "{detail}");
     }
 }

@@ -48,6 +48,19 @@ pub enum RtdeError {
         /// What it refused, and why.
         what: String,
     },
+    /// Variables of a recipe are another client's (`IN_USE`).
+    #[error(
+        "the controller at {addr} refused the {recipe}: {} in use by another RTDE client or a fieldbus adapter; stop it or choose another register_base",
+        names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
+    )]
+    InUse {
+        /// The peer.
+        addr: SocketAddr,
+        /// Which recipe.
+        recipe: &'static str,
+        /// The variables in use, in the recipe's order.
+        names: Vec<String>,
+    },
     /// No output package arrived in time.
     #[error("no RTDE data from {addr} for {waited_ms} ms")]
     Silent {
@@ -210,7 +223,7 @@ impl RtdeConnection {
 
     fn check_types(
         &self,
-        what: &str,
+        what: &'static str,
         names: &[&str],
         types: &[FieldType],
     ) -> Result<Vec<DataType>, RtdeError> {
@@ -220,6 +233,12 @@ impl RtdeConnection {
                 reason: format!("{what}: {} names sent, {} types returned", names.len(), types.len()),
             });
         }
+        let in_use: Vec<String> = names
+            .iter()
+            .zip(types)
+            .filter(|(_, t)| **t == FieldType::InUse)
+            .map(|(n, _)| n.to_string())
+            .collect();
         let mut known = Vec::with_capacity(types.len());
         for (name, t) in names.iter().zip(types) {
             match t {
@@ -234,12 +253,7 @@ impl RtdeConnection {
                     });
                 }
                 FieldType::InUse => {
-                    return Err(RtdeError::Refused {
-                        addr: self.addr,
-                        what: format!(
-                            "{what}: `{name}` is in use by another RTDE client or a fieldbus adapter; stop it or choose another register_base"
-                        ),
-                    });
+                    return Err(RtdeError::InUse { addr: self.addr, recipe: what, names: in_use });
                 }
             }
         }

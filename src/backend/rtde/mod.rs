@@ -65,7 +65,7 @@ impl From<RtdeError> for BackendError {
     fn from(e: RtdeError) -> Self {
         match e {
             RtdeError::Silent { waited_ms, .. } => Self::Timeout { timeout_ms: waited_ms },
-            RtdeError::Refused { .. } => Self::NotReady { reason: e.to_string() },
+            RtdeError::Refused { .. } | RtdeError::InUse { .. } => Self::NotReady { reason: e.to_string() },
             RtdeError::Io { .. } | RtdeError::Protocol { .. } | RtdeError::Closed { .. } => {
                 Self::Disconnected { reason: e.to_string() }
             }

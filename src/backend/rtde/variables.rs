@@ -5,6 +5,9 @@
 
 use super::codec::DataType;
 
+/// Int and double registers each way: `…_int_register_0` to `_47` (docs/protocols.md, RTDE §7).
+pub const REGISTERS: usize = 48;
+
 /// The type of output variable `name`, if the controller has it.
 pub fn output_type(name: &str) -> Option<DataType> {
     use DataType::*;
@@ -100,9 +103,9 @@ fn register_type(name: &str, prefixes: &[&str]) -> Option<DataType> {
     for prefix in prefixes {
         let Some(rest) = name.strip_prefix(prefix).and_then(|r| r.strip_prefix('_')) else { continue };
         let (t, index, range) = if let Some(n) = rest.strip_prefix("int_register_") {
-            (DataType::Int32, n, 0..48)
+            (DataType::Int32, n, 0..REGISTERS as u32)
         } else if let Some(n) = rest.strip_prefix("double_register_") {
-            (DataType::Double, n, 0..48)
+            (DataType::Double, n, 0..REGISTERS as u32)
         } else if let Some(n) = rest.strip_prefix("bit_register_") {
             (DataType::Bool, n, 64..128)
         } else {
