@@ -577,12 +577,12 @@ async fn time_optimal_moves_and_a_preemption_over_rtde_keep_the_joint_limits() {
         let (va, vb) =
             (numbers(&a["joints"]["commanded_velocity"]), numbers(&b["joints"]["commanded_velocity"]));
         let measured = numbers(&b["joints"]["velocity"]);
-        // Per controller cycle: a late tick finds the controller cycles on and its trajectory
-        // advanced by as many (docs/control-law.md, "Late ticks").
-        let elapsed = (b["backend_time"].as_f64().unwrap() - a["backend_time"].as_f64().unwrap()).max(dt);
+        // As the controller sees it: it takes each command in one cycle, so two consecutive
+        // commands differ by at most a·dt, after a late tick too (the loop spreads the catch-up;
+        // docs/control-law.md, "Late ticks"), whatever the load on this machine.
         for j in 0..6 {
             worst_speed = worst_speed.max(measured[j].abs() / speed[j]);
-            worst_step = worst_step.max((vb[j] - va[j]).abs() / (accel[j] * elapsed));
+            worst_step = worst_step.max((vb[j] - va[j]).abs() / (accel[j] * dt));
         }
     }
     assert!(pairs > 100, "consecutive samples while moving: {pairs}");

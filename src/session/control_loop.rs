@@ -784,7 +784,7 @@ impl ControlLoop {
                     let envelope = from.abs() * (1.0 - s / STOP_TIME);
                     match hold {
                         // Toward the stream's last target: never against the way each joint
-                        // was going when the stop began, never a step over a·Δt toward it, and
+                        // was going when the stop began, never a step over a·dt toward it, and
                         // within the ramp's envelope (a slowing is a stop, always allowed).
                         Some(target) => {
                             let (toward, _) = servo_command(&self.model, &q, target, f64::INFINITY, self.dt);
@@ -793,7 +793,7 @@ impl ControlLoop {
                                 self.model.limits(),
                                 &self.last_command,
                                 &toward,
-                                elapsed,
+                                self.dt,
                             );
                             within_envelope(&toward, &envelope)
                         }
@@ -842,12 +842,14 @@ impl ControlLoop {
         let limits = self.model.limits();
         let (mut qdot, factor) = scale_to_speed_limits(limits, &qdot);
         clamped |= factor < 1.0;
-        // Every command of a move or a stream steps from the last one by at most a·Δt, Δt the
-        // controller time since it (a late tick: the cycles the controller ran meanwhile);
-        // stops slow down at their own rate (docs/architecture.md, "Stops, faults and the
-        // deadman"). A joint that would then leave its range is held at once.
+        // Every command of a move or a stream steps from the last one by at most a·dt, one
+        // cycle, even after a late tick: the controller takes each command in one cycle, so a
+        // bigger step (a·k·dt over the k cycles it ran meanwhile) would be one cycle's jump in its
+        // own view. The move's clock catching up after a late tick is spread over the ticks
+        // after it. Stops slow down at their own rate (docs/architecture.md, "Stops, faults
+        // and the deadman"). A joint that would then leave its range is held at once.
         if matches!(self.activity, Activity::Moving { .. } | Activity::Servo { .. }) {
-            qdot = limit_velocity_step(limits, &self.last_command, &qdot, elapsed).0;
+            qdot = limit_velocity_step(limits, &self.last_command, &qdot, self.dt).0;
             let (held, was_held) = hold_within_range(limits, &q, &qdot, self.dt);
             qdot = held;
             clamped |= was_held;

@@ -67,13 +67,16 @@ async def test_servo_takes_an_async_generator_of_joint_targets(server):
 
         async def ramp():
             # One target per state sample (the arm's 125 Hz clock paces the commands): joint 1
-            # by 0.1 rad over 125 of them.
+            # by 0.1 rad over 125 of them, then the last one until the arm is on it (a loaded
+            # machine delivers samples late and the arm lags the ramp; the stream's end must
+            # not be what brings it in).
             async with contextlib.aclosing(client.stream_state(rate=125)) as states:
                 k = 0
-                async for _ in states:
-                    yield JointTarget(start + np.array([0.1 * k / 124, 0, 0, 0, 0, 0]), time=0.008)
+                async for state in states:
+                    yield JointTarget(start + np.array([0.1 * min(k, 124) / 124, 0, 0, 0, 0, 0]), time=0.008)
                     k += 1
-                    if k == 125:
+                    on_target = abs(state.joints[0] - (start[0] + 0.1)) < 1e-3
+                    if (k >= 125 and on_target) or k >= 125 + 625:  # at most 5 s of holding
                         return
 
         replies = [r async for r in client.servo(ramp())]

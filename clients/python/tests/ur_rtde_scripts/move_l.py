@@ -1,7 +1,6 @@
 """A ur_rtde moveL script: 10 cm up from the actual TCP pose and back. Only the import changed."""
 import json
 import sys
-import time
 
 from urmotion.compat import rtde_control, rtde_receive  # was: import rtde_control, rtde_receive
 
@@ -12,9 +11,10 @@ rtde_c.moveJ([-0.3, -1.4, 1.5, -1.7, -1.57, 0.2])
 start = rtde_r.getActualTCPPose()
 up = list(start)
 up[2] += 0.10
-t0 = time.monotonic()
+# On the arm's clock (the controller's timestamp): a loaded machine stretches wall time, not it.
+t0 = rtde_r.getTimestamp()
 ok_up = rtde_c.moveL(up, 0.25, 1.2)
-took = time.monotonic() - t0
+took = rtde_r.getTimestamp() - t0
 reached_up = rtde_r.getActualTCPPose()
 ok_back = rtde_c.moveL(start, 0.25, 1.2)
 reached_back = rtde_r.getActualTCPPose()
