@@ -16,8 +16,8 @@
 # the load; a TERM sent to this script alone takes effect when .ci/run ends; after a SIGKILL
 # the loops still end by themselves after --minutes). The whole output of
 # .ci/run is saved in DIR/ci-DATE.log; the report is printed and saved in DIR/ci-DATE.report.
-# .ci/run stops at its first failing stage (and `cargo test` at its first failing test
-# binary), so a failure hides the tests after it. Exits with .ci/run's exit status.
+# .ci/run stops at its first failing stage (its `cargo test` runs every test binary,
+# --no-fail-fast), so a failing stage hides the stages after it. Exits with .ci/run's exit status.
 # URMOTION_CI=PATH runs PATH instead of .ci/run (to try this script out on a stub).
 set -euo pipefail
 
