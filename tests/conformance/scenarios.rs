@@ -155,7 +155,12 @@ async fn joint_move(arm: &mut Arm) -> Outcome {
 
 async fn time_optimal_move(arm: &mut Arm) -> Outcome {
     let from = arm.samples.len();
-    let body = json!({"target": {"position": [0.15, 0.0, -0.1], "relative": true}, "speed_scale": 1.0});
+    // What this checks is the timing against the limits; settling within 0.05 mm after a
+    // full-speed move (kp = 1.5/s) takes longer than the default 3 s when a loaded machine
+    // makes ticks late (each command then steps by at most a·dt and the catch-up is spread, so
+    // the arm can end the path behind; docs/control-law.md, "Late ticks"): under
+    // scripts/ci-under-load.sh the e-Series move was still 0.0502 mm off after 3 s.
+    let body = json!({"target": {"position": [0.15, 0.0, -0.1], "relative": true}, "speed_scale": 1.0, "settle_timeout": 10});
     let done = move_and_wait(arm, "/moves", body).await;
     let limits = arm.limits("speed_limits");
     let accelerations = arm.limits("acceleration_limits");
