@@ -283,16 +283,14 @@ fn worst_step(arm: &Arm, samples: &[Value], counts: impl Fn(&Value, &Value) -> b
         {
             continue;
         }
-        let elapsed = match (pair[0]["backend_time"].as_f64(), pair[1]["backend_time"].as_f64()) {
-            (Some(a), Some(b)) => (b - a).max(dt),
-            _ => dt,
-        };
+        // Per cycle, as the controller sees it: it takes each command in one cycle, late tick
+        // or not (docs/control-law.md, "Late ticks").
         let (a, b) = (
             numbers(&pair[0]["joints"]["commanded_velocity"]),
             numbers(&pair[1]["joints"]["commanded_velocity"]),
         );
         for j in 0..6 {
-            worst = worst.max((b[j] - a[j]).abs() / (limits[j] * elapsed));
+            worst = worst.max((b[j] - a[j]).abs() / (limits[j] * dt));
         }
     }
     worst

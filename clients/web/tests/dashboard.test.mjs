@@ -366,6 +366,11 @@ test("a real-backend fault shows with its reason and clears from the page", asyn
     await second.waitForFunction(() => /fault is not cleared/.test(document.querySelector("#message").textContent));
     await second.screenshot({ path: join(shots, "fault.png") });
     assert.equal(await dashboardCommand(emulator.dashboard, "unlock protective stop"), "Protective stop releasing");
+    // The service reads the controller's state each cycle: once the page has had three more
+    // samples, its latest reading is from after the unlock (on a loaded machine the click
+    // right away could still find PROTECTIVE_STOP and be refused).
+    const seen = await second.evaluate(() => window.dashboard.samples);
+    await second.waitForFunction((n) => window.dashboard.samples > n + 2, seen);
     await second.click("#clear-fault");
     await second.waitForFunction(() => document.querySelector("#s-mode").textContent === "idle");
     assert.match(await second.textContent("#message"), /fault cleared/);
