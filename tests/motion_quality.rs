@@ -21,8 +21,7 @@ use urmotion::session::{
     Tolerance, Waypoint,
 };
 
-use std::f64::consts::FRAC_PI_2;
-const HOME: [f64; 6] = [0.0, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0];
+use common::HOME;
 
 /// A simulated ur10 at its 125 Hz cycle, 20 times faster than real time, from `q0`.
 fn session_from(q0: [f64; 6]) -> Session {

@@ -23,14 +23,7 @@ use urmotion::session::{
     Tolerance,
 };
 
-const HOME: [f64; 6] = [
-    0.0,
-    -std::f64::consts::FRAC_PI_2,
-    std::f64::consts::FRAC_PI_2,
-    -std::f64::consts::FRAC_PI_2,
-    -std::f64::consts::FRAC_PI_2,
-    0.0,
-];
+use common::HOME;
 
 fn rate() -> f64 {
     RobotModel::ur10().cycle().rate_hz()

@@ -17,14 +17,7 @@ use urmotion::session::{
     CurrentMove, Mode, MovePhase, MoveRequest, MoveTarget, Origin, Session, SessionError, Timing, Tolerance,
 };
 
-const HOME: [f64; 6] = [
-    0.0,
-    -std::f64::consts::FRAC_PI_2,
-    std::f64::consts::FRAC_PI_2,
-    -std::f64::consts::FRAC_PI_2,
-    -std::f64::consts::FRAC_PI_2,
-    0.0,
-];
+use common::HOME;
 
 fn session(time_scale: f64) -> Session {
     session_at(RobotModel::ur10().cycle().rate_hz(), time_scale)

@@ -7,6 +7,16 @@ pub mod robot_http;
 
 use std::path::PathBuf;
 
+/// The arm's home joints (rad): upright, the wrist down, as the sessions in the tests start.
+pub const HOME: [f64; 6] = [
+    0.0,
+    -std::f64::consts::FRAC_PI_2,
+    std::f64::consts::FRAC_PI_2,
+    -std::f64::consts::FRAC_PI_2,
+    -std::f64::consts::FRAC_PI_2,
+    0.0,
+];
+
 use nalgebra::Matrix4;
 use serde_json::Value;
 use urmotion::model::dh::UR_STANDARD_ALPHA;
