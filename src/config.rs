@@ -66,6 +66,36 @@ pub struct RobotConfig {
     pub calibration: Option<String>,
     /// Joint acceleration limits for time-optimal timing (rad/s²); default the model's.
     pub acceleration_limits: Option<[f64; 6]>,
+    /// `[[robot.object]]`: the scene's objects, beside the floor (docs/collision.md).
+    #[serde(default)]
+    pub object: Vec<crate::api::wire::ObjectInput>,
+    /// Whether the scene has the mounting surface `floor` (the plane z = 0); default true.
+    pub floor: Option<bool>,
+    /// The clearance every check keeps (m); default 0.01.
+    pub padding: Option<f64>,
+    /// Pairs (links or objects) that may touch.
+    #[serde(default)]
+    pub allowed_collisions: Vec<[String; 2]>,
+}
+
+impl RobotConfig {
+    /// The scene the robot starts with: the floor unless `floor = false`, then the objects.
+    pub fn scene(&self) -> Result<crate::collision::Scene, ConfigError> {
+        let mut objects = Vec::new();
+        if self.floor.unwrap_or(true) {
+            objects.extend(crate::collision::Scene::default().objects().iter().cloned());
+        }
+        for (i, object) in self.object.iter().enumerate() {
+            objects.push(object.to_object(&format!("object[{i}]")).map_err(|e| ConfigError(e.to_string()))?);
+        }
+        let allowed = self.allowed_collisions.iter().map(|[a, b]| (a.clone(), b.clone())).collect();
+        crate::collision::Scene::new(
+            objects,
+            self.padding.unwrap_or(crate::collision::DEFAULT_PADDING),
+            allowed,
+        )
+        .map_err(|e| ConfigError(e.to_string()))
+    }
 }
 
 /// `payload = { mass = 1.2, cog = [0, 0, 0.05] }`.
@@ -134,6 +164,10 @@ impl RobotConfig {
             payload: None,
             calibration: None,
             acceleration_limits: None,
+            object: Vec::new(),
+            floor: None,
+            padding: None,
+            allowed_collisions: Vec::new(),
         }
     }
 
@@ -250,6 +284,7 @@ pub fn start_sessions(
             }
             model = model.with_calibration(read_calibration(path, &model).map_err(|e| fail(e.0))?);
         }
+        let scene = robot.scene().map_err(|e| fail(e.0))?;
         let tooling = crate::model::Tooling { tool: *model.tool(), payload };
         let connected = crate::backend::connect(&spec, &model, &tooling, robot.rate, robot.initial_joints)
             .map_err(fail)?;
@@ -261,6 +296,7 @@ pub fn start_sessions(
             id: robot.id.clone(),
             model,
             payload,
+            scene,
             rate_hz: rate,
             time_scale,
             safety: robot.safety(),

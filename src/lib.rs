@@ -27,6 +27,7 @@
 
 pub mod api;
 pub mod backend;
+pub mod collision;
 pub mod config;
 pub mod emulate;
 pub mod kinematics;

@@ -27,6 +27,10 @@ pub enum ErrorCode {
     JointSpeedLimit,
     /// A joint would exceed its acceleration limit.
     JointAccelerationLimit,
+    /// The move would come closer than the padding to an object or the arm itself.
+    Collision,
+    /// No collision-free path within the planning budget.
+    NoPath,
     /// Someone else holds the arm.
     Busy,
     /// A stop came while the move was being checked.
@@ -77,6 +81,8 @@ impl ErrorCode {
             Self::JointAccelerationLimit => {
                 ("joint_acceleration_limit", StatusCode::UNPROCESSABLE_ENTITY, G::FailedPrecondition)
             }
+            Self::Collision => ("collision", StatusCode::UNPROCESSABLE_ENTITY, G::FailedPrecondition),
+            Self::NoPath => ("no_path", StatusCode::UNPROCESSABLE_ENTITY, G::FailedPrecondition),
             Self::Busy => ("busy", StatusCode::CONFLICT, G::Aborted),
             Self::Stopped => ("stopped", StatusCode::CONFLICT, G::Aborted),
             Self::StreamEnded => ("stream_ended", StatusCode::CONFLICT, G::Aborted),
@@ -125,6 +131,9 @@ impl ErrorCode {
             SessionError::JointAccelerationLimit { .. } => {
                 (Self::JointAccelerationLimit, "A joint would exceed its acceleration limit")
             }
+            SessionError::Collision { .. } => (Self::Collision, "The move would collide"),
+            SessionError::NoPath { .. } => (Self::NoPath, "No collision-free path found"),
+            SessionError::SceneChanged => (Self::Busy, "The scene changed during the preflight"),
             SessionError::Stopped => (Self::Stopped, "A stop came during the preflight"),
             SessionError::StreamEnded { .. } => (Self::StreamEnded, "The stream no longer holds the arm"),
             SessionError::Busy { .. } => (Self::Busy, "A move is running"),
@@ -180,6 +189,15 @@ pub struct Problem {
     /// `joint_speed_limit` and `joint_acceleration_limit`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shortest_duration: Option<f64>,
+    /// The two shapes, for `collision`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shapes: Option<[String; 2]>,
+    /// Time into the move (s), for `collision`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time: Option<f64>,
+    /// The joints there (rad), for `collision`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub joints: Option<[f64; 6]>,
     /// The running move, for `busy`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub active_move: Option<u64>,
@@ -200,6 +218,9 @@ impl Problem {
             field: None,
             joint: None,
             shortest_duration: None,
+            shapes: None,
+            time: None,
+            joints: None,
             active_move: None,
             retry_after: None,
         }
@@ -218,6 +239,11 @@ impl Problem {
                 p.shortest_duration = *shortest_duration;
             }
             SessionError::Busy { active } => p.active_move = Some(*active),
+            SessionError::Collision { names, time, joints, .. } => {
+                p.shapes = Some([names.0.clone(), names.1.clone()]);
+                p.time = Some(*time);
+                p.joints = Some(*joints);
+            }
             SessionError::PreflightBusy { retry_after, .. } => {
                 p.retry_after = Some(retry_after.as_secs_f64().ceil() as u64)
             }
@@ -263,6 +289,12 @@ pub enum AppError {
         /// The path asked for.
         path: String,
     },
+    /// No such thing under a robot (a scene object).
+    #[error("{detail}")]
+    NotFound {
+        /// What is missing and what there is.
+        detail: String,
+    },
     /// No such recording, or no move of that id in it.
     #[error("{0}")]
     NoRecording(String),
@@ -296,6 +328,7 @@ impl AppError {
             Self::PayloadTooLarge { .. } => (ErrorCode::PayloadTooLarge, "Request body too large"),
             Self::NoRoute { .. } => (ErrorCode::NotFound, "No such route"),
             Self::NoRecording(_) => (ErrorCode::NotFound, "No such recording"),
+            Self::NotFound { .. } => (ErrorCode::NotFound, "Not found"),
             Self::TooManyStreams { .. } => (ErrorCode::TooManyStreams, "Too many streams"),
             Self::Unauthorized(_) => (ErrorCode::Unauthorized, "Unauthorized"),
             Self::Internal(_) => (ErrorCode::Internal, "Internal error"),

@@ -15,6 +15,7 @@ pub mod moves;
 pub mod openapi;
 pub mod recordings;
 pub mod robots;
+pub mod scene;
 pub mod schema;
 pub mod streams;
 pub mod tls;
@@ -30,7 +31,7 @@ use axum::Router;
 use axum::extract::{DefaultBodyLimit, MatchedPath, Request, State};
 use axum::middleware::{self, Next};
 use axum::response::Response;
-use axum::routing::{get, post, put};
+use axum::routing::{delete, get, post, put};
 use tokio::net::TcpListener;
 use tokio_util::sync::CancellationToken;
 
@@ -198,7 +199,12 @@ pub fn app(state: AppState) -> Router {
     let cors = (!state.inner.cors_origins.is_empty()).then(|| {
         tower_http::cors::CorsLayer::new()
             .allow_origin(state.inner.cors_origins.clone())
-            .allow_methods([axum::http::Method::GET, axum::http::Method::POST, axum::http::Method::PUT])
+            .allow_methods([
+                axum::http::Method::GET,
+                axum::http::Method::POST,
+                axum::http::Method::PUT,
+                axum::http::Method::DELETE,
+            ])
             .allow_headers([axum::http::header::CONTENT_TYPE, axum::http::header::AUTHORIZATION])
     });
     let router = Router::new()
@@ -214,6 +220,10 @@ pub fn app(state: AppState) -> Router {
         .route("/v1/robots/{id}/clear_fault", post(robots::clear_fault))
         .route("/v1/robots/{id}/tcp", put(robots::put_tcp))
         .route("/v1/robots/{id}/payload", put(robots::put_payload))
+        .route("/v1/robots/{id}/scene", get(scene::get_scene).put(scene::put_scene))
+        .route("/v1/robots/{id}/scene/objects", post(scene::post_object))
+        .route("/v1/robots/{id}/scene/objects/{name}", delete(scene::delete_object))
+        .route("/v1/robots/{id}/scene/check", post(scene::check_scene))
         .route("/v1/robots/{id}/events", get(streams::events))
         .route("/v1/robots/{id}/ws", get(streams::ws))
         .route("/v1/recordings", get(recordings::list_recordings))
@@ -245,7 +255,8 @@ async fn require_token(State(state): State<AppState>, request: Request, next: Ne
     let open = path == "/v1/health" || path == "/" || path.starts_with("/assets/");
     // Anything but a read (POST, PUT: moves, stop, the TCP and payload) changes state.
     let read = matches!(*request.method(), axum::http::Method::GET | axum::http::Method::HEAD);
-    let changes_state = !read && !path.starts_with("/v1/kinematics/");
+    // The kinematics and the scene check are pure computations.
+    let changes_state = !read && !path.starts_with("/v1/kinematics/") && !path.ends_with("/scene/check");
     if !open {
         let header = request.headers().get(axum::http::header::AUTHORIZATION).and_then(|h| h.to_str().ok());
         if let Err(e) = state.auth().check(header, changes_state) {

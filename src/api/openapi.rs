@@ -6,7 +6,7 @@ use utoipa::OpenApi;
 use super::error::Problem;
 use super::wire::recordings::*;
 use super::wire::*;
-use super::{kinematics, meta, moves, recordings, robots, streams};
+use super::{kinematics, meta, moves, recordings, robots, scene, streams};
 
 #[derive(OpenApi)]
 #[openapi(
@@ -18,6 +18,7 @@ use super::{kinematics, meta, moves, recordings, robots, streams};
     paths(
         meta::health, robots::list_robots, robots::get_state, robots::clear_fault, robots::put_tcp, robots::put_payload,
         moves::post_move, moves::get_move, moves::post_joint_move, moves::stop,
+        scene::get_scene, scene::put_scene, scene::post_object, scene::delete_object, scene::check_scene,
         streams::events, streams::ws,
         kinematics::forward, kinematics::jacobian, kinematics::inverse,
         recordings::list_recordings, recordings::get_recording, recordings::get_recorded_move,
@@ -30,13 +31,15 @@ use super::{kinematics, meta, moves, recordings, robots, streams};
         FrameInput, ConfigurationInput, ShoulderInput, ElbowInput, WristInput, InverseBody, InverseView, IkSolutionView,
         TcpBody, PayloadBody, PayloadView, CalibrationView, StandardDhView,
         RecordingsView, RecordingStatus, RecordingFileView, RecordingView, RecordedRobotView, RecordedMoveView,
-        MoveTraceView,
+        MoveTraceView, SceneInput, ObjectInput, SceneView, ObjectView, ObjectPoseView, CheckInput, CheckView,
+        ClosestView, ShapeView,
     )),
     modifiers(&Precision),
     tags(
         (name = "robots", description = "The robots and their state"),
         (name = "moves", description = "Moves, joint moves and stop"),
         (name = "streams", description = "Live state and lifecycle events"),
+        (name = "scene", description = "The objects every move is checked against, and the check"),
         (name = "kinematics", description = "Stateless kinematics of any model"),
         (name = "recordings", description = "Recordings of `serve --record DIR` and their moves"),
         (name = "service", description = "Health, metrics, this document"),

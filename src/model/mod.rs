@@ -155,6 +155,14 @@ impl RobotModel {
         g.a2.abs() + g.a3.abs() + g.d4.abs() + g.d5.abs() + g.d6.abs() + self.tool_position.norm()
     }
 
+    /// The flange frame in frame 6: `Tz(r7)·Tx(a6)·Rx(α6)` (identity rotation on a nominal arm).
+    pub fn flange_in_frame6(&self) -> Isometry3<f64> {
+        Isometry3::from_parts(
+            Translation3::new(self.table.flange_a, 0.0, self.table.effector_offset),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), self.table.flange_alpha),
+        )
+    }
+
     /// The TCP in frame 6: position (m) and rotation.
     pub(crate) fn effector_in_frame6(&self) -> (&Vector3<f64>, &Matrix3<f64>) {
         (&self.effector_position, &self.effector_rotation)

@@ -73,6 +73,52 @@ pub enum SessionError {
         /// A duration at which the dry run stays under every speed limit (s), if one exists.
         shortest_duration: Option<f64>,
     },
+    /// The move would come closer than the scene's padding to something (docs/collision.md).
+    #[error(
+        "{}",
+        if *started_inside {
+            format!(
+                "the arm starts {start:.4} m from {pair}, inside the padding of {padding} m, and this move takes it closer \
+                 ({distance:.4} m at t = {time:.3} s, joints {joints:.3?}); only a move that takes it no closer is accepted: \
+                 move it away from {pair} first (a joint move that turns away from it), or make them an allowed pair"
+            )
+        } else {
+            format!(
+                "the move would bring {pair} to {distance:.4} m at t = {time:.3} s (joints {joints:.3?}), closer than the \
+                 scene's padding of {padding} m; pick another target, move or remove the object, or set \
+                 avoid_collisions: true to plan a path around it"
+            )
+        }
+    )]
+    Collision {
+        /// The two shapes: `wrist_3 and box 'fixture'`.
+        pair: String,
+        /// Their names.
+        names: (String, String),
+        /// Their distance there (m; negative inside).
+        distance: f64,
+        /// When, in the move (s).
+        time: f64,
+        /// The joints there (rad).
+        joints: [f64; 6],
+        /// The scene's padding (m).
+        padding: f64,
+        /// The clearance at the start (m).
+        start: f64,
+        /// Whether the arm started inside the padding.
+        started_inside: bool,
+    },
+    /// No collision-free path was found in the planning budget.
+    #[error("{detail}")]
+    NoPath {
+        /// What blocked the straight path and what was tried.
+        detail: String,
+    },
+    /// The scene changed while the move was checked against the old one.
+    #[error(
+        "the scene changed while this move was being checked; submit it again (it will be checked against the new scene)"
+    )]
+    SceneChanged,
     /// Another move is running.
     #[error(
         "move {active} is still running; wait for it to end, stop it, or submit the new move with preempt set to replace it"
@@ -182,6 +228,12 @@ pub enum SessionError {
     /// The session is shutting down.
     #[error("the robot session has shut down")]
     ShutDown,
+}
+
+impl From<crate::collision::SceneError> for SessionError {
+    fn from(e: crate::collision::SceneError) -> Self {
+        Self::InvalidRequest { field: e.field, problem: e.problem }
+    }
 }
 
 impl SessionError {

@@ -16,6 +16,7 @@ pub mod goal;
 pub mod moves;
 pub mod ownership;
 pub mod plan;
+pub mod planning;
 pub mod prediction;
 pub mod preflight;
 pub mod published;
@@ -53,6 +54,7 @@ use self::ownership::{Arm, Claim, Grant};
 use self::preflight::PreflightPool;
 use crate::backend::Backend;
 use crate::backend::guard::GuardedBackend;
+use crate::collision::{CollisionWorld, Posture, Scene};
 use crate::kinematics::{Joints, forward};
 use crate::metrics::Metrics;
 use crate::model::{Payload, RobotModel, Tool, Tooling};
@@ -86,6 +88,7 @@ impl std::fmt::Debug for PreflightHook {
 struct Admission {
     stop_epoch: u64,
     generation: u64,
+    scene: u64,
 }
 
 impl Admission {
@@ -96,6 +99,9 @@ impl Admission {
         }
         if arm.rig.generation != self.generation {
             return Err(SessionError::ToolChanged);
+        }
+        if arm.scene.1 != self.scene {
+            return Err(SessionError::SceneChanged);
         }
         Ok(())
     }
@@ -110,6 +116,8 @@ pub struct SessionConfig {
     pub model: RobotModel,
     /// The payload it starts with.
     pub payload: Payload,
+    /// The scene it starts with (the floor by default).
+    pub scene: crate::collision::Scene,
     /// Control rate (Hz); the model's cycle unless overridden.
     pub rate_hz: f64,
     /// How many times faster than real time the loop runs (1 in service; more in tests).
@@ -132,6 +140,7 @@ impl SessionConfig {
             id: id.into(),
             model,
             payload: Payload::default(),
+            scene: crate::collision::Scene::default(),
             rate_hz,
             time_scale: 1.0,
             safety: safety::SafetyConfig::default(),
@@ -215,7 +224,7 @@ impl Session {
         };
         let (state_tx, state_rx) = watch::channel(initial);
         let shared = Arc::new(Shared {
-            arm: Mutex::new(Arm::new(config.model, config.payload)),
+            arm: Mutex::new(Arm::new(config.model, config.payload, config.scene.clone())),
             state: state_tx,
             samples: broadcast::channel(SAMPLE_BUFFER).0,
             batches: broadcast::channel(SAMPLE_BUFFER.div_ceil(batch_size(dt))).0,
@@ -384,11 +393,15 @@ impl Session {
         &self,
         request: &MoveRequest,
     ) -> Result<(Prediction, Result<(), SessionError>), SessionError> {
-        let model = self.model();
+        let (model, scene) = {
+            let arm = self.arm();
+            (arm.rig.model, arm.scene.0.clone())
+        };
         validate::validate_move(&model, request, self.inner.info.dt)?;
+        let world = CollisionWorld::new(&model, &scene);
         let state = self.state();
         let (q, dt) = (state.joints, self.inner.info.dt);
-        let mut prediction = prediction::predict(&model, request, &q, dt)?;
+        let mut prediction = prediction::predict_in(&model, Some(&world), request, &q, dt)?;
         prediction.speed_fraction = state.speed_fraction;
         let verdict = prediction::verdict(&model, request, &q, dt, &prediction);
         Ok((prediction, verdict))
@@ -418,7 +431,11 @@ impl Session {
     /// its goal was resolved against (the one in force when none is given).
     fn admission(&self, generation: Option<u64>) -> Admission {
         let arm = self.arm();
-        Admission { stop_epoch: arm.stop_epoch(), generation: generation.unwrap_or(arm.rig.generation) }
+        Admission {
+            stop_epoch: arm.stop_epoch(),
+            generation: generation.unwrap_or(arm.rig.generation),
+            scene: arm.scene.1,
+        }
     }
 
     fn preflight_and_start(
@@ -429,13 +446,15 @@ impl Session {
         admission: Admission,
     ) -> Result<MoveStatus, SessionError> {
         // Refuse early what would be refused anyway, before spending the preflight on it.
-        let rig = self.admit(Claim::Move { preempt }, |arm, _| {
+        let (rig, scene) = self.admit(Claim::Move { preempt }, |arm, _| {
             admission.still_holds(arm)?;
-            Ok(arm.rig)
+            Ok((arm.rig, arm.scene.0.clone()))
         })?;
         validate::validate_move(&rig.model, &request, self.inner.info.dt)?;
+        let world = CollisionWorld::new(&rig.model, &scene);
         let state = self.state();
-        let prediction = prediction::check(&rig.model, &request, &state.joints, self.inner.info.dt)?;
+        let prediction =
+            prediction::check_in(&rig.model, Some(&world), &request, &state.joints, self.inner.info.dt)?;
         if let Some(hook) = &self.inner.preflight_hook {
             (hook.0)();
         }
@@ -608,6 +627,39 @@ impl Session {
         if arm.release_servo(token) {
             self.inner.outbox.stop();
         }
+    }
+
+    /// The scene in force and its generation.
+    pub fn scene(&self) -> (Arc<Scene>, u64) {
+        self.arm().scene.clone()
+    }
+
+    /// Replaces the scene with what `change` makes of the one in force, under the arm lock (so
+    /// two changes never lose one another); every move admitted from then on is checked
+    /// against it, and a move still in its preflight is refused `scene_changed`. Returns the
+    /// new scene and its generation.
+    pub fn update_scene(
+        &self,
+        change: impl FnOnce(&Scene) -> Result<Scene, SessionError>,
+    ) -> Result<(Arc<Scene>, u64), SessionError> {
+        let mut arm = self.arm();
+        let scene = Arc::new(change(&arm.scene.0)?);
+        arm.scene = (scene, arm.scene.1 + 1);
+        Ok(arm.scene.clone())
+    }
+
+    /// The arm and the scene in force at joints `q` (the latest sample's when `None`): the
+    /// world, posed, and its closest pair.
+    pub fn check_scene(&self, q: Option<Joints>) -> (CollisionWorld, Posture, crate::collision::Closest) {
+        let (model, scene) = {
+            let arm = self.arm();
+            (arm.rig.model, arm.scene.0.clone())
+        };
+        let world = CollisionWorld::new(&model, &scene);
+        let mut posture = world.posture();
+        let q = q.unwrap_or_else(|| self.state().joints);
+        let closest = world.check(&q, &mut posture);
+        (world, posture, closest)
     }
 
     /// Stops the arm, ends the loop and waits for its thread.

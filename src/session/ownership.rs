@@ -104,6 +104,8 @@ pub struct Arm {
     /// Why the last stream to lose the arm lost it, with its token: what its next command is
     /// told.
     servo_ended: Option<(u64, ServoEnd)>,
+    /// The scene every move is checked against, and its generation (advanced by every change).
+    pub scene: (std::sync::Arc<crate::collision::Scene>, u64),
 }
 
 /// Why a Servo stream lost its hold on the arm.
@@ -142,7 +144,7 @@ impl ServoEnd {
 
 impl Arm {
     /// Nobody holds an arm that runs with `model` and carries `payload`.
-    pub fn new(model: RobotModel, payload: Payload) -> Self {
+    pub fn new(model: RobotModel, payload: Payload, scene: crate::collision::Scene) -> Self {
         Self {
             book: MoveBook::default(),
             rig: Rig { model, payload, generation: 0 },
@@ -154,6 +156,7 @@ impl Arm {
             recovering: false,
             stop_epoch: 0,
             servo_ended: None,
+            scene: (std::sync::Arc::new(scene), 0),
         }
     }
 
@@ -350,7 +353,7 @@ mod tests {
 
     #[test]
     fn one_holder_at_a_time() {
-        let mut arm = Arm::new(RobotModel::ur10(), Payload::default());
+        let mut arm = Arm::new(RobotModel::ur10(), Payload::default(), crate::collision::Scene::default());
         assert_eq!(arm.admit(Claim::Servo, Mode::Idle, None), Ok(Grant::Servo(1)));
         // The stream holds the arm: neither a move, even a preempting one, nor a second stream.
         assert_eq!(
@@ -372,7 +375,7 @@ mod tests {
 
     #[test]
     fn fault_and_recovery_admit_nothing_but_one_recovery() {
-        let mut arm = Arm::new(RobotModel::ur10(), Payload::default());
+        let mut arm = Arm::new(RobotModel::ur10(), Payload::default(), crate::collision::Scene::default());
         assert_eq!(arm.admit(Claim::ClearFault, Mode::Idle, None), Ok(Grant::Nothing));
         let fault = Some("lost");
         assert!(matches!(
@@ -396,7 +399,7 @@ mod tests {
 
     #[test]
     fn the_tooling_changes_only_while_nothing_holds_the_arm() {
-        let mut arm = Arm::new(RobotModel::ur10(), Payload::default());
+        let mut arm = Arm::new(RobotModel::ur10(), Payload::default(), crate::collision::Scene::default());
         assert_eq!(arm.admit(Claim::Servo, Mode::Idle, None), Ok(Grant::Servo(1)));
         assert_eq!(arm.admit(Claim::Configure, Mode::Servoing, None), Err(SessionError::Servoing));
         arm.stopped();
@@ -421,7 +424,7 @@ mod tests {
 
     #[test]
     fn a_stop_in_progress_admits_a_new_holder() {
-        let mut arm = Arm::new(RobotModel::ur10(), Payload::default());
+        let mut arm = Arm::new(RobotModel::ur10(), Payload::default(), crate::collision::Scene::default());
         assert_eq!(arm.holder(Mode::Stopping), Holder::Stopping);
         assert_eq!(arm.admit(Claim::Servo, Mode::Stopping, None), Ok(Grant::Servo(1)));
         arm.stopped();

@@ -27,6 +27,7 @@ use super::moves::{MAX_DURATION, MoveKind, MoveRequest, Timing};
 use super::plan::Plan;
 use super::rollout::Rollout;
 use super::schedule::{Schedule, schedule};
+use crate::collision::{CollisionWorld, Hit, Sweep};
 use crate::kinematics::Joints;
 use crate::model::RobotModel;
 
@@ -72,6 +73,92 @@ pub struct PathPoint {
     pub position: [f64; 3],
     /// The waypoint being approached.
     pub segment: usize,
+}
+
+/// What the continuous collision check found along the rolled-out path (docs/collision.md).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CollisionFinding {
+    /// The smallest clearance found (m): the closest pair's signed distance.
+    pub clearance: f64,
+    /// That pair's names.
+    pub closest: (String, String),
+    /// The pair as a message names it.
+    pub closest_pair: String,
+    /// When (s).
+    pub closest_time: f64,
+    /// Its closest points, base frame (m).
+    pub closest_points: ([f64; 3], [f64; 3]),
+    /// The clearance at the start (m).
+    pub start_clearance: f64,
+    /// The threshold the path is held to: the padding, or less for a start inside it (m).
+    pub threshold: f64,
+    /// The scene's padding (m).
+    pub padding: f64,
+    /// Configurations checked.
+    pub checks: usize,
+    /// Where the path first comes closer than the threshold, if it does.
+    pub hit: Option<CollisionHit>,
+}
+
+/// The first place a path comes closer than its threshold.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CollisionHit {
+    /// The two shapes' names.
+    pub names: (String, String),
+    /// The pair as a message names it.
+    pub pair: String,
+    /// Their distance there (m).
+    pub distance: f64,
+    /// When (s).
+    pub time: f64,
+    /// The joints there (rad).
+    pub joints: [f64; 6],
+    /// Whether the arm started inside the padding.
+    pub started_inside: bool,
+}
+
+impl CollisionFinding {
+    fn of(world: &CollisionWorld, sweep: &Sweep<'_>, hit: Option<Hit>) -> Self {
+        let report = sweep.report();
+        let names = |pair: (usize, usize)| (world.name(pair.0).to_owned(), world.name(pair.1).to_owned());
+        let (closest, closest_time) = match &hit {
+            Some(h) if h.closest.distance < report.closest.distance => (h.closest, h.time),
+            _ => (report.closest, report.time),
+        };
+        Self {
+            clearance: closest.distance,
+            closest: names(closest.pair),
+            closest_pair: world.describe(closest.pair),
+            closest_time,
+            closest_points: (closest.points.0.into(), closest.points.1.into()),
+            start_clearance: report.start.distance,
+            threshold: sweep.threshold(),
+            padding: world.padding(),
+            checks: report.checks,
+            hit: hit.map(|h| CollisionHit {
+                names: names(h.closest.pair),
+                pair: world.describe(h.closest.pair),
+                distance: h.closest.distance,
+                time: h.time,
+                joints: h.joints.into(),
+                started_inside: h.started_inside,
+            }),
+        }
+    }
+
+    /// The refusal it calls for, if any.
+    pub fn refusal(&self) -> Option<SessionError> {
+        self.hit.as_ref().map(|h| SessionError::Collision {
+            pair: h.pair.clone(),
+            names: h.names.clone(),
+            distance: h.distance,
+            time: h.time,
+            joints: h.joints,
+            padding: self.padding,
+            start: self.start_clearance,
+            started_inside: h.started_inside,
+        })
+    }
 }
 
 /// What the dry run predicts.
@@ -124,6 +211,10 @@ pub struct Prediction {
     pub final_orientation_error: f64,
     /// Predicted final largest joint error (rad), joint moves.
     pub final_joint_error: Option<f64>,
+    /// The continuous collision check, when the dry run was given a scene.
+    pub collision: Option<CollisionFinding>,
+    /// What the planner did, for a move with `avoid_collisions` (the session fills it in).
+    pub planning: Option<super::planning::PlanningReport>,
 }
 
 impl Prediction {
@@ -149,7 +240,16 @@ impl Prediction {
         let position = self.position_margin(model).iter().any(|m| m.abs() <= POSITION_BOUND);
         let deadline = self.duration + request.settle_timeout;
         let arrival = self.arrival_time.is_none_or(|t| t >= deadline - ARRIVAL_BOUND);
-        speed || position || arrival
+        speed || position || arrival || self.collision_too_close_to_call(model)
+    }
+
+    /// Whether the coarse path comes within the coarse step's joint bound ([`POSITION_BOUND`]
+    /// on every joint, turned into metres by the motion bound) of the collision threshold.
+    fn collision_too_close_to_call(&self, model: &RobotModel) -> bool {
+        self.collision.as_ref().is_some_and(|c| {
+            let world_reach: f64 = CollisionWorld::reach_sum(model);
+            c.hit.is_some() || c.clearance - c.threshold <= POSITION_BOUND * world_reach
+        })
     }
 
     /// The worst speed overshoot: joint index and `peak / limit`, when above 1.
@@ -197,13 +297,24 @@ pub fn predict(
     q0: &Joints,
     dt: f64,
 ) -> Result<Prediction, SessionError> {
+    predict_in(model, None, request, q0, dt)
+}
+
+/// [`predict`], with the path checked against `world` (the arm and its scene) all along.
+pub fn predict_in(
+    model: &RobotModel,
+    world: Option<&CollisionWorld>,
+    request: &MoveRequest,
+    q0: &Joints,
+    dt: f64,
+) -> Result<Prediction, SessionError> {
     let plan = schedule(model, request, q0)?;
     let stride = prediction_stride(request, dt);
-    let prediction = roll_out(model, request, &plan, q0, dt * stride as f64, dt)?;
+    let prediction = roll_out_in(model, world, request, &plan, q0, dt * stride as f64, dt)?;
     if stride == 1 || !prediction.too_close_to_call(model, request) {
         return Ok(prediction);
     }
-    roll_out(model, request, &plan, q0, dt, dt)
+    roll_out_in(model, world, request, &plan, q0, dt, dt)
 }
 
 /// Rolls `request` out from joints `q0`: with step `coarse` (s) until [`settling_time`] before
@@ -216,6 +327,22 @@ pub fn roll_out(
     coarse: f64,
     fine: f64,
 ) -> Result<Prediction, SessionError> {
+    roll_out_in(model, None, request, schedule, q0, coarse, fine)
+}
+
+/// [`roll_out`], with every step of the path checked against `world` by the continuous check
+/// (the path between two ticks is the straight joint step the Euler integration takes).
+pub fn roll_out_in(
+    model: &RobotModel,
+    world: Option<&CollisionWorld>,
+    request: &MoveRequest,
+    schedule: &Schedule,
+    q0: &Joints,
+    coarse: f64,
+    fine: f64,
+) -> Result<Prediction, SessionError> {
+    let mut sweep = world.map(|w| Sweep::start(w, q0, 0.0));
+    let mut hit: Option<Hit> = None;
     let mut rollout = Rollout::new(*model, Plan::new(model, request, q0, schedule, fine), *q0, coarse);
     let limits = model.limits();
     let t_f = schedule.law.duration();
@@ -252,6 +379,9 @@ pub fn roll_out(
                     "the dry run diverged at t = {t:.3} s (joints or speeds not finite); lower gains.kp and gains.ko"
                 ),
             ));
+        }
+        if let (Some(sweep), None) = (&mut sweep, &hit) {
+            hit = sweep.to(&q, t).err();
         }
         min_singular_value = min_singular_value.min(step.conditioning.sigma_min);
         peak_position_error = peak_position_error.max(step.position_error);
@@ -302,6 +432,10 @@ pub fn roll_out(
     }
     let (final_position_error, final_orientation_error, final_joint_error) =
         rollout.plan().final_errors(model, rollout.joints());
+    let collision = match (world, &sweep) {
+        (Some(world), Some(sweep)) => Some(CollisionFinding::of(world, sweep, hit)),
+        _ => None,
+    };
     Ok(Prediction {
         duration: t_f,
         schedule: schedule.clone(),
@@ -326,6 +460,8 @@ pub fn roll_out(
         final_position_error,
         final_orientation_error,
         final_joint_error,
+        collision,
+        planning: None,
     })
 }
 
@@ -340,7 +476,18 @@ pub fn check(
     q0: &Joints,
     dt: f64,
 ) -> Result<Prediction, SessionError> {
-    let prediction = predict(model, request, q0, dt)?;
+    check_in(model, None, request, q0, dt)
+}
+
+/// [`check`], against `world` too.
+pub fn check_in(
+    model: &RobotModel,
+    world: Option<&CollisionWorld>,
+    request: &MoveRequest,
+    q0: &Joints,
+    dt: f64,
+) -> Result<Prediction, SessionError> {
+    let prediction = predict_in(model, world, request, q0, dt)?;
     verdict(model, request, q0, dt, &prediction)?;
     Ok(prediction)
 }
@@ -366,6 +513,10 @@ pub fn verdict(
             min: limits.position_min[j],
             max: limits.position_max[j],
         });
+    }
+    // Then anything the path would run into: no timing fixes that either.
+    if let Some(refusal) = prediction.collision.as_ref().and_then(CollisionFinding::refusal) {
+        return Err(refusal);
     }
     // A move too fast for its joints may also fail to settle; when the same move slowed to
     // the speed limits does arrive, the speed is what to fix.

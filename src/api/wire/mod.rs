@@ -4,7 +4,9 @@
 
 pub mod recordings;
 pub mod requests;
+pub mod scene;
 pub mod views;
 
 pub use requests::*;
+pub use scene::*;
 pub use views::*;

@@ -640,6 +640,59 @@ pub struct PredictionView {
     pub peak_segment: [usize; 6],
     /// The controller's speed fraction now: at it the move takes `duration / speed_fraction`.
     pub speed_fraction: f64,
+    /// The smallest distance between the arm and anything checked along the move (m),
+    /// certified between samples (docs/collision.md); null when nothing is checked.
+    pub clearance: Option<f64>,
+    /// Where that smallest distance comes.
+    pub closest: Option<ClosestOnPathView>,
+    /// How the move was planned around the scene, with `avoid_collisions`.
+    pub planning: Option<PlanningView>,
+}
+
+/// The closest pair along a path, and when.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct ClosestOnPathView {
+    /// One shape's name (a link or an object).
+    pub a: String,
+    /// The other's.
+    pub b: String,
+    /// When (s).
+    pub time: f64,
+    /// Their closest points then, base frame (m).
+    pub points: [[f64; 3]; 2],
+    /// Configurations the continuous check measured.
+    pub checks: usize,
+}
+
+/// What the planner did.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct PlanningView {
+    /// Planning time (s).
+    pub time: f64,
+    /// The joint path, start and goal included (rad).
+    pub waypoints: Vec<[f64; 6]>,
+    /// The pair that blocked the straight joint path, or null when it was clear.
+    pub direct_blocked_by: Option<[String; 2]>,
+    /// Joint-space length of the path (rad).
+    pub length: f64,
+    /// Before shortcutting (rad).
+    pub length_before_shortcut: f64,
+    /// Tree nodes grown.
+    pub nodes: usize,
+}
+
+impl PlanningView {
+    /// The view of a planning report.
+    pub fn new(p: &crate::session::planning::PlanningReport) -> Self {
+        Self {
+            time: p.time,
+            waypoints: p.waypoints.clone(),
+            direct_blocked_by: p.direct_blocked_by.clone().map(|(a, b)| [a, b]),
+            length: p.length,
+            length_before_shortcut: p.length_before_shortcut,
+            nodes: p.nodes,
+        }
+    }
 }
 
 impl PredictionView {
@@ -668,6 +721,15 @@ impl PredictionView {
             acceleration_limit: p.acceleration_limit,
             peak_segment: p.peak_segment,
             speed_fraction: p.speed_fraction,
+            clearance: p.collision.as_ref().map(|c| c.clearance),
+            closest: p.collision.as_ref().map(|c| ClosestOnPathView {
+                a: c.closest.0.clone(),
+                b: c.closest.1.clone(),
+                time: c.closest_time,
+                points: [c.closest_points.0, c.closest_points.1],
+                checks: c.checks,
+            }),
+            planning: p.planning.as_ref().map(PlanningView::new),
         }
     }
 }
