@@ -37,6 +37,7 @@ fn request(sim: &SimulationRequest, timing: Timing, mode: DampingMode) -> MoveRe
         gains,
         tolerance: Tolerance::of_model(&sim.model),
         settle_timeout: 3.0,
+        avoid_collisions: None,
     }
 }
 

@@ -222,6 +222,7 @@ mod preflight_step {
                     // The tolerances these bounds were measured with (before issue 15's defaults).
                     tolerance: Tolerance { position: 2e-4, orientation: 2e-3, joint: 1e-3 },
                     settle_timeout: 3.0,
+                    avoid_collisions: None,
                 };
                 (q0, request)
             })

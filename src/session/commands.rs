@@ -261,6 +261,7 @@ mod tests {
                     gains: crate::motion::Gains::default(),
                     tolerance: super::super::moves::Tolerance::of_model(&crate::model::RobotModel::ur10()),
                     settle_timeout: 1.0,
+                    avoid_collisions: None,
                 },
                 super::super::schedule::Schedule {
                     law: crate::motion::TimeLaw::Quintic(crate::motion::QuinticScaling::new(1.0)),

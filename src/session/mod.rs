@@ -401,10 +401,27 @@ impl Session {
         let world = CollisionWorld::new(&model, &scene);
         let state = self.state();
         let (q, dt) = (state.joints, self.inner.info.dt);
+        let (planned, report) = self.plan_if_asked(&world, request, &q)?;
+        let request = planned.as_ref().unwrap_or(request);
         let mut prediction = prediction::predict_in(&model, Some(&world), request, &q, dt)?;
+        prediction.planning = report;
         prediction.speed_fraction = state.speed_fraction;
         let verdict = prediction::verdict(&model, request, &q, dt, &prediction);
         Ok((prediction, verdict))
+    }
+
+    /// The planned request, for a request that asks `avoid_collisions` (checked again by the one
+    /// validator: a planned path is a joint path through waypoints), with the planner's report.
+    fn plan_if_asked(
+        &self,
+        world: &CollisionWorld,
+        request: &MoveRequest,
+        q: &Joints,
+    ) -> Result<(Option<MoveRequest>, Option<planning::PlanningReport>), SessionError> {
+        let Some(avoidance) = request.avoid_collisions else { return Ok((None, None)) };
+        let (planned, report) = planning::plan_around(world, request, &avoidance, q)?;
+        validate::validate_move(world.model(), &planned, self.inner.info.dt)?;
+        Ok((Some(planned), Some(report)))
     }
 
     /// [`dry_run`](Self::dry_run) on the preflight pool: what the faces call.
@@ -453,6 +470,8 @@ impl Session {
         validate::validate_move(&rig.model, &request, self.inner.info.dt)?;
         let world = CollisionWorld::new(&rig.model, &scene);
         let state = self.state();
+        let (planned, _) = self.plan_if_asked(&world, &request, &state.joints)?;
+        let request = planned.unwrap_or(request);
         let prediction =
             prediction::check_in(&rig.model, Some(&world), &request, &state.joints, self.inner.info.dt)?;
         if let Some(hook) = &self.inner.preflight_hook {

@@ -256,6 +256,8 @@ pub struct MoveRequest {
     pub tolerance: Tolerance,
     /// How long it may hold after `t_f` (s).
     pub settle_timeout: f64,
+    /// Plan a joint path around the scene when the straight one is blocked.
+    pub avoid_collisions: Option<super::planning::Avoidance>,
 }
 
 /// The kind of a move.
@@ -331,6 +333,7 @@ impl MoveRequest {
             gains: options.gains(),
             tolerance: options.tolerance(model),
             settle_timeout: options.settle_timeout.unwrap_or(DEFAULT_SETTLE_TIMEOUT),
+            avoid_collisions: None,
         }
     }
 }

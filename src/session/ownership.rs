@@ -348,6 +348,7 @@ mod tests {
             gains: Gains::default(),
             tolerance: Tolerance::of_model(&crate::model::RobotModel::ur10()),
             settle_timeout: 1.0,
+            avoid_collisions: None,
         }
     }
 

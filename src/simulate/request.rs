@@ -101,6 +101,7 @@ impl SimulationRequest {
             gains: self.gains,
             tolerance: Tolerance::of_model(&self.model),
             settle_timeout: self.settle,
+            avoid_collisions: None,
         }
     }
 

@@ -460,7 +460,9 @@ async fn tcp_honoured(arm: &mut Arm) -> Outcome {
     assert_eq!(status, 200, "{answer}");
     let before = numbers(&arm.get("/state").await["pose"]["position"]);
     let from = arm.samples.len();
-    let done = move_and_wait(arm, "/moves", relative([0.0, 0.05, -0.05], 1.5)).await;
+    // Up and back, away from the arm itself: the earlier scenarios leave the elbow folded, and
+    // down and out would bring wrist 1 within the padding of the shoulder (docs/collision.md).
+    let done = move_and_wait(arm, "/moves", relative([0.0, -0.05, 0.05], 1.5)).await;
     // Compared at rest (every joint speed exactly 0), so that the service's sample and the
     // controller's state, read at different moments, are of the same pose.
     let end = arm.idle(from).await;

@@ -262,6 +262,15 @@ pub struct MoveBody {
     /// Replace a running move instead of getting 409.
     #[serde(default)]
     pub preempt: bool,
+    /// Plan a joint path around the scene's objects when the straight path is blocked
+    /// (docs/collision.md, "The planner"): the target is then reached in joint space (the IK
+    /// solution nearest the current joints), and the path timed and checked like any other.
+    #[serde(default)]
+    pub avoid_collisions: bool,
+    /// The planner's budget (s, default 1, at most 30).
+    pub planning_timeout: Option<f64>,
+    /// The planner's seed (default 0): the same seed, the same path.
+    pub seed: Option<u64>,
     /// Only predict: return the dry run and move nothing.
     #[serde(default)]
     pub dry_run: bool,
@@ -400,6 +409,14 @@ pub struct JointMoveBody {
     /// Replace a running move instead of getting 409.
     #[serde(default)]
     pub preempt: bool,
+    /// Plan a joint path around the scene's objects when the straight path is blocked
+    /// (docs/collision.md, "The planner"); the path is then timed and checked like any other.
+    #[serde(default)]
+    pub avoid_collisions: bool,
+    /// The planner's budget (s, default 1, at most 30).
+    pub planning_timeout: Option<f64>,
+    /// The planner's seed (default 0): the same seed, the same path.
+    pub seed: Option<u64>,
     /// Only predict.
     #[serde(default)]
     pub dry_run: bool,
@@ -420,8 +437,39 @@ impl MoveBody {
     /// The domain request, to `target` (the resolved goal), with `model`'s defaults.
     pub fn to_request(&self, target: MoveTarget, model: &RobotModel) -> Result<MoveRequest, SessionError> {
         let timing = TimingFields::new(self.duration, self.speed_scale, self.speed, self.acceleration);
-        domain_request(target, timing, &self.gains, &self.tolerance, self.settle_timeout, model)
+        let request =
+            domain_request(target, timing, &self.gains, &self.tolerance, self.settle_timeout, model)?;
+        Ok(MoveRequest {
+            avoid_collisions: avoidance(self.avoid_collisions, self.planning_timeout, self.seed)?,
+            ..request
+        })
     }
+}
+
+/// What `avoid_collisions`, `planning_timeout` and `seed` ask, checked.
+pub fn avoidance(
+    avoid: bool,
+    timeout: Option<f64>,
+    seed: Option<u64>,
+) -> Result<Option<crate::session::planning::Avoidance>, SessionError> {
+    use crate::session::planning::{Avoidance, DEFAULT_PLANNING_TIMEOUT, MAX_PLANNING_TIMEOUT};
+    if !avoid {
+        if timeout.is_some() || seed.is_some() {
+            return Err(SessionError::invalid(
+                "planning_timeout",
+                "planning_timeout and seed go with avoid_collisions: true",
+            ));
+        }
+        return Ok(None);
+    }
+    let timeout = timeout.unwrap_or(DEFAULT_PLANNING_TIMEOUT);
+    if !(timeout.is_finite() && timeout > 0.0 && timeout <= MAX_PLANNING_TIMEOUT) {
+        return Err(SessionError::invalid(
+            "planning_timeout",
+            format!("{timeout} s is not a budget; give (0, {MAX_PLANNING_TIMEOUT}] s, 1 by default"),
+        ));
+    }
+    Ok(Some(Avoidance { seed: seed.unwrap_or(0), timeout }))
 }
 
 /// The goal of a Cartesian move, from its parts as both faces give them.
@@ -539,7 +587,12 @@ impl JointMoveBody {
     /// The domain request, to `target` (the resolved goal), with `model`'s defaults.
     pub fn to_request(&self, target: MoveTarget, model: &RobotModel) -> Result<MoveRequest, SessionError> {
         let timing = TimingFields::new(self.duration, self.speed_scale, self.speed, self.acceleration);
-        domain_request(target, timing, &self.gains, &self.tolerance, self.settle_timeout, model)
+        let request =
+            domain_request(target, timing, &self.gains, &self.tolerance, self.settle_timeout, model)?;
+        Ok(MoveRequest {
+            avoid_collisions: avoidance(self.avoid_collisions, self.planning_timeout, self.seed)?,
+            ..request
+        })
     }
 }
 
