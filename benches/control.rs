@@ -167,5 +167,55 @@ fn preflight(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, kinematics, inverse_kinematics, control_step, whole_move, preflight);
+/// Ten objects around the reach of `Q0` (boxes, cylinders, spheres, a capsule, the floor),
+/// none touching the arm there.
+fn cell() -> urmotion::collision::Scene {
+    use urmotion::collision::{Placement, Scene, SceneObject, Shape};
+    let at = |x: f64, y: f64, z: f64| Placement::World(nalgebra::Isometry3::translation(x, y, z));
+    let mut objects = vec![SceneObject {
+        name: "floor".into(),
+        shape: Shape::Plane { normal: [0.0, 0.0, 1.0], offset: 0.0 },
+        placement: at(0.0, 0.0, 0.0),
+    }];
+    let shapes = [
+        Shape::Box { size: [0.3, 0.3, 0.3] },
+        Shape::Cylinder { radius: 0.05, length: 0.4 },
+        Shape::Sphere { radius: 0.1 },
+        Shape::Capsule { radius: 0.04, length: 0.3 },
+        Shape::Box { size: [0.8, 0.05, 0.6] },
+    ];
+    for i in 0..9 {
+        let angle = i as f64 * 0.7;
+        objects.push(SceneObject {
+            name: format!("object{i}"),
+            shape: shapes[i % shapes.len()],
+            placement: at(1.3 * angle.cos(), 1.3 * angle.sin(), 0.3 + 0.1 * i as f64),
+        });
+    }
+    Scene::new(objects, 0.01, Vec::new()).unwrap_or_else(|_| Scene::default())
+}
+
+fn collision(c: &mut Criterion) {
+    use urmotion::collision::CollisionWorld;
+    let model = RobotModel::named("ur10e").unwrap_or_else(|_| RobotModel::ur10());
+    let q = Joints::from(Q0);
+    let world = CollisionWorld::new(&model, &cell());
+    let mut posture = world.posture();
+    // The arm against itself and ten objects: pose every shape, the closest pair.
+    c.bench_function("collision/check_self_and_10_objects", |b| {
+        b.iter(|| world.check(black_box(&q), &mut posture))
+    });
+    let mut group = c.benchmark_group("preflight");
+    group.sample_size(10);
+    let dt = 0.002;
+    for duration in [10.0, 600.0] {
+        let request = preflight_request(&model, Timing::Duration(duration));
+        group.bench_function(format!("check_{duration}s_500hz_with_10_objects"), |b| {
+            b.iter(|| prediction::check_in(black_box(&model), Some(&world), black_box(&request), &q, dt))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, kinematics, inverse_kinematics, control_step, whole_move, preflight, collision);
 criterion_main!(benches);

@@ -85,6 +85,22 @@ echo "$out"; expect '"phase":"accepted"' "$out"
 out=$(curl -s -X POST "$BASE/v1/robots/ur10/stop")
 echo "$out"; expect '"stopped_move":' "$out"
 
+echo "# the cell: a box on the path, and the move that would run into it refused naming it"
+out=$(curl -s -X POST "$BASE/v1/robots/ur10/moves?wait=true" \
+  -H 'Content-Type: application/json' \
+  -d '{"target": {"position": [-0.5, -0.3, 0.6]}, "duration": 2}')
+expect '"phase":"succeeded"' "$out"
+out=$(curl -s -X POST "$BASE/v1/robots/ur10/scene/objects" \
+  -H 'Content-Type: application/json' \
+  -d '{"name": "fixture", "type": "box", "size": [0.1, 0.1, 0.1], "pose": {"position": [-0.5, -0.1, 0.6]}}')
+echo "$out"; expect '"name":"fixture"' "$out"
+out=$(curl -s -X POST "$BASE/v1/robots/ur10/moves" \
+  -H 'Content-Type: application/json' \
+  -d '{"target": {"position": [-0.5, 0.1, 0.6]}, "duration": 2}')
+echo "$out"; expect '"code":"collision"' "$out"; expect "box 'fixture'" "$out"
+out=$(curl -s -X DELETE "$BASE/v1/robots/ur10/scene/objects/fixture")
+expect '"generation":2' "$out"
+
 echo "# a bad request and its answer"
 out=$(curl -s -i -X POST "$BASE/v1/robots/ur10/moves" \
   -H 'Content-Type: application/json' \

@@ -338,6 +338,25 @@ mod tests {
     }
 
     #[test]
+    fn the_scene_comes_from_robot_objects_beside_the_floor_and_is_checked() {
+        let text = "[[robot]]\nid = \"a\"\npadding = 0.02\n[[robot.object]]\nname = \"fixture\"\ntype = \"box\"\n\
+                    size = [0.3, 0.2, 0.25]\npose = { position = [0.6, 0.0, 0.125] }\n[[robot.object]]\nname = \"gripper\"\n\
+                    type = \"cylinder\"\nradius = 0.04\nlength = 0.12\nattached_to = \"flange\"\n";
+        let config = FileConfig::parse(text).unwrap();
+        let scene = config.robots[0].scene().unwrap();
+        let names: Vec<&str> = scene.objects().iter().map(|o| o.name.as_str()).collect();
+        assert_eq!(names, ["floor", "fixture", "gripper"]);
+        assert_eq!(scene.padding(), 0.02);
+        let no_floor = FileConfig::parse("[[robot]]\nid = \"a\"\nfloor = false\n").unwrap();
+        assert!(no_floor.robots[0].scene().unwrap().objects().is_empty());
+        let bad = FileConfig::parse(
+            "[[robot]]\nid = \"a\"\n[[robot.object]]\nname = \"x\"\ntype = \"sphere\"\nradius = -1\n",
+        )
+        .unwrap();
+        assert!(bad.robots[0].scene().unwrap_err().0.contains("radius"));
+    }
+
+    #[test]
     fn acceleration_limits_are_per_robot_and_checked() {
         let mut robot = RobotConfig::new("a", "sim");
         robot.acceleration_limits = Some([3.0, 3.0, 4.0, 6.0, 6.0, 6.0]);

@@ -5,6 +5,8 @@
 //! - [`model`]: robot geometry as data (modified-DH tables of the UR family), joint limits and
 //!   the controller cycle.
 //! - [`kinematics`]: forward kinematics of the effector point `O7` and its 6×6 Jacobian.
+//! - [`collision`]: the arm's own capsules, the scene's objects, the clearance between them,
+//!   the continuous check of a joint path and the planner around them.
 //! - [`motion`]: the seed's control law: quintic trajectory with axis-angle orientation
 //!   interpolation, tracking errors `e_p`, `e_o`, `L`, and the damped-least-squares controller.
 //! - [`backend`]: the arm behind a small trait; [`backend::sim`] is the built-in integrator,
@@ -23,7 +25,7 @@
 //! - [`simulate`]: one move run offline on the simulated arm, with its trace, summary and
 //!   figures (`urmotion simulate`).
 //!
-//! `model`, `kinematics` and `motion` are pure: no I/O, no clock, no allocation per tick.
+//! `model`, `kinematics`, `collision` and `motion` are pure: no I/O, no clock, no allocation per tick.
 
 pub mod api;
 pub mod backend;

@@ -473,7 +473,7 @@ async fn tcp_honoured(arm: &mut Arm) -> Outcome {
         })
         .await;
     let pose = numbers(&state["pose"]["position"]);
-    let target = [before[0], before[1] + 0.05, before[2] - 0.05];
+    let target = [before[0], before[1] - 0.05, before[2] + 0.05];
     let reached = pose.iter().zip(target).map(|(p, t)| (p - t).powi(2)).sum::<f64>().sqrt();
     // The pose is the TCP's: the model's forward kinematics with that TCP say the same.
     let body = json!({"model": arm.info["model"], "joints": state["joints"]["position"], "tcp": tcp});
