@@ -266,9 +266,22 @@ async fn a_blocked_joint_move_is_planned_around_the_wall_and_runs_clear() {
     assert!(waypoints.len() >= 3, "{planning}");
     assert_eq!(waypoints[0].as_array().unwrap().len(), 6);
     assert!(dry["clearance"].as_f64().unwrap() >= 0.01, "{dry}");
+    // Every state sample while it runs (the loop's rate) keeps the padding.
+    let events = client.get(server.url("/v1/robots/ur10/events?rate=125")).send().await.unwrap();
     let url = server.url("/v1/robots/ur10/joint_moves?wait=true");
     let (status, ended) = post(&client, &url, &planned).await;
     assert_eq!((status, ended["phase"].as_str()), (200, Some("succeeded")), "{ended}");
+    let samples =
+        common::robot_http::read_sse(events, |name, data| name == "move" && data["phase"] == "succeeded")
+            .await;
+    let moving: Vec<f64> = samples
+        .iter()
+        .filter(|(name, s)| name == "state" && s["mode"] == "moving")
+        .map(|(_, s)| s["clearance"]["distance"].as_f64().unwrap())
+        .collect();
+    assert!(moving.len() > 50, "{} samples of the move", moving.len());
+    let lowest = moving.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(lowest >= 0.01, "a sample came {lowest} m from something");
     // No path within a budget that cannot find one: `no_path`, saying what blocked it.
     remove_object(&client, &server, "wall").await;
     let (status, problem) = post(
@@ -345,4 +358,100 @@ async fn over_rtde_a_move_through_a_box_is_refused_naming_it() {
     .await;
     refused(&client, &server, "moves", &cartesian(goal), "wrist_3", "fixture").await;
     still_at(&client, &server, p0).await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_servo_twist_toward_a_wall_stops_short_of_it_and_may_back_away() {
+    use futures_util::StreamExt;
+    use urmotion::api::grpc::pb;
+    let server = Server::start(&[]);
+    let client = reqwest::Client::new();
+    let p0 = tcp(&client, &server).await;
+    // A wall whose face is 0.15 m out from the TCP, along −x (the arm reaches out along −x at home).
+    add_object(
+        &client,
+        &server,
+        json!({"name": "wall", "type": "box", "size": [0.1, 0.4, 0.4], "pose": {"position": add(p0, [-0.2, 0.0, 0.0])}}),
+    )
+    .await;
+    let mut motion =
+        pb::motion_client::MotionClient::connect(format!("http://{}", server.grpc)).await.unwrap();
+    let (tx, rx) = tokio::sync::mpsc::channel(16);
+    let twist = |robot: &str, vx: f64| pb::ServoCommand {
+        robot_id: robot.into(),
+        target: Some(pb::servo_command::Target::Twist(pb::Twist {
+            linear: vec![vx, 0.0, 0.0],
+            angular: vec![0.0, 0.0, 0.0],
+            frame: pb::Frame::Base as i32,
+        })),
+        deadman_ms: Some(300),
+    };
+    tx.send(twist("ur10", -0.1)).await.unwrap();
+    let mut replies =
+        motion.servo(tokio_stream::wrappers::ReceiverStream::new(rx)).await.unwrap().into_inner();
+    // 3 s of replies (50 a second) toward the wall, one command after each: twice what it
+    // takes to get there at 0.1 m/s.
+    let mut slowed = false;
+    for _ in 0..150 {
+        let reply = replies.next().await.unwrap().unwrap();
+        slowed |= reply.clamped;
+        tx.send(twist("", -0.1)).await.unwrap();
+    }
+    assert!(slowed, "the replies say the command was slowed");
+    let (_, state) = call(&client, reqwest::Method::GET, &server.url("/v1/robots/ur10/state"), None).await;
+    let clearance = &state["clearance"];
+    let distance = clearance["distance"].as_f64().unwrap();
+    assert_eq!(clearance["b"], "wall", "{state}");
+    // Held at the padding, never past it, and close to it (it did approach).
+    assert!((0.01 - 1e-6..0.03).contains(&distance), "{state}");
+    let x_held = tcp(&client, &server).await[0];
+    assert!(
+        x_held > p0[0] - 0.15 + 0.01 && x_held < p0[0] - 0.05,
+        "short of the wall, after approaching it: {x_held}"
+    );
+    // Away from the wall is allowed.
+    for _ in 0..25 {
+        replies.next().await.unwrap().unwrap();
+        tx.send(twist("", 0.1)).await.unwrap();
+    }
+    let x_back = tcp(&client, &server).await[0];
+    assert!(x_back > x_held + 0.02, "backed away: {x_held} → {x_back}");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn an_object_added_in_the_path_of_a_running_move_stops_it_short_and_is_kept() {
+    let server = Server::start(&[]);
+    let client = reqwest::Client::new();
+    let p0 = tcp(&client, &server).await;
+    let (status, accepted) = post(
+        &client,
+        &server.url("/v1/robots/ur10/moves"),
+        &json!({"target": {"position": add(p0, [0.0, 0.4, 0.0])}, "duration": 3.0}),
+    )
+    .await;
+    assert_eq!(status, 202, "{accepted}");
+    let id = accepted["id"].as_u64().unwrap();
+    common::robot_http::under_way(&client, &server, 0.3).await;
+    add_object(
+        &client,
+        &server,
+        json!({"name": "intruder", "type": "box", "size": [0.08, 0.08, 0.08],
+        "pose": {"position": add(p0, [0.0, 0.3, 0.0])}}),
+    )
+    .await;
+    let url = server.url(&format!("/v1/robots/ur10/moves/{id}"));
+    let ended = common::robot_http::wait_for(&client, &url, std::time::Duration::from_secs(10), |m| {
+        m["ended"] == true
+    })
+    .await;
+    assert_eq!(ended["phase"], "stopped", "{ended}");
+    assert!(ended["reason"].as_str().unwrap().contains("object 'intruder' added in the path"), "{ended}");
+    let state_url = server.url("/v1/robots/ur10/state");
+    let rest = common::robot_http::wait_for(&client, &state_url, std::time::Duration::from_secs(5), |s| {
+        s["mode"] == "idle"
+    })
+    .await;
+    assert!(rest["clearance"]["distance"].as_f64().unwrap() > 0.01, "short of it: {rest}");
+    let (_, scene) = call(&client, reqwest::Method::GET, &server.url("/v1/robots/ur10/scene"), None).await;
+    assert!(scene["objects"].as_array().unwrap().iter().any(|o| o["name"] == "intruder"), "kept: {scene}");
 }

@@ -32,7 +32,7 @@ use super::{kinematics, meta, moves, recordings, robots, scene, streams};
         TcpBody, PayloadBody, PayloadView, CalibrationView, StandardDhView,
         RecordingsView, RecordingStatus, RecordingFileView, RecordingView, RecordedRobotView, RecordedMoveView,
         MoveTraceView, SceneInput, ObjectInput, SceneView, ObjectView, ObjectPoseView, CheckInput, CheckView,
-        ClosestView, ShapeView,
+        ClosestView, ShapeView, ClearanceView, ClosestOnPathView, PlanningView,
     )),
     modifiers(&Precision),
     tags(

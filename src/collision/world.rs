@@ -90,6 +90,16 @@ pub struct Posture {
 impl CollisionWorld {
     /// Compiles `scene` for `model` (with its calibration and TCP).
     pub fn new(model: &RobotModel, scene: &Scene) -> Self {
+        Self::compile(model, scene, true)
+    }
+
+    /// Only the arm against `scene`'s objects, not against itself: what the loop watches for
+    /// objects added during a move.
+    pub fn objects_only(model: &RobotModel, scene: &Scene) -> Self {
+        Self::compile(model, scene, false)
+    }
+
+    fn compile(model: &RobotModel, scene: &Scene, self_pairs: bool) -> Self {
         let capsules = link_capsules(model);
         let flange = model.flange_in_frame6();
         let mut names: Vec<String> = capsules.iter().map(|c| LINK_NAMES[c.link].to_owned()).collect();
@@ -125,7 +135,7 @@ impl CollisionWorld {
                 let keep = match (kinds[i], kinds[j]) {
                     (ShapeKind::Link, ShapeKind::Link) => {
                         let (a, b) = (capsules[i].link, capsules[j].link);
-                        a != b && !ALLOWED_LINK_PAIRS.contains(&(a.min(b), a.max(b)))
+                        self_pairs && a != b && !ALLOWED_LINK_PAIRS.contains(&(a.min(b), a.max(b)))
                     }
                     (ShapeKind::Link, ShapeKind::World) => link_of(i).is_some_and(|link| link >= 2),
                     (ShapeKind::Link, ShapeKind::Attached) => link_of(i) != Some(6),
@@ -182,6 +192,11 @@ impl CollisionWorld {
     /// The motion bound's radii `R_i` (m per rad).
     pub fn reach(&self) -> &[f64; 6] {
         &self.reach
+    }
+
+    /// How many shapes (arm capsules, mounted and fixed objects).
+    pub fn shape_count(&self) -> usize {
+        self.names.len()
     }
 
     /// Shape `i`'s name (a link's, or the object's).

@@ -38,6 +38,14 @@ pub enum LoopCommand {
         /// Where the answer goes.
         reply: tokio::sync::oneshot::Sender<Result<(), BackendError>>,
     },
+    /// Check against a new scene from the next tick; `added` (the objects new since the
+    /// running move was checked) is watched until that move ends.
+    Scene {
+        /// Arm + the new scene.
+        world: std::sync::Arc<crate::collision::CollisionWorld>,
+        /// Arm + only the objects added, when a move runs.
+        added: Option<std::sync::Arc<crate::collision::CollisionWorld>>,
+    },
     /// Set a new TCP and payload on the backend, then run with `model` (which has that TCP).
     Configure {
         /// The model with the new TCP.

@@ -198,6 +198,8 @@ pub(crate) struct ControlLoop {
     /// stream admitted during the ramp takes over from rest, so it neither cuts the stop short
     /// nor runs farther than the stop would have.
     after_stop: Option<AfterStop>,
+    /// The scene the loop keeps its distance from (keepout.rs).
+    keepout: super::keepout::Keepout,
 }
 
 /// A command admitted while a stop ramp runs, waiting for its end.
@@ -209,7 +211,7 @@ enum AfterStop {
 }
 
 /// What one tick measured and commanded, for its sample.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct Measured {
     q: Joints,
     velocity: Joints,
@@ -224,6 +226,8 @@ struct Measured {
     damping: f64,
     segment: usize,
     speed_fraction: f64,
+    /// The clearance at `q`.
+    clearance: Option<super::keepout::Clearance>,
 }
 
 /// One phase change, waiting for the end of its tick.
@@ -250,6 +254,7 @@ impl ControlLoop {
         robot: String,
         safety: SafetyConfig,
         publisher: Publisher,
+        world: Arc<crate::collision::CollisionWorld>,
     ) -> Self {
         let last_sample = shared.state.borrow().clone();
         Self {
@@ -269,6 +274,7 @@ impl ControlLoop {
             last_sample,
             estimate: SmallestSingularValue::default(),
             after_stop: None,
+            keepout: super::keepout::Keepout::new(world),
         }
     }
 
@@ -315,6 +321,7 @@ impl ControlLoop {
                 self.start(id, request, schedule)
             }
             Command::Loop(LoopCommand::ClearFault { reply }) => self.clear_fault(reply),
+            Command::Loop(LoopCommand::Scene { world, added }) => self.keepout.set(world, added),
             Command::Loop(LoopCommand::Configure { model, tooling, reply }) => {
                 self.configure(model, tooling, reply)
             }
@@ -337,6 +344,8 @@ impl ControlLoop {
     }
 
     fn start(&mut self, id: MoveId, request: MoveRequest, schedule: super::schedule::Schedule) {
+        // Checked against the scene in force: nothing added to watch.
+        self.keepout.forget_added();
         if self.shutting_down {
             self.end_move(id, MovePhase::Failed, Some("the session is shutting down".into()), None);
             return;
@@ -694,6 +703,7 @@ impl ControlLoop {
                         damping: Gains::default().damping,
                         segment: 0,
                         speed_fraction: state.speed_fraction.unwrap_or(1.0),
+                        clearance: self.keepout.measure(&q).1,
                     };
                     self.activity = Activity::Fault { reason, link: Link::Up };
                     self.publish(&measured, measured_period);
@@ -839,9 +849,27 @@ impl ControlLoop {
                 (Some(pose), Conditioning::of(&j, &mut self.estimate), Gains::default().damping, 0)
             }
         };
-        let limits = self.model.limits();
-        let (mut qdot, factor) = scale_to_speed_limits(limits, &qdot);
+        let limits = *self.model.limits();
+        let (mut qdot, factor) = scale_to_speed_limits(&limits, &qdot);
         clamped |= factor < 1.0;
+        // The scene: the clearance for the sample; a stream slowed before what it approaches;
+        // a move stopped short of an object added since it was checked (keepout.rs).
+        let (closest, clearance) = self.keepout.measure(&q);
+        if matches!(self.activity, Activity::Servo { .. }) {
+            let (kept, slowed) = self.keepout.servo(&q, &qdot, &closest, self.dt);
+            qdot = kept;
+            clamped |= slowed;
+        }
+        if let Activity::Moving { id, .. } = self.activity {
+            if let Some(object) = self.keepout.added_in_the_way(&q, &qdot, self.dt, STOP_TIME) {
+                let reason = format!("collision: object '{object}' added in the path");
+                tracing::warn!(robot = %self.robot.robot, id, %reason, "move stopped");
+                self.end_move(id, MovePhase::Stopped, Some(reason), Some(&q));
+                self.keepout.forget_added();
+                self.activity = self.stopping(None);
+                qdot = self.last_command;
+            }
+        }
         // Every command of a move or a stream steps from the last one by at most a·dt, one
         // cycle, even after a late tick: the controller takes each command in one cycle, so a
         // bigger step (a·k·dt over the k cycles it ran meanwhile) would be one cycle's jump in its
@@ -849,10 +877,17 @@ impl ControlLoop {
         // after it. Stops slow down at their own rate (docs/architecture.md, "Stops, faults
         // and the deadman"). A joint that would then leave its range is held at once.
         if matches!(self.activity, Activity::Moving { .. } | Activity::Servo { .. }) {
-            qdot = limit_velocity_step(limits, &self.last_command, &qdot, self.dt).0;
-            let (held, was_held) = hold_within_range(limits, &q, &qdot, self.dt);
+            qdot = limit_velocity_step(&limits, &self.last_command, &qdot, self.dt).0;
+            let (held, was_held) = hold_within_range(&limits, &q, &qdot, self.dt);
             qdot = held;
             clamped |= was_held;
+        }
+        // Distance before smoothness: the step limit may have kept more speed toward an
+        // obstacle than braking allows; the keepout has the last word on a stream.
+        if matches!(self.activity, Activity::Servo { .. }) {
+            let (kept, slowed) = self.keepout.servo(&q, &qdot, &closest, self.dt);
+            qdot = kept;
+            clamped |= slowed;
         }
         let command = self.backend.command_mode().command(&q, &qdot, self.dt);
         if let Err(e) = self.backend.command(&command) {
@@ -885,6 +920,7 @@ impl ControlLoop {
             damping,
             segment,
             speed_fraction: fraction,
+            clearance,
         };
         self.publish(&measured, measured_period);
         finished
@@ -1044,6 +1080,7 @@ impl ControlLoop {
             sigma_min: m.conditioning.sigma_min,
             damping: m.damping,
             speed_fraction: m.speed_fraction,
+            clearance: m.clearance.clone(),
         };
         self.send(sample);
     }

@@ -13,6 +13,7 @@ pub mod commands;
 pub mod control_loop;
 pub mod error;
 pub mod goal;
+pub mod keepout;
 pub mod moves;
 pub mod ownership;
 pub mod plan;
@@ -221,6 +222,7 @@ impl Session {
             sigma_min: conditioning.sigma_min,
             damping: crate::motion::Gains::default().damping,
             speed_fraction: 1.0,
+            clearance: None,
         };
         let (state_tx, state_rx) = watch::channel(initial);
         let shared = Arc::new(Shared {
@@ -261,6 +263,7 @@ impl Session {
             config.id.clone(),
             config.safety,
             publisher,
+            Arc::new(CollisionWorld::new(&config.model, &config.scene)),
         );
         let rt_priority = config.rt_priority;
         let thread = std::thread::Builder::new()
@@ -663,6 +666,19 @@ impl Session {
     ) -> Result<(Arc<Scene>, u64), SessionError> {
         let mut arm = self.arm();
         let scene = Arc::new(change(&arm.scene.0)?);
+        let world = Arc::new(CollisionWorld::new(&arm.rig.model, &scene));
+        // A running move was checked against the old scene: what is new is watched until it
+        // ends (it is stopped short of an object in its way).
+        let added = arm.book.active().map(|_| {
+            let old = &arm.scene.0;
+            let new_objects =
+                scene.objects().iter().filter(|o| !old.objects().contains(o)).cloned().collect();
+            let added = Scene::new(new_objects, scene.padding(), scene.allowed().to_vec())
+                .unwrap_or_else(|_| Scene::empty());
+            Arc::new(CollisionWorld::objects_only(&arm.rig.model, &added))
+        });
+        // Told to the loop before it is in force: a scene the loop cannot take changes nothing.
+        self.inner.outbox.send(LoopCommand::Scene { world, added })?;
         arm.scene = (scene, arm.scene.1 + 1);
         Ok(arm.scene.clone())
     }

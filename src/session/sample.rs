@@ -93,4 +93,7 @@ pub struct StateSample {
     /// The fraction of planned speed the arm runs at: the controller's speed slider times its
     /// speed scaling over RTDE, 1 otherwise.
     pub speed_fraction: f64,
+    /// The smallest distance between the arm and its scene (or itself) at `joints`, and the
+    /// pair; `None` when nothing is checked.
+    pub clearance: Option<super::keepout::Clearance>,
 }

@@ -347,6 +347,20 @@ pub struct StateView {
     /// The fraction of planned speed the arm runs at (the controller's speed slider times its
     /// speed scaling over RTDE; 1 otherwise): a move's clock advances at this rate.
     pub speed_fraction: f64,
+    /// The smallest distance between the arm and its scene or itself at these joints, and the
+    /// pair (docs/collision.md); null when nothing is checked.
+    pub clearance: Option<ClearanceView>,
+}
+
+/// The clearance of one sample.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct ClearanceView {
+    /// Signed distance (m; negative inside).
+    pub distance: f64,
+    /// One shape (a link or an object).
+    pub a: String,
+    /// The other.
+    pub b: String,
 }
 
 impl StateView {
@@ -381,6 +395,11 @@ impl StateView {
                 damping: s.damping,
             },
             speed_fraction: s.speed_fraction,
+            clearance: s.clearance.as_ref().map(|c| ClearanceView {
+                distance: c.distance,
+                a: c.a.to_string(),
+                b: c.b.to_string(),
+            }),
         }
     }
 }
