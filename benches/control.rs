@@ -134,6 +134,7 @@ fn preflight_request(model: &RobotModel, timing: Timing) -> MoveRequest {
         gains: Gains::default(),
         tolerance: Tolerance::of_model(model),
         settle_timeout: 3.0,
+        avoid_collisions: None,
     }
 }
 

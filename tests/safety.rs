@@ -137,6 +137,7 @@ fn pose_move(position: Vector3<f64>, duration: f64) -> MoveRequest {
         gains: Gains::default(),
         tolerance: Tolerance::of_model(&RobotModel::ur10()),
         settle_timeout: 3.0,
+        avoid_collisions: None,
     }
 }
 

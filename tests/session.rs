@@ -36,6 +36,7 @@ fn pose_move(dx: f64, duration: f64) -> MoveRequest {
         gains: Gains::default(),
         tolerance: Tolerance::of_model(&RobotModel::ur10()),
         settle_timeout: 3.0,
+        avoid_collisions: None,
     }
 }
 
@@ -338,6 +339,7 @@ fn diverging_joint_move() -> MoveRequest {
         gains: Gains { kp: 82.3, ko: 1.8e-109, damping: 5.6, ..Gains::default() },
         tolerance: Tolerance::of_model(&RobotModel::ur10()),
         settle_timeout: 7.8,
+        avoid_collisions: None,
     }
 }
 

@@ -38,15 +38,7 @@ pub async fn post_move(
     ApiQuery(query): ApiQuery<WaitQuery>,
     ApiJson(body): ApiJson<MoveBody>,
 ) -> Result<Response, AppError> {
-    // Planned around the scene, a Cartesian goal is reached in joint space: the joints nearest
-    // the current ones that put the TCP there.
-    let goal = match body.goal()? {
-        crate::session::Goal::Pose(pose) if body.avoid_collisions => {
-            crate::session::Goal::JointsAtPose { pose, branch: crate::session::Branch::Nearest }
-        }
-        goal => goal,
-    };
-    let (target, rig) = session.resolve(&goal)?;
+    let (target, rig) = session.resolve(&body.goal()?.in_joint_space(body.avoid_collisions))?;
     let request = body.to_request(target, &rig.model)?;
     submit(session, id, (request, rig.generation), body.preempt, body.dry_run, query.wait, peer).await
 }

@@ -254,6 +254,7 @@ mod tests {
                 Command::Loop(LoopCommand::Start { id, .. }) => format!("start {id}"),
                 Command::Loop(LoopCommand::ClearFault { .. }) => "clear".to_owned(),
                 Command::Loop(LoopCommand::Configure { .. }) => "configure".to_owned(),
+                Command::Loop(LoopCommand::Scene { .. }) => "scene".to_owned(),
             })
         });
         seen

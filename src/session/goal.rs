@@ -85,6 +85,18 @@ pub enum Goal {
     },
 }
 
+impl Goal {
+    /// The goal as a planned move reaches it (`avoid_collisions`, docs/collision.md): a
+    /// Cartesian target becomes the joints nearest the current ones that put the TCP there;
+    /// anything else is unchanged.
+    pub fn in_joint_space(self, planned: bool) -> Self {
+        match self {
+            Self::Pose(pose) if planned => Self::JointsAtPose { pose, branch: Branch::Nearest },
+            goal => goal,
+        }
+    }
+}
+
 /// The pose `goal` names, from the TCP at `current`.
 pub fn resolve_pose(
     goal: &PoseGoal,

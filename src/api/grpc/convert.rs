@@ -7,7 +7,10 @@ use tonic::Status;
 
 use super::pb;
 use crate::api::error::Problem;
-use crate::api::wire::{FrameInput, PoseInput, QuaternionInput, pose_forms};
+use crate::api::wire::{
+    CheckView, FrameInput, ObjectInput, ObjectView, PoseInput, QuaternionInput, SceneInput, avoidance,
+    pose_forms,
+};
 use crate::kinematics::IkSolutions;
 use crate::kinematics::inverse::Configuration;
 use crate::kinematics::{EffectorPose, Joints};
@@ -232,7 +235,9 @@ pub fn cartesian_move(
     model: &RobotModel,
 ) -> Result<MoveRequest, Status> {
     let timing = TimingFields::new(r.duration, r.speed_scale, r.speed, r.acceleration);
-    domain_move(target, timing, r.gains.as_ref(), r.tolerance, r.settle_timeout, model)
+    let request = domain_move(target, timing, r.gains.as_ref(), r.tolerance, r.settle_timeout, model)?;
+    let avoid = avoidance(r.avoid_collisions, r.planning_timeout, r.seed).map_err(session_status)?;
+    Ok(MoveRequest { avoid_collisions: avoid, ..request })
 }
 
 /// The domain move of a `JointMove` call to `target` (its resolved goal), `model`'s defaults.
@@ -242,7 +247,9 @@ pub fn joint_move(
     model: &RobotModel,
 ) -> Result<MoveRequest, Status> {
     let timing = TimingFields::new(r.duration, r.speed_scale, r.speed, r.acceleration);
-    domain_move(target, timing, r.gains.as_ref(), r.tolerance, r.settle_timeout, model)
+    let request = domain_move(target, timing, r.gains.as_ref(), r.tolerance, r.settle_timeout, model)?;
+    let avoid = avoidance(r.avoid_collisions, r.planning_timeout, r.seed).map_err(session_status)?;
+    Ok(MoveRequest { avoid_collisions: avoid, ..request })
 }
 
 fn domain_move(
@@ -359,6 +366,121 @@ pub fn state(robot: &str, s: &StateSample) -> pb::State {
         sigma_min: s.sigma_min,
         damping: s.damping,
         speed_fraction: s.speed_fraction,
+        clearance: s.clearance.as_ref().map(|c| pb::Clearance {
+            distance: c.distance,
+            a: c.a.to_string(),
+            b: c.b.to_string(),
+        }),
+    }
+}
+
+/// A scene object message as the HTTP face's object input (checked by the same validator).
+pub fn object_input(o: &pb::SceneObject, field: &str) -> Result<ObjectInput, Status> {
+    let size = if o.size.is_empty() { None } else { Some(fixed::<3>(&format!("{field}.size"), &o.size)?) };
+    let normal =
+        if o.normal.is_empty() { None } else { Some(fixed::<3>(&format!("{field}.normal"), &o.normal)?) };
+    let pose = match &o.pose {
+        None => None,
+        Some(p) => Some(pose_input(Some(p), &format!("{field}.pose"))?),
+    };
+    Ok(ObjectInput {
+        name: o.name.clone(),
+        kind: o.r#type.clone(),
+        size,
+        radius: o.radius,
+        length: o.length,
+        normal,
+        offset: o.offset,
+        pose,
+        attached_to: o.attached_to.clone(),
+    })
+}
+
+/// A `SetScene` call as the HTTP scene body.
+pub fn scene_input(r: &pb::SetSceneRequest) -> Result<SceneInput, Status> {
+    let objects = r
+        .objects
+        .iter()
+        .enumerate()
+        .map(|(i, o)| object_input(o, &format!("objects[{i}]")))
+        .collect::<Result<_, _>>()?;
+    Ok(SceneInput {
+        objects,
+        padding: r.padding,
+        allowed_collisions: r.allowed_collisions.iter().map(|p| [p.a.clone(), p.b.clone()]).collect(),
+    })
+}
+
+/// The scene in force.
+pub fn scene(robot: &str, scene: &crate::collision::Scene, generation: u64) -> pb::Scene {
+    let object = |o: &crate::collision::SceneObject| {
+        let v = ObjectView::new(o);
+        pb::SceneObject {
+            name: v.name,
+            r#type: v.kind.to_owned(),
+            size: v.size.map(|s| s.to_vec()).unwrap_or_default(),
+            radius: v.radius,
+            length: v.length,
+            normal: v.normal.map(|n| n.to_vec()).unwrap_or_default(),
+            offset: v.offset,
+            pose: v.pose.map(|p| pb::PoseInput {
+                position: p.position.to_vec(),
+                orientation: Some(pb::pose_input::Orientation::Rotation(pb::RotationMatrix {
+                    values: p.rotation.iter().flatten().copied().collect(),
+                })),
+                ..Default::default()
+            }),
+            attached_to: v.attached_to.map(str::to_owned),
+        }
+    };
+    pb::Scene {
+        robot: robot.to_owned(),
+        objects: scene.objects().iter().map(object).collect(),
+        padding: scene.padding(),
+        allowed_collisions: scene
+            .allowed()
+            .iter()
+            .map(|(a, b)| pb::AllowedPair { a: a.clone(), b: b.clone() })
+            .collect(),
+        generation,
+    }
+}
+
+/// A scene check, from the HTTP face's view of it.
+pub fn scene_check(v: &CheckView) -> pb::SceneCheck {
+    let flat3 = |v: Option<[f64; 3]>| v.map(|x| x.to_vec()).unwrap_or_default();
+    pb::SceneCheck {
+        in_collision: v.in_collision,
+        clearance: v.clearance,
+        padding: v.padding,
+        closest: v.closest.as_ref().map(|c| pb::Clearance {
+            distance: v.clearance.unwrap_or(f64::INFINITY),
+            a: c.a.clone(),
+            b: c.b.clone(),
+        }),
+        point_a: v.closest.as_ref().map(|c| c.points[0].to_vec()).unwrap_or_default(),
+        point_b: v.closest.as_ref().map(|c| c.points[1].to_vec()).unwrap_or_default(),
+        joints: v.joints.to_vec(),
+        shapes: v
+            .shapes
+            .iter()
+            .map(|s| pb::CheckedShape {
+                name: s.name.clone(),
+                kind: s.kind.to_owned(),
+                link: s.link.map(str::to_owned),
+                r#type: s.shape.to_owned(),
+                a: flat3(s.a),
+                b: flat3(s.b),
+                center: flat3(s.center),
+                radius: s.radius,
+                size: flat3(s.size),
+                length: s.length,
+                position: flat3(s.position),
+                rotation: s.rotation.map(|r| r.iter().flatten().copied().collect()).unwrap_or_default(),
+                normal: flat3(s.normal),
+                offset: s.offset,
+            })
+            .collect(),
     }
 }
 
@@ -435,6 +557,22 @@ pub fn prediction(p: &Prediction, verdict: &Result<(), SessionError>, model: &Ro
         acceleration_limit: p.acceleration_limit.to_vec(),
         speed_fraction: p.speed_fraction,
         peak_segment: p.peak_segment.iter().map(|&s| s as u32).collect(),
+        clearance: p.collision.as_ref().map(|c| pb::Clearance {
+            distance: c.clearance,
+            a: c.closest.0.clone(),
+            b: c.closest.1.clone(),
+        }),
+        planned_waypoints: p
+            .planning
+            .as_ref()
+            .map(|r| r.waypoints.iter().flatten().copied().collect())
+            .unwrap_or_default(),
+        direct_blocked_by: p
+            .planning
+            .as_ref()
+            .and_then(|r| r.direct_blocked_by.clone())
+            .map(|(a, b)| vec![a, b])
+            .unwrap_or_default(),
     }
 }
 

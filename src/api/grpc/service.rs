@@ -24,7 +24,7 @@ use crate::api::kinematics::{inverse_kinematics, jacobian_and_singular_values, m
 use crate::api::robots::{payload_of, tool_of};
 use crate::api::wire::{DEFAULT_KINEMATICS_MODEL, RateQuery};
 use crate::api::{AppState, StreamPermit};
-use crate::kinematics::forward;
+use crate::kinematics::{Joints, forward};
 use crate::session::servo::{DEFAULT_DEADMAN, MAX_DEADMAN};
 use crate::session::{Mode, MoveRequest, Origin, Session, Transport};
 
@@ -185,7 +185,8 @@ impl Motion for MotionService {
         let r = request.into_inner();
         // An unknown robot is NOT_FOUND whatever the target says.
         let session = self.robot(&r.robot_id)?;
-        let (target, rig) = session.resolve(&convert::cartesian_goal(&r)?).map_err(session_status)?;
+        let goal = convert::cartesian_goal(&r)?.in_joint_space(r.avoid_collisions);
+        let (target, rig) = session.resolve(&goal).map_err(session_status)?;
         let request = convert::cartesian_move(&r, target, &rig.model)?;
         self.run_move(r.robot_id, request, rig.generation, r.preempt, r.dry_run, r.rate, peer).await
     }
@@ -291,6 +292,79 @@ impl Motion for MotionService {
         let payload = payload_of(&session, r.mass, cog).map_err(session_status)?;
         session.set_tooling(None, Some(payload)).await.map_err(session_status)?;
         Ok(Response::new(convert::robot(&r.robot_id, &session)))
+    }
+
+    async fn get_scene(&self, request: Request<pb::GetSceneRequest>) -> Result<Response<pb::Scene>, Status> {
+        self.authorize(&request, false)?;
+        let r = request.into_inner();
+        let session = self.robot(&r.robot_id)?;
+        let (scene, generation) = session.scene();
+        Ok(Response::new(convert::scene(&r.robot_id, &scene, generation)))
+    }
+
+    async fn set_scene(&self, request: Request<pb::SetSceneRequest>) -> Result<Response<pb::Scene>, Status> {
+        self.authorize(&request, true)?;
+        let r = request.into_inner();
+        let session = self.robot(&r.robot_id)?;
+        let scene = convert::scene_input(&r)?.to_scene().map_err(session_status)?;
+        let (scene, generation) = session.update_scene(|_| Ok(scene)).map_err(session_status)?;
+        Ok(Response::new(convert::scene(&r.robot_id, &scene, generation)))
+    }
+
+    async fn add_object(
+        &self,
+        request: Request<pb::AddObjectRequest>,
+    ) -> Result<Response<pb::Scene>, Status> {
+        self.authorize(&request, true)?;
+        let r = request.into_inner();
+        let session = self.robot(&r.robot_id)?;
+        let object = r.object.as_ref().ok_or_else(|| convert::invalid("object", "missing"))?;
+        let object = convert::object_input(object, "object")?.to_object("object").map_err(session_status)?;
+        let (scene, generation) =
+            session.update_scene(|scene| Ok(scene.with_object(object)?)).map_err(session_status)?;
+        Ok(Response::new(convert::scene(&r.robot_id, &scene, generation)))
+    }
+
+    async fn remove_object(
+        &self,
+        request: Request<pb::RemoveObjectRequest>,
+    ) -> Result<Response<pb::Scene>, Status> {
+        self.authorize(&request, true)?;
+        let r = request.into_inner();
+        let session = self.robot(&r.robot_id)?;
+        let mut missing = None;
+        let result = session.update_scene(|scene| {
+            scene.without_object(&r.name).ok_or_else(|| {
+                let known: Vec<&str> = scene.objects().iter().map(|o| o.name.as_str()).collect();
+                missing =
+                    Some(format!("the scene has no object '{}'; its objects: {}", r.name, known.join(", ")));
+                crate::session::SessionError::invalid("name", "no such object")
+            })
+        });
+        match (result, missing) {
+            (Ok((scene, generation)), _) => {
+                Ok(Response::new(convert::scene(&r.robot_id, &scene, generation)))
+            }
+            (Err(_), Some(detail)) => Err(Status::from(AppError::NotFound { detail })),
+            (Err(e), None) => Err(session_status(e)),
+        }
+    }
+
+    async fn check_scene(
+        &self,
+        request: Request<pb::CheckSceneRequest>,
+    ) -> Result<Response<pb::SceneCheck>, Status> {
+        self.authorize(&request, false)?;
+        let r = request.into_inner();
+        let session = self.robot(&r.robot_id)?;
+        let joints = if r.joints.is_empty() { None } else { Some(convert::fixed::<6>("joints", &r.joints)?) };
+        if joints.is_some_and(|q| !q.iter().all(|x| x.is_finite())) {
+            return Err(convert::invalid("joints", "must be six finite numbers (rad)"));
+        }
+        let (world, posture, closest) = session.check_scene(joints.map(Joints::from));
+        let joints = joints.unwrap_or_else(|| session.state().joints.into());
+        let view = crate::api::wire::CheckView::new(&world, &posture, &closest, joints);
+        Ok(Response::new(convert::scene_check(&view)))
     }
 
     type ServoStream = BoxStream<pb::ServoFeedback>;

@@ -32,6 +32,12 @@ from .client import (
     UrmotionError,
     _BearerToken,
     _cartesian_request,
+    _check,
+    _check_request,
+    _planning,
+    _scene,
+    _scene_object,
+    _set_scene_request,
     _feedback,
     _gains,
     _ik_request,
@@ -145,13 +151,16 @@ class AsyncClient:
              waypoints=None, blend_radius: Optional[float] = None, rotation=None, quaternion=None,
              rotation_vector=None, gains: Optional[Mapping] = None, preempt: bool = False, rate: float = 25.0,
              settle_timeout: Optional[float] = None, frame: str = "base", relative: bool = False,
-             speed: Optional[float] = None, acceleration: Optional[float] = None) -> AsyncIterator[Feedback]:
+             speed: Optional[float] = None, acceleration: Optional[float] = None,
+             avoid_collisions: bool = False, planning_timeout: Optional[float] = None,
+             seed: Optional[int] = None) -> AsyncIterator[Feedback]:
         """As `Client.move`: `accepted`, `progress`..., `ended`, as an async iterator."""
         request = _cartesian_request(self.robot, target, duration, speed_scale, waypoints, blend_radius,
                                      rotation=rotation, quaternion=quaternion, rotation_vector=rotation_vector,
                                      frame=frame, relative=relative, gains=_gains(gains), preempt=preempt,
                                      rate=rate, settle_timeout=settle_timeout, speed=speed,
                                      acceleration=acceleration)
+        _planning(request, avoid_collisions, planning_timeout, seed)
         return self._move_stream(self._stub.Move(request))
 
     def joint_move(self, joints: Optional[ArrayLike] = None, duration: Optional[float] = None, *,
@@ -159,12 +168,15 @@ class AsyncClient:
                    preempt: bool = False, rate: float = 25.0, gains: Optional[Mapping] = None,
                    relative: bool = False, pose=None, configuration: Optional[Mapping[str, str]] = None,
                    solution: Optional[int] = None, speed: Optional[float] = None,
-                   acceleration: Optional[float] = None) -> AsyncIterator[Feedback]:
+                   acceleration: Optional[float] = None, avoid_collisions: bool = False,
+                   planning_timeout: Optional[float] = None,
+                   seed: Optional[int] = None) -> AsyncIterator[Feedback]:
         """As `Client.joint_move`, as an async iterator."""
         request = _joint_request(self.robot, joints, duration, speed_scale=speed_scale, waypoints=waypoints,
                                  blend_radius=blend_radius, preempt=preempt, rate=rate, gains=gains,
                                  relative=relative, pose=pose, configuration=configuration, solution=solution,
                                  speed=speed, acceleration=acceleration)
+        _planning(request, avoid_collisions, planning_timeout, seed)
         return self._move_stream(self._stub.JointMove(request))
 
     @staticmethod
@@ -187,14 +199,40 @@ class AsyncClient:
     async def dry_run(self, target=None, duration: Optional[float] = None, *, speed_scale: Optional[float] = None,
                       waypoints=None, blend_radius: Optional[float] = None, rotation=None, quaternion=None,
                       rotation_vector=None, gains: Optional[Mapping] = None, speed: Optional[float] = None,
-                      acceleration: Optional[float] = None) -> Prediction:
+                      acceleration: Optional[float] = None, avoid_collisions: bool = False,
+                      planning_timeout: Optional[float] = None, seed: Optional[int] = None) -> Prediction:
         """Predicts a move without moving."""
         request = _cartesian_request(self.robot, target, duration, speed_scale, waypoints, blend_radius,
                                      rotation=rotation, quaternion=quaternion, rotation_vector=rotation_vector,
                                      gains=_gains(gains), dry_run=True, speed=speed, acceleration=acceleration)
+        _planning(request, avoid_collisions, planning_timeout, seed)
         async for reply in self._stream(self._stub.Move(request, timeout=self.timeout)):
             return _prediction(reply.prediction)
         raise UrmotionError("unavailable", "the dry run answered nothing", grpc.StatusCode.UNAVAILABLE)
+
+    async def scene(self) -> dict:
+        """As `Client.scene`."""
+        return _scene(await self._call(self._stub.GetScene, pb.GetSceneRequest(robot_id=self.robot)))
+
+    async def set_scene(self, objects: Iterable[Mapping], padding: Optional[float] = None,
+                        allowed_collisions: Iterable = ()) -> dict:
+        """As `Client.set_scene`."""
+        request = _set_scene_request(self.robot, objects, padding, allowed_collisions)
+        return _scene(await self._call(self._stub.SetScene, request))
+
+    async def add_object(self, obj: Mapping) -> dict:
+        """As `Client.add_object`."""
+        request = pb.AddObjectRequest(robot_id=self.robot, object=_scene_object(obj))
+        return _scene(await self._call(self._stub.AddObject, request))
+
+    async def remove_object(self, name: str) -> dict:
+        """As `Client.remove_object`."""
+        request = pb.RemoveObjectRequest(robot_id=self.robot, name=name)
+        return _scene(await self._call(self._stub.RemoveObject, request))
+
+    async def check(self, joints: Optional[ArrayLike] = None) -> dict:
+        """As `Client.check`."""
+        return _check(await self._call(self._stub.CheckScene, _check_request(self.robot, joints)))
 
     async def stop(self) -> Optional[int]:
         """Brings the arm to rest (within 0.2 s); returns the id of the move it stopped."""

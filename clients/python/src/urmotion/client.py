@@ -85,6 +85,9 @@ class State:
     damping: float = 0.0  # the damping of the least-squares inverse in use
     speed_fraction: float = 1.0  # the controller's speed slider x speed scaling (RTDE), else 1
     commanded_joints: Optional[np.ndarray] = None  # where the loop sends the joints (rad)
+    # The smallest distance between the arm and its scene or itself, and the pair:
+    # {"distance": m, "a": name, "b": name}; None when nothing is checked.
+    clearance: Optional[dict] = None
 
     @classmethod
     def from_pb(cls, s: pb.State) -> "State":
@@ -113,7 +116,12 @@ class State:
             damping=s.damping,
             speed_fraction=s.speed_fraction,
             commanded_joints=np.array(s.commanded_joints),
+            clearance=_clearance(s.clearance) if s.HasField("clearance") else None,
         )
+
+
+def _clearance(c: pb.Clearance) -> dict:
+    return {"distance": c.distance, "a": c.a, "b": c.b}
 
 
 def _optional(message, field: str) -> Optional[float]:
@@ -206,6 +214,9 @@ class Prediction:
     acceleration_limit: Optional[np.ndarray] = None
     path_segments: Optional[np.ndarray] = None  # the waypoint approached at each path point
     speed_fraction: float = 1.0  # the controller's speed fraction when predicted
+    clearance: Optional[dict] = None  # the smallest along the move: {"distance", "a", "b"}
+    planned_waypoints: Optional[np.ndarray] = None  # avoid_collisions: the joint path (N x 6)
+    direct_blocked_by: Optional[tuple] = None  # avoid_collisions: what blocked the straight path
 
 
 @dataclass(frozen=True)
@@ -362,7 +373,100 @@ def _prediction(p: pb.Prediction) -> Prediction:
         acceleration_limit=np.array(p.acceleration_limit),
         path_segments=np.array([pt.segment for pt in p.path]),
         speed_fraction=p.speed_fraction,
+        clearance=_clearance(p.clearance) if p.HasField("clearance") else None,
+        planned_waypoints=np.array(p.planned_waypoints).reshape(-1, 6) if p.planned_waypoints else None,
+        direct_blocked_by=tuple(p.direct_blocked_by) if p.direct_blocked_by else None,
     )
+
+
+def _planning(request, avoid_collisions: bool, planning_timeout: Optional[float], seed: Optional[int]):
+    """Asks the server to plan around the scene (docs/collision.md) when the straight path is blocked."""
+    request.avoid_collisions = avoid_collisions
+    if planning_timeout is not None:
+        request.planning_timeout = planning_timeout
+    if seed is not None:
+        request.seed = seed
+    return request
+
+
+def _scene_object(o: Mapping) -> pb.SceneObject:
+    """A scene object as a dict, the HTTP JSON's fields: name, type (box, sphere, cylinder,
+    capsule, plane), size / radius / length / normal / offset, pose, attached_to."""
+    known = {"name", "type", "size", "radius", "length", "normal", "offset", "pose", "attached_to"}
+    unknown = set(o) - known
+    if unknown:
+        raise ValueError(f"unknown object fields {sorted(unknown)}; use {sorted(known)}")
+    message = pb.SceneObject(name=o["name"], type=o["type"])
+    for field in ("size", "normal"):
+        if o.get(field) is not None:
+            getattr(message, field).extend(_vector(o[field], 3, field))
+    for field in ("radius", "length", "offset"):
+        if o.get(field) is not None:
+            setattr(message, field, float(o[field]))
+    if o.get("pose") is not None:
+        message.pose.CopyFrom(_pose_input(o["pose"]))
+    if o.get("attached_to") is not None:
+        message.attached_to = o["attached_to"]
+    return message
+
+
+def _scene(s: pb.Scene) -> dict:
+    def one(o: pb.SceneObject) -> dict:
+        d = {"name": o.name, "type": o.type}
+        if o.size:
+            d["size"] = list(o.size)
+        for field in ("radius", "length", "offset"):
+            if o.HasField(field):
+                d[field] = getattr(o, field)
+        if o.normal:
+            d["normal"] = list(o.normal)
+        if o.HasField("pose"):
+            d["pose"] = {"position": list(o.pose.position),
+                         "rotation": np.array(o.pose.rotation.values).reshape(3, 3).tolist()}
+        if o.HasField("attached_to"):
+            d["attached_to"] = o.attached_to
+        return d
+    return {"objects": [one(o) for o in s.objects], "padding": s.padding,
+            "allowed_collisions": [(p.a, p.b) for p in s.allowed_collisions], "generation": s.generation}
+
+
+def _check(c: pb.SceneCheck) -> dict:
+    def shape(s: pb.CheckedShape) -> dict:
+        d = {"name": s.name, "kind": s.kind, "type": s.type}
+        if s.HasField("link"):
+            d["link"] = s.link
+        for field in ("a", "b", "center", "size", "position", "normal"):
+            values = getattr(s, field)
+            if values:
+                d[field] = np.array(values)
+        if s.rotation:
+            d["rotation"] = np.array(s.rotation).reshape(3, 3)
+        for field in ("radius", "length", "offset"):
+            if s.HasField(field):
+                d[field] = getattr(s, field)
+        return d
+    return {"in_collision": c.in_collision,
+            "clearance": c.clearance if c.HasField("clearance") else None,
+            "padding": c.padding,
+            "closest": ({"a": c.closest.a, "b": c.closest.b, "points": (np.array(c.point_a), np.array(c.point_b))}
+                        if c.HasField("closest") else None),
+            "joints": np.array(c.joints),
+            "shapes": [shape(s) for s in c.shapes]}
+
+
+def _set_scene_request(robot: str, objects, padding, allowed_collisions) -> pb.SetSceneRequest:
+    request = pb.SetSceneRequest(robot_id=robot, objects=[_scene_object(o) for o in objects],
+                                 allowed_collisions=[pb.AllowedPair(a=a, b=b) for a, b in allowed_collisions])
+    if padding is not None:
+        request.padding = padding
+    return request
+
+
+def _check_request(robot: str, joints) -> pb.CheckSceneRequest:
+    request = pb.CheckSceneRequest(robot_id=robot)
+    if joints is not None:
+        request.joints.extend(_vector(joints, 6, "joints"))
+    return request
 
 
 def _timed(request, duration, speed_scale, blend_radius, speed=None, acceleration=None):
@@ -577,7 +681,8 @@ class Client:
              rotation_vector=None, gains: Optional[Mapping] = None, preempt: bool = False, rate: float = 25.0,
              settle_timeout: Optional[float] = None, frame: str = "base",
              relative: bool = False, speed: Optional[float] = None,
-             acceleration: Optional[float] = None) -> Iterator[Feedback]:
+             acceleration: Optional[float] = None, avoid_collisions: bool = False,
+             planning_timeout: Optional[float] = None, seed: Optional[int] = None) -> Iterator[Feedback]:
         """A straight-line move of the TCP to `target` (a position, a `Pose`, or a dict with
         `position` and one orientation), streamed: `accepted`, `progress`..., `ended`.
         Timed by `duration` (s, the seed's quintic), `speed_scale` (0 < s <= 1: the fastest
@@ -586,14 +691,17 @@ class Client:
         m/s² along the path). `waypoints` (instead of `target`) is a path through poses without
         stopping, corners rounded within `blend_radius` (m); progress items say the `segment`.
         Without an orientation the current one is kept. `relative=True` makes `target` an
-        offset from where the TCP is, in `frame` ("base" or "tool"). Leaving the loop early
-        does not stop the move; call `stop()`. Refusals raise `UrmotionError` before anything
-        moves."""
+        offset from where the TCP is, in `frame` ("base" or "tool"). `avoid_collisions=True`
+        plans around the scene when the straight path is blocked (the target is then reached
+        in joint space), within `planning_timeout` s, deterministic for a `seed`. Leaving the
+        loop early does not stop the move; call `stop()`. Refusals raise `UrmotionError` (a
+        move into the scene: code `collision`) before anything moves."""
         request = _cartesian_request(self.robot, target, duration, speed_scale, waypoints, blend_radius,
                                      rotation=rotation, quaternion=quaternion, rotation_vector=rotation_vector,
                                      frame=frame, relative=relative, gains=_gains(gains), preempt=preempt,
                                      rate=rate, settle_timeout=settle_timeout, speed=speed,
                                      acceleration=acceleration)
+        _planning(request, avoid_collisions, planning_timeout, seed)
         return self._move_stream(self._stub.Move, request)
 
     def joint_move(self, joints: Optional[ArrayLike] = None, duration: Optional[float] = None, *,
@@ -601,7 +709,8 @@ class Client:
                    preempt: bool = False, rate: float = 25.0, gains: Optional[Mapping] = None,
                    relative: bool = False, pose=None, configuration: Optional[Mapping[str, str]] = None,
                    solution: Optional[int] = None, speed: Optional[float] = None,
-                   acceleration: Optional[float] = None) -> Iterator[Feedback]:
+                   acceleration: Optional[float] = None, avoid_collisions: bool = False,
+                   planning_timeout: Optional[float] = None, seed: Optional[int] = None) -> Iterator[Feedback]:
         """A move in joint space, streamed like `move` and timed the same way (`speed` and
         `acceleration` are UR's movej v and a: rad/s and rad/s² of the leading joint): to
         `joints` (added to the current ones with `relative=True`), through joint `waypoints`
@@ -612,6 +721,7 @@ class Client:
                                  blend_radius=blend_radius, preempt=preempt, rate=rate, gains=gains,
                                  relative=relative, pose=pose, configuration=configuration, solution=solution,
                                  speed=speed, acceleration=acceleration)
+        _planning(request, avoid_collisions, planning_timeout, seed)
         return self._move_stream(self._stub.JointMove, request)
 
     def joint_move_and_wait(self, joints: Optional[ArrayLike] = None, duration: Optional[float] = None,
@@ -648,17 +758,47 @@ class Client:
     def dry_run(self, target=None, duration: Optional[float] = None, *, speed_scale: Optional[float] = None,
                 waypoints=None, blend_radius: Optional[float] = None, rotation=None, quaternion=None,
                 rotation_vector=None, gains: Optional[Mapping] = None, speed: Optional[float] = None,
-                acceleration: Optional[float] = None) -> Prediction:
+                acceleration: Optional[float] = None, avoid_collisions: bool = False,
+                planning_timeout: Optional[float] = None, seed: Optional[int] = None) -> Prediction:
         """Predicts a move without moving: the planned duration, path, peak joint speeds and
-        accelerations against limits, margins; takes the same timing and path as `move`."""
+        accelerations against limits, margins, the clearance along it (and the planned path
+        with `avoid_collisions`); takes the same timing and path as `move`."""
         request = _cartesian_request(self.robot, target, duration, speed_scale, waypoints, blend_radius,
                                      rotation=rotation, quaternion=quaternion, rotation_vector=rotation_vector,
                                      gains=_gains(gains), dry_run=True, speed=speed, acceleration=acceleration)
+        _planning(request, avoid_collisions, planning_timeout, seed)
         try:
             reply = next(self._stub.Move(request, timeout=self.timeout))
         except grpc.RpcError as error:
             raise UrmotionError.from_rpc(error) from None
         return _prediction(reply.prediction)
+
+    def scene(self) -> dict:
+        """The scene every move is checked against: objects (dicts as the HTTP JSON), padding,
+        allowed_collisions, generation (docs/collision.md)."""
+        return _scene(self._call(self._stub.GetScene, pb.GetSceneRequest(robot_id=self.robot)))
+
+    def set_scene(self, objects: Iterable[Mapping], padding: Optional[float] = None,
+                  allowed_collisions: Iterable = ()) -> dict:
+        """Replaces the scene. A bad field raises UrmotionError (`invalid_request`) naming it,
+        and nothing changes."""
+        request = _set_scene_request(self.robot, objects, padding, allowed_collisions)
+        return _scene(self._call(self._stub.SetScene, request))
+
+    def add_object(self, obj: Mapping) -> dict:
+        """Adds one object, e.g. {"name": "fixture", "type": "box", "size": [0.2, 0.2, 0.3],
+        "pose": {"position": [0.6, 0, 0.15]}}; returns the scene."""
+        request = pb.AddObjectRequest(robot_id=self.robot, object=_scene_object(obj))
+        return _scene(self._call(self._stub.AddObject, request))
+
+    def remove_object(self, name: str) -> dict:
+        """Removes an object (`not_found` for an unknown name); returns the scene."""
+        return _scene(self._call(self._stub.RemoveObject, pb.RemoveObjectRequest(robot_id=self.robot, name=name)))
+
+    def check(self, joints: Optional[ArrayLike] = None) -> dict:
+        """The arm and the scene at `joints` (the arm's own when None): in_collision,
+        clearance, closest {a, b, points}, every shape in the base frame. Moves nothing."""
+        return _check(self._call(self._stub.CheckScene, _check_request(self.robot, joints)))
 
     def stop(self) -> Optional[int]:
         """Brings the arm to rest (within 0.2 s); returns the id of the move it stopped."""

@@ -14,6 +14,154 @@ class Frame(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
 FRAME_BASE: Frame
 FRAME_TOOL: Frame
 
+class SceneObject(_message.Message):
+    __slots__ = ("name", "type", "size", "radius", "length", "normal", "offset", "pose", "attached_to")
+    NAME_FIELD_NUMBER: _ClassVar[int]
+    TYPE_FIELD_NUMBER: _ClassVar[int]
+    SIZE_FIELD_NUMBER: _ClassVar[int]
+    RADIUS_FIELD_NUMBER: _ClassVar[int]
+    LENGTH_FIELD_NUMBER: _ClassVar[int]
+    NORMAL_FIELD_NUMBER: _ClassVar[int]
+    OFFSET_FIELD_NUMBER: _ClassVar[int]
+    POSE_FIELD_NUMBER: _ClassVar[int]
+    ATTACHED_TO_FIELD_NUMBER: _ClassVar[int]
+    name: str
+    type: str
+    size: _containers.RepeatedScalarFieldContainer[float]
+    radius: float
+    length: float
+    normal: _containers.RepeatedScalarFieldContainer[float]
+    offset: float
+    pose: PoseInput
+    attached_to: str
+    def __init__(self, name: _Optional[str] = ..., type: _Optional[str] = ..., size: _Optional[_Iterable[float]] = ..., radius: _Optional[float] = ..., length: _Optional[float] = ..., normal: _Optional[_Iterable[float]] = ..., offset: _Optional[float] = ..., pose: _Optional[_Union[PoseInput, _Mapping]] = ..., attached_to: _Optional[str] = ...) -> None: ...
+
+class AllowedPair(_message.Message):
+    __slots__ = ("a", "b")
+    A_FIELD_NUMBER: _ClassVar[int]
+    B_FIELD_NUMBER: _ClassVar[int]
+    a: str
+    b: str
+    def __init__(self, a: _Optional[str] = ..., b: _Optional[str] = ...) -> None: ...
+
+class Scene(_message.Message):
+    __slots__ = ("robot", "objects", "padding", "allowed_collisions", "generation")
+    ROBOT_FIELD_NUMBER: _ClassVar[int]
+    OBJECTS_FIELD_NUMBER: _ClassVar[int]
+    PADDING_FIELD_NUMBER: _ClassVar[int]
+    ALLOWED_COLLISIONS_FIELD_NUMBER: _ClassVar[int]
+    GENERATION_FIELD_NUMBER: _ClassVar[int]
+    robot: str
+    objects: _containers.RepeatedCompositeFieldContainer[SceneObject]
+    padding: float
+    allowed_collisions: _containers.RepeatedCompositeFieldContainer[AllowedPair]
+    generation: int
+    def __init__(self, robot: _Optional[str] = ..., objects: _Optional[_Iterable[_Union[SceneObject, _Mapping]]] = ..., padding: _Optional[float] = ..., allowed_collisions: _Optional[_Iterable[_Union[AllowedPair, _Mapping]]] = ..., generation: _Optional[int] = ...) -> None: ...
+
+class GetSceneRequest(_message.Message):
+    __slots__ = ("robot_id",)
+    ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
+    robot_id: str
+    def __init__(self, robot_id: _Optional[str] = ...) -> None: ...
+
+class SetSceneRequest(_message.Message):
+    __slots__ = ("robot_id", "objects", "padding", "allowed_collisions")
+    ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
+    OBJECTS_FIELD_NUMBER: _ClassVar[int]
+    PADDING_FIELD_NUMBER: _ClassVar[int]
+    ALLOWED_COLLISIONS_FIELD_NUMBER: _ClassVar[int]
+    robot_id: str
+    objects: _containers.RepeatedCompositeFieldContainer[SceneObject]
+    padding: float
+    allowed_collisions: _containers.RepeatedCompositeFieldContainer[AllowedPair]
+    def __init__(self, robot_id: _Optional[str] = ..., objects: _Optional[_Iterable[_Union[SceneObject, _Mapping]]] = ..., padding: _Optional[float] = ..., allowed_collisions: _Optional[_Iterable[_Union[AllowedPair, _Mapping]]] = ...) -> None: ...
+
+class AddObjectRequest(_message.Message):
+    __slots__ = ("robot_id", "object")
+    ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
+    OBJECT_FIELD_NUMBER: _ClassVar[int]
+    robot_id: str
+    object: SceneObject
+    def __init__(self, robot_id: _Optional[str] = ..., object: _Optional[_Union[SceneObject, _Mapping]] = ...) -> None: ...
+
+class RemoveObjectRequest(_message.Message):
+    __slots__ = ("robot_id", "name")
+    ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
+    NAME_FIELD_NUMBER: _ClassVar[int]
+    robot_id: str
+    name: str
+    def __init__(self, robot_id: _Optional[str] = ..., name: _Optional[str] = ...) -> None: ...
+
+class CheckSceneRequest(_message.Message):
+    __slots__ = ("robot_id", "joints")
+    ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
+    JOINTS_FIELD_NUMBER: _ClassVar[int]
+    robot_id: str
+    joints: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, robot_id: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class CheckedShape(_message.Message):
+    __slots__ = ("name", "kind", "link", "type", "a", "b", "center", "radius", "size", "length", "position", "rotation", "normal", "offset")
+    NAME_FIELD_NUMBER: _ClassVar[int]
+    KIND_FIELD_NUMBER: _ClassVar[int]
+    LINK_FIELD_NUMBER: _ClassVar[int]
+    TYPE_FIELD_NUMBER: _ClassVar[int]
+    A_FIELD_NUMBER: _ClassVar[int]
+    B_FIELD_NUMBER: _ClassVar[int]
+    CENTER_FIELD_NUMBER: _ClassVar[int]
+    RADIUS_FIELD_NUMBER: _ClassVar[int]
+    SIZE_FIELD_NUMBER: _ClassVar[int]
+    LENGTH_FIELD_NUMBER: _ClassVar[int]
+    POSITION_FIELD_NUMBER: _ClassVar[int]
+    ROTATION_FIELD_NUMBER: _ClassVar[int]
+    NORMAL_FIELD_NUMBER: _ClassVar[int]
+    OFFSET_FIELD_NUMBER: _ClassVar[int]
+    name: str
+    kind: str
+    link: str
+    type: str
+    a: _containers.RepeatedScalarFieldContainer[float]
+    b: _containers.RepeatedScalarFieldContainer[float]
+    center: _containers.RepeatedScalarFieldContainer[float]
+    radius: float
+    size: _containers.RepeatedScalarFieldContainer[float]
+    length: float
+    position: _containers.RepeatedScalarFieldContainer[float]
+    rotation: _containers.RepeatedScalarFieldContainer[float]
+    normal: _containers.RepeatedScalarFieldContainer[float]
+    offset: float
+    def __init__(self, name: _Optional[str] = ..., kind: _Optional[str] = ..., link: _Optional[str] = ..., type: _Optional[str] = ..., a: _Optional[_Iterable[float]] = ..., b: _Optional[_Iterable[float]] = ..., center: _Optional[_Iterable[float]] = ..., radius: _Optional[float] = ..., size: _Optional[_Iterable[float]] = ..., length: _Optional[float] = ..., position: _Optional[_Iterable[float]] = ..., rotation: _Optional[_Iterable[float]] = ..., normal: _Optional[_Iterable[float]] = ..., offset: _Optional[float] = ...) -> None: ...
+
+class SceneCheck(_message.Message):
+    __slots__ = ("in_collision", "clearance", "padding", "closest", "point_a", "point_b", "joints", "shapes")
+    IN_COLLISION_FIELD_NUMBER: _ClassVar[int]
+    CLEARANCE_FIELD_NUMBER: _ClassVar[int]
+    PADDING_FIELD_NUMBER: _ClassVar[int]
+    CLOSEST_FIELD_NUMBER: _ClassVar[int]
+    POINT_A_FIELD_NUMBER: _ClassVar[int]
+    POINT_B_FIELD_NUMBER: _ClassVar[int]
+    JOINTS_FIELD_NUMBER: _ClassVar[int]
+    SHAPES_FIELD_NUMBER: _ClassVar[int]
+    in_collision: bool
+    clearance: float
+    padding: float
+    closest: Clearance
+    point_a: _containers.RepeatedScalarFieldContainer[float]
+    point_b: _containers.RepeatedScalarFieldContainer[float]
+    joints: _containers.RepeatedScalarFieldContainer[float]
+    shapes: _containers.RepeatedCompositeFieldContainer[CheckedShape]
+    def __init__(self, in_collision: _Optional[bool] = ..., clearance: _Optional[float] = ..., padding: _Optional[float] = ..., closest: _Optional[_Union[Clearance, _Mapping]] = ..., point_a: _Optional[_Iterable[float]] = ..., point_b: _Optional[_Iterable[float]] = ..., joints: _Optional[_Iterable[float]] = ..., shapes: _Optional[_Iterable[_Union[CheckedShape, _Mapping]]] = ...) -> None: ...
+
+class Clearance(_message.Message):
+    __slots__ = ("distance", "a", "b")
+    DISTANCE_FIELD_NUMBER: _ClassVar[int]
+    A_FIELD_NUMBER: _ClassVar[int]
+    B_FIELD_NUMBER: _ClassVar[int]
+    distance: float
+    a: str
+    b: str
+    def __init__(self, distance: _Optional[float] = ..., a: _Optional[str] = ..., b: _Optional[str] = ...) -> None: ...
+
 class Quaternion(_message.Message):
     __slots__ = ("w", "x", "y", "z")
     W_FIELD_NUMBER: _ClassVar[int]
@@ -201,7 +349,7 @@ class CurrentMove(_message.Message):
     def __init__(self, id: _Optional[int] = ..., phase: _Optional[str] = ..., segment: _Optional[int] = ...) -> None: ...
 
 class State(_message.Message):
-    __slots__ = ("robot", "time", "tick", "mode", "joints", "joint_velocities", "commanded_velocities", "commanded_joints", "pose", "desired", "position_error", "orientation_error", "current_move", "loop_period", "fault", "clamped", "backend_time", "manipulability", "sigma_min", "damping", "speed_fraction")
+    __slots__ = ("robot", "time", "tick", "mode", "joints", "joint_velocities", "commanded_velocities", "commanded_joints", "pose", "desired", "position_error", "orientation_error", "current_move", "loop_period", "fault", "clamped", "backend_time", "manipulability", "sigma_min", "damping", "speed_fraction", "clearance")
     ROBOT_FIELD_NUMBER: _ClassVar[int]
     TIME_FIELD_NUMBER: _ClassVar[int]
     TICK_FIELD_NUMBER: _ClassVar[int]
@@ -223,6 +371,7 @@ class State(_message.Message):
     SIGMA_MIN_FIELD_NUMBER: _ClassVar[int]
     DAMPING_FIELD_NUMBER: _ClassVar[int]
     SPEED_FRACTION_FIELD_NUMBER: _ClassVar[int]
+    CLEARANCE_FIELD_NUMBER: _ClassVar[int]
     robot: str
     time: float
     tick: int
@@ -244,7 +393,8 @@ class State(_message.Message):
     sigma_min: float
     damping: float
     speed_fraction: float
-    def __init__(self, robot: _Optional[str] = ..., time: _Optional[float] = ..., tick: _Optional[int] = ..., mode: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., joint_velocities: _Optional[_Iterable[float]] = ..., commanded_velocities: _Optional[_Iterable[float]] = ..., commanded_joints: _Optional[_Iterable[float]] = ..., pose: _Optional[_Union[Pose, _Mapping]] = ..., desired: _Optional[_Union[Pose, _Mapping]] = ..., position_error: _Optional[float] = ..., orientation_error: _Optional[float] = ..., current_move: _Optional[_Union[CurrentMove, _Mapping]] = ..., loop_period: _Optional[float] = ..., fault: _Optional[str] = ..., clamped: _Optional[bool] = ..., backend_time: _Optional[float] = ..., manipulability: _Optional[float] = ..., sigma_min: _Optional[float] = ..., damping: _Optional[float] = ..., speed_fraction: _Optional[float] = ...) -> None: ...
+    clearance: Clearance
+    def __init__(self, robot: _Optional[str] = ..., time: _Optional[float] = ..., tick: _Optional[int] = ..., mode: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., joint_velocities: _Optional[_Iterable[float]] = ..., commanded_velocities: _Optional[_Iterable[float]] = ..., commanded_joints: _Optional[_Iterable[float]] = ..., pose: _Optional[_Union[Pose, _Mapping]] = ..., desired: _Optional[_Union[Pose, _Mapping]] = ..., position_error: _Optional[float] = ..., orientation_error: _Optional[float] = ..., current_move: _Optional[_Union[CurrentMove, _Mapping]] = ..., loop_period: _Optional[float] = ..., fault: _Optional[str] = ..., clamped: _Optional[bool] = ..., backend_time: _Optional[float] = ..., manipulability: _Optional[float] = ..., sigma_min: _Optional[float] = ..., damping: _Optional[float] = ..., speed_fraction: _Optional[float] = ..., clearance: _Optional[_Union[Clearance, _Mapping]] = ...) -> None: ...
 
 class StreamStateRequest(_message.Message):
     __slots__ = ("robot_id", "rate")
@@ -255,7 +405,7 @@ class StreamStateRequest(_message.Message):
     def __init__(self, robot_id: _Optional[str] = ..., rate: _Optional[float] = ...) -> None: ...
 
 class MoveRequest(_message.Message):
-    __slots__ = ("robot_id", "target", "duration", "gains", "tolerance", "settle_timeout", "preempt", "dry_run", "rate", "speed_scale", "waypoints", "blend_radius", "speed", "acceleration")
+    __slots__ = ("robot_id", "target", "duration", "gains", "tolerance", "settle_timeout", "preempt", "dry_run", "rate", "speed_scale", "waypoints", "blend_radius", "speed", "acceleration", "avoid_collisions", "planning_timeout", "seed")
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     TARGET_FIELD_NUMBER: _ClassVar[int]
     DURATION_FIELD_NUMBER: _ClassVar[int]
@@ -270,6 +420,9 @@ class MoveRequest(_message.Message):
     BLEND_RADIUS_FIELD_NUMBER: _ClassVar[int]
     SPEED_FIELD_NUMBER: _ClassVar[int]
     ACCELERATION_FIELD_NUMBER: _ClassVar[int]
+    AVOID_COLLISIONS_FIELD_NUMBER: _ClassVar[int]
+    PLANNING_TIMEOUT_FIELD_NUMBER: _ClassVar[int]
+    SEED_FIELD_NUMBER: _ClassVar[int]
     robot_id: str
     target: PoseInput
     duration: float
@@ -284,10 +437,13 @@ class MoveRequest(_message.Message):
     blend_radius: float
     speed: float
     acceleration: float
-    def __init__(self, robot_id: _Optional[str] = ..., target: _Optional[_Union[PoseInput, _Mapping]] = ..., duration: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., preempt: _Optional[bool] = ..., dry_run: _Optional[bool] = ..., rate: _Optional[float] = ..., speed_scale: _Optional[float] = ..., waypoints: _Optional[_Iterable[_Union[PoseInput, _Mapping]]] = ..., blend_radius: _Optional[float] = ..., speed: _Optional[float] = ..., acceleration: _Optional[float] = ...) -> None: ...
+    avoid_collisions: bool
+    planning_timeout: float
+    seed: int
+    def __init__(self, robot_id: _Optional[str] = ..., target: _Optional[_Union[PoseInput, _Mapping]] = ..., duration: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., preempt: _Optional[bool] = ..., dry_run: _Optional[bool] = ..., rate: _Optional[float] = ..., speed_scale: _Optional[float] = ..., waypoints: _Optional[_Iterable[_Union[PoseInput, _Mapping]]] = ..., blend_radius: _Optional[float] = ..., speed: _Optional[float] = ..., acceleration: _Optional[float] = ..., avoid_collisions: _Optional[bool] = ..., planning_timeout: _Optional[float] = ..., seed: _Optional[int] = ...) -> None: ...
 
 class JointMoveRequest(_message.Message):
-    __slots__ = ("robot_id", "joints", "duration", "gains", "tolerance", "settle_timeout", "preempt", "dry_run", "rate", "pose", "configuration", "solution", "relative", "speed_scale", "waypoints", "blend_radius", "speed", "acceleration")
+    __slots__ = ("robot_id", "joints", "duration", "gains", "tolerance", "settle_timeout", "preempt", "dry_run", "rate", "pose", "configuration", "solution", "relative", "speed_scale", "waypoints", "blend_radius", "speed", "acceleration", "avoid_collisions", "planning_timeout", "seed")
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     JOINTS_FIELD_NUMBER: _ClassVar[int]
     DURATION_FIELD_NUMBER: _ClassVar[int]
@@ -306,6 +462,9 @@ class JointMoveRequest(_message.Message):
     BLEND_RADIUS_FIELD_NUMBER: _ClassVar[int]
     SPEED_FIELD_NUMBER: _ClassVar[int]
     ACCELERATION_FIELD_NUMBER: _ClassVar[int]
+    AVOID_COLLISIONS_FIELD_NUMBER: _ClassVar[int]
+    PLANNING_TIMEOUT_FIELD_NUMBER: _ClassVar[int]
+    SEED_FIELD_NUMBER: _ClassVar[int]
     robot_id: str
     joints: _containers.RepeatedScalarFieldContainer[float]
     duration: float
@@ -324,7 +483,10 @@ class JointMoveRequest(_message.Message):
     blend_radius: float
     speed: float
     acceleration: float
-    def __init__(self, robot_id: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., duration: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., preempt: _Optional[bool] = ..., dry_run: _Optional[bool] = ..., rate: _Optional[float] = ..., pose: _Optional[_Union[PoseInput, _Mapping]] = ..., configuration: _Optional[_Union[Configuration, _Mapping]] = ..., solution: _Optional[int] = ..., relative: _Optional[bool] = ..., speed_scale: _Optional[float] = ..., waypoints: _Optional[_Iterable[_Union[JointWaypoint, _Mapping]]] = ..., blend_radius: _Optional[float] = ..., speed: _Optional[float] = ..., acceleration: _Optional[float] = ...) -> None: ...
+    avoid_collisions: bool
+    planning_timeout: float
+    seed: int
+    def __init__(self, robot_id: _Optional[str] = ..., joints: _Optional[_Iterable[float]] = ..., duration: _Optional[float] = ..., gains: _Optional[_Union[Gains, _Mapping]] = ..., tolerance: _Optional[_Union[Tolerance, _Mapping]] = ..., settle_timeout: _Optional[float] = ..., preempt: _Optional[bool] = ..., dry_run: _Optional[bool] = ..., rate: _Optional[float] = ..., pose: _Optional[_Union[PoseInput, _Mapping]] = ..., configuration: _Optional[_Union[Configuration, _Mapping]] = ..., solution: _Optional[int] = ..., relative: _Optional[bool] = ..., speed_scale: _Optional[float] = ..., waypoints: _Optional[_Iterable[_Union[JointWaypoint, _Mapping]]] = ..., blend_radius: _Optional[float] = ..., speed: _Optional[float] = ..., acceleration: _Optional[float] = ..., avoid_collisions: _Optional[bool] = ..., planning_timeout: _Optional[float] = ..., seed: _Optional[int] = ...) -> None: ...
 
 class JointWaypoint(_message.Message):
     __slots__ = ("joints",)
@@ -401,7 +563,7 @@ class PathPoint(_message.Message):
     def __init__(self, t: _Optional[float] = ..., joints: _Optional[_Iterable[float]] = ..., joint_velocities: _Optional[_Iterable[float]] = ..., position: _Optional[_Iterable[float]] = ..., segment: _Optional[int] = ...) -> None: ...
 
 class Prediction(_message.Message):
-    __slots__ = ("ok", "code", "detail", "duration", "dt", "ticks", "path", "peak_joint_speed", "speed_limit", "speed_margin", "position_margin", "min_singular_value", "arrival_time", "final_position_error", "final_orientation_error", "final_joint_error", "shortest_duration", "timing", "optimal_duration", "peak_jerk", "peak_joint_acceleration", "acceleration_limit", "speed_fraction", "peak_segment")
+    __slots__ = ("ok", "code", "detail", "duration", "dt", "ticks", "path", "peak_joint_speed", "speed_limit", "speed_margin", "position_margin", "min_singular_value", "arrival_time", "final_position_error", "final_orientation_error", "final_joint_error", "shortest_duration", "timing", "optimal_duration", "peak_jerk", "peak_joint_acceleration", "acceleration_limit", "speed_fraction", "peak_segment", "clearance", "planned_waypoints", "direct_blocked_by")
     OK_FIELD_NUMBER: _ClassVar[int]
     CODE_FIELD_NUMBER: _ClassVar[int]
     DETAIL_FIELD_NUMBER: _ClassVar[int]
@@ -426,6 +588,9 @@ class Prediction(_message.Message):
     ACCELERATION_LIMIT_FIELD_NUMBER: _ClassVar[int]
     SPEED_FRACTION_FIELD_NUMBER: _ClassVar[int]
     PEAK_SEGMENT_FIELD_NUMBER: _ClassVar[int]
+    CLEARANCE_FIELD_NUMBER: _ClassVar[int]
+    PLANNED_WAYPOINTS_FIELD_NUMBER: _ClassVar[int]
+    DIRECT_BLOCKED_BY_FIELD_NUMBER: _ClassVar[int]
     ok: bool
     code: str
     detail: str
@@ -450,7 +615,10 @@ class Prediction(_message.Message):
     acceleration_limit: _containers.RepeatedScalarFieldContainer[float]
     speed_fraction: float
     peak_segment: _containers.RepeatedScalarFieldContainer[int]
-    def __init__(self, ok: _Optional[bool] = ..., code: _Optional[str] = ..., detail: _Optional[str] = ..., duration: _Optional[float] = ..., dt: _Optional[float] = ..., ticks: _Optional[int] = ..., path: _Optional[_Iterable[_Union[PathPoint, _Mapping]]] = ..., peak_joint_speed: _Optional[_Iterable[float]] = ..., speed_limit: _Optional[_Iterable[float]] = ..., speed_margin: _Optional[_Iterable[float]] = ..., position_margin: _Optional[_Iterable[float]] = ..., min_singular_value: _Optional[float] = ..., arrival_time: _Optional[float] = ..., final_position_error: _Optional[float] = ..., final_orientation_error: _Optional[float] = ..., final_joint_error: _Optional[float] = ..., shortest_duration: _Optional[float] = ..., timing: _Optional[str] = ..., optimal_duration: _Optional[float] = ..., peak_jerk: _Optional[float] = ..., peak_joint_acceleration: _Optional[_Iterable[float]] = ..., acceleration_limit: _Optional[_Iterable[float]] = ..., speed_fraction: _Optional[float] = ..., peak_segment: _Optional[_Iterable[int]] = ...) -> None: ...
+    clearance: Clearance
+    planned_waypoints: _containers.RepeatedScalarFieldContainer[float]
+    direct_blocked_by: _containers.RepeatedScalarFieldContainer[str]
+    def __init__(self, ok: _Optional[bool] = ..., code: _Optional[str] = ..., detail: _Optional[str] = ..., duration: _Optional[float] = ..., dt: _Optional[float] = ..., ticks: _Optional[int] = ..., path: _Optional[_Iterable[_Union[PathPoint, _Mapping]]] = ..., peak_joint_speed: _Optional[_Iterable[float]] = ..., speed_limit: _Optional[_Iterable[float]] = ..., speed_margin: _Optional[_Iterable[float]] = ..., position_margin: _Optional[_Iterable[float]] = ..., min_singular_value: _Optional[float] = ..., arrival_time: _Optional[float] = ..., final_position_error: _Optional[float] = ..., final_orientation_error: _Optional[float] = ..., final_joint_error: _Optional[float] = ..., shortest_duration: _Optional[float] = ..., timing: _Optional[str] = ..., optimal_duration: _Optional[float] = ..., peak_jerk: _Optional[float] = ..., peak_joint_acceleration: _Optional[_Iterable[float]] = ..., acceleration_limit: _Optional[_Iterable[float]] = ..., speed_fraction: _Optional[float] = ..., peak_segment: _Optional[_Iterable[int]] = ..., clearance: _Optional[_Union[Clearance, _Mapping]] = ..., planned_waypoints: _Optional[_Iterable[float]] = ..., direct_blocked_by: _Optional[_Iterable[str]] = ...) -> None: ...
 
 class MoveFeedback(_message.Message):
     __slots__ = ("accepted", "progress", "ended", "prediction")

@@ -99,6 +99,31 @@ class MotionStub:
                 request_serializer=urmotion_dot_v1_dot_motion__pb2.ServoCommand.SerializeToString,
                 response_deserializer=urmotion_dot_v1_dot_motion__pb2.ServoFeedback.FromString,
                 _registered_method=True)
+        self.GetScene = channel.unary_unary(
+                '/urmotion.v1.Motion/GetScene',
+                request_serializer=urmotion_dot_v1_dot_motion__pb2.GetSceneRequest.SerializeToString,
+                response_deserializer=urmotion_dot_v1_dot_motion__pb2.Scene.FromString,
+                _registered_method=True)
+        self.SetScene = channel.unary_unary(
+                '/urmotion.v1.Motion/SetScene',
+                request_serializer=urmotion_dot_v1_dot_motion__pb2.SetSceneRequest.SerializeToString,
+                response_deserializer=urmotion_dot_v1_dot_motion__pb2.Scene.FromString,
+                _registered_method=True)
+        self.AddObject = channel.unary_unary(
+                '/urmotion.v1.Motion/AddObject',
+                request_serializer=urmotion_dot_v1_dot_motion__pb2.AddObjectRequest.SerializeToString,
+                response_deserializer=urmotion_dot_v1_dot_motion__pb2.Scene.FromString,
+                _registered_method=True)
+        self.RemoveObject = channel.unary_unary(
+                '/urmotion.v1.Motion/RemoveObject',
+                request_serializer=urmotion_dot_v1_dot_motion__pb2.RemoveObjectRequest.SerializeToString,
+                response_deserializer=urmotion_dot_v1_dot_motion__pb2.Scene.FromString,
+                _registered_method=True)
+        self.CheckScene = channel.unary_unary(
+                '/urmotion.v1.Motion/CheckScene',
+                request_serializer=urmotion_dot_v1_dot_motion__pb2.CheckSceneRequest.SerializeToString,
+                response_deserializer=urmotion_dot_v1_dot_motion__pb2.SceneCheck.FromString,
+                _registered_method=True)
 
 
 class MotionServicer:
@@ -203,6 +228,41 @@ class MotionServicer:
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
+    def GetScene(self, request, context):
+        """The scene every move of the robot is checked against (docs/collision.md).
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def SetScene(self, request, context):
+        """Replaces the scene; INVALID_ARGUMENT names the field and changes nothing.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def AddObject(self, request, context):
+        """Adds one object; a taken name is INVALID_ARGUMENT.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def RemoveObject(self, request, context):
+        """Removes one object; NOT_FOUND for an unknown name.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def CheckScene(self, request, context):
+        """The arm and the scene at some joints (the arm's own when empty): changes nothing.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
 
 def add_MotionServicer_to_server(servicer, server):
     rpc_method_handlers = {
@@ -270,6 +330,31 @@ def add_MotionServicer_to_server(servicer, server):
                     servicer.Servo,
                     request_deserializer=urmotion_dot_v1_dot_motion__pb2.ServoCommand.FromString,
                     response_serializer=urmotion_dot_v1_dot_motion__pb2.ServoFeedback.SerializeToString,
+            ),
+            'GetScene': grpc.unary_unary_rpc_method_handler(
+                    servicer.GetScene,
+                    request_deserializer=urmotion_dot_v1_dot_motion__pb2.GetSceneRequest.FromString,
+                    response_serializer=urmotion_dot_v1_dot_motion__pb2.Scene.SerializeToString,
+            ),
+            'SetScene': grpc.unary_unary_rpc_method_handler(
+                    servicer.SetScene,
+                    request_deserializer=urmotion_dot_v1_dot_motion__pb2.SetSceneRequest.FromString,
+                    response_serializer=urmotion_dot_v1_dot_motion__pb2.Scene.SerializeToString,
+            ),
+            'AddObject': grpc.unary_unary_rpc_method_handler(
+                    servicer.AddObject,
+                    request_deserializer=urmotion_dot_v1_dot_motion__pb2.AddObjectRequest.FromString,
+                    response_serializer=urmotion_dot_v1_dot_motion__pb2.Scene.SerializeToString,
+            ),
+            'RemoveObject': grpc.unary_unary_rpc_method_handler(
+                    servicer.RemoveObject,
+                    request_deserializer=urmotion_dot_v1_dot_motion__pb2.RemoveObjectRequest.FromString,
+                    response_serializer=urmotion_dot_v1_dot_motion__pb2.Scene.SerializeToString,
+            ),
+            'CheckScene': grpc.unary_unary_rpc_method_handler(
+                    servicer.CheckScene,
+                    request_deserializer=urmotion_dot_v1_dot_motion__pb2.CheckSceneRequest.FromString,
+                    response_serializer=urmotion_dot_v1_dot_motion__pb2.SceneCheck.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -623,6 +708,141 @@ class Motion:
             '/urmotion.v1.Motion/Servo',
             urmotion_dot_v1_dot_motion__pb2.ServoCommand.SerializeToString,
             urmotion_dot_v1_dot_motion__pb2.ServoFeedback.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def GetScene(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/urmotion.v1.Motion/GetScene',
+            urmotion_dot_v1_dot_motion__pb2.GetSceneRequest.SerializeToString,
+            urmotion_dot_v1_dot_motion__pb2.Scene.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def SetScene(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/urmotion.v1.Motion/SetScene',
+            urmotion_dot_v1_dot_motion__pb2.SetSceneRequest.SerializeToString,
+            urmotion_dot_v1_dot_motion__pb2.Scene.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def AddObject(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/urmotion.v1.Motion/AddObject',
+            urmotion_dot_v1_dot_motion__pb2.AddObjectRequest.SerializeToString,
+            urmotion_dot_v1_dot_motion__pb2.Scene.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def RemoveObject(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/urmotion.v1.Motion/RemoveObject',
+            urmotion_dot_v1_dot_motion__pb2.RemoveObjectRequest.SerializeToString,
+            urmotion_dot_v1_dot_motion__pb2.Scene.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def CheckScene(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/urmotion.v1.Motion/CheckScene',
+            urmotion_dot_v1_dot_motion__pb2.CheckSceneRequest.SerializeToString,
+            urmotion_dot_v1_dot_motion__pb2.SceneCheck.FromString,
             options,
             channel_credentials,
             insecure,
