@@ -14,6 +14,9 @@ use std::sync::Arc;
 use crate::collision::{Closest, CollisionWorld, Posture};
 use crate::kinematics::Joints;
 
+/// A tick's change of clearance below which a command is not approaching anything (m).
+const APPROACH_TOLERANCE: f64 = 1e-9;
+
 /// The clearance a sample carries: the smallest distance and the pair (m; negative inside).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Clearance {
@@ -87,8 +90,10 @@ impl Keepout {
         if !now.distance.is_finite() || qdot.iter().all(|v| *v == 0.0) {
             return (*qdot, false);
         }
+        // Not closer a tick on (to rounding: a turn of the base moves nothing relative to the
+        // floor, and the bound below would still see the whole arm swing).
         let ahead = world.check(&(q + qdot * dt), &mut self.ahead);
-        if ahead.distance >= now.distance {
+        if ahead.distance >= now.distance - APPROACH_TOLERANCE {
             return (*qdot, false);
         }
         let slack = now.distance - world.padding();

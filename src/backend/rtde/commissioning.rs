@@ -13,7 +13,6 @@
 //! registers are held by a client writing that handshake, it says to stop the service first
 //! and sends nothing.
 
-use std::io::Write;
 use std::net::{SocketAddr, TcpStream};
 use std::time::{Duration, Instant};
 
@@ -871,10 +870,7 @@ impl Link {
         // Hold first, so the program never acts on values an earlier client left.
         self.send(mode::HOLD, [0.0; 6])?;
         let addr = address.socket(address.script_port)?;
-        let mut stream =
-            TcpStream::connect_timeout(&addr, CONNECT_TIMEOUT).map_err(|e| format!("{addr}: {e}"))?;
-        stream
-            .write_all(self.params.render().as_bytes())
+        super::program::send_script(addr, &self.params.render(), CONNECT_TIMEOUT)
             .map_err(|e| format!("cannot send urmotion's program to {addr}: {e}"))?;
         let deadline = Instant::now() + PROGRAM_TIMEOUT;
         loop {

@@ -32,8 +32,6 @@ pub mod program;
 pub mod urscript;
 pub mod variables;
 
-use std::io::Write;
-use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
 use self::address::RtdeAddress;
@@ -485,13 +483,11 @@ impl RtdeBackend {
             .address
             .socket(self.address.script_port)
             .map_err(|reason| BackendError::Disconnected { reason })?;
-        let cannot = |e: std::io::Error| BackendError::Disconnected {
-            reason: format!("cannot send the program to {addr} (script port): {e}"),
-        };
-        let mut stream = TcpStream::connect_timeout(&addr, CONNECT_TIMEOUT).map_err(cannot)?;
-        stream.write_all(self.params.render().as_bytes()).map_err(cannot)?;
-        stream.flush().map_err(cannot)?;
-        Ok(())
+        program::send_script(addr, &self.params.render(), CONNECT_TIMEOUT).map_err(|e| {
+            BackendError::Disconnected {
+                reason: format!("cannot send the program to {addr} (script port): {e}"),
+            }
+        })
     }
 
     /// Commands sent that the program has not acted on, once it has had time to act.
