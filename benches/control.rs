@@ -118,6 +118,7 @@ fn whole_move(c: &mut Criterion) {
         settle: 0.0,
         dt,
         gains: Gains::default(),
+        scene: Default::default(),
     };
     assert_eq!(request.ticks(), 1500);
     c.bench_function("simulate_run_1500_ticks", |b| {

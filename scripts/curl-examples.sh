@@ -77,14 +77,6 @@ echo "# how close the arm is to a singularity, and the damping in use"
 out=$(curl -s "$BASE/v1/robots/ur10/state")
 echo "$out" | grep -o '"conditioning":{[^}]*},"speed_fraction":[0-9.]*'; expect '"sigma_min":' "$out"; expect '"speed_fraction":1.0' "$out"
 
-echo "# start a move, then stop it"
-out=$(curl -s -X POST "$BASE/v1/robots/ur10/moves" \
-  -H 'Content-Type: application/json' \
-  -d '{"target": {"position": [-0.7, -0.2, 0.5]}, "duration": 4}')
-echo "$out"; expect '"phase":"accepted"' "$out"
-out=$(curl -s -X POST "$BASE/v1/robots/ur10/stop")
-echo "$out"; expect '"stopped_move":' "$out"
-
 echo "# the cell: a box on the path, and the move that would run into it refused naming it"
 out=$(curl -s -X POST "$BASE/v1/robots/ur10/moves?wait=true" \
   -H 'Content-Type: application/json' \
@@ -100,6 +92,14 @@ out=$(curl -s -X POST "$BASE/v1/robots/ur10/moves" \
 echo "$out"; expect '"code":"collision"' "$out"; expect "box 'fixture'" "$out"
 out=$(curl -s -X DELETE "$BASE/v1/robots/ur10/scene/objects/fixture")
 expect '"generation":2' "$out"
+
+echo "# start a move, then stop it"
+out=$(curl -s -X POST "$BASE/v1/robots/ur10/moves" \
+  -H 'Content-Type: application/json' \
+  -d '{"target": {"position": [-0.7, -0.2, 0.5]}, "duration": 4}')
+echo "$out"; expect '"phase":"accepted"' "$out"
+out=$(curl -s -X POST "$BASE/v1/robots/ur10/stop")
+echo "$out"; expect '"stopped_move":' "$out"
 
 echo "# a bad request and its answer"
 out=$(curl -s -i -X POST "$BASE/v1/robots/ur10/moves" \

@@ -270,3 +270,42 @@ fn the_emulator_takes_its_start_joints_comma_separated_as_documented() {
     assert_eq!(five.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&five.stderr).contains("--joints: six finite numbers"));
 }
+
+#[test]
+fn simulate_checks_the_move_against_its_scene_and_reports_the_clearance() {
+    // The UR10 at home has its TCP near (−0.688, −0.164, 0.647); the move goes 0.3 m along +y.
+    let request = |lift: f64| {
+        format!(
+            r#"{{"target": {{"position": [-0.688, 0.136, 0.6471]}}, "duration": 3,
+                "scene": {{"objects": [{{"name": "fixture", "type": "box", "size": [0.08, 0.08, 0.08],
+                           "pose": {{"position": [-0.688, -0.014, {}]}}}}]}}}}"#,
+            0.6471 + lift
+        )
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("request.json");
+    std::fs::write(&path, request(0.0)).unwrap();
+    let out = dir.path().join("out");
+    let refused = simulate(&path, &out);
+    let stderr = String::from_utf8(refused.stderr).unwrap();
+    assert_eq!(refused.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("box 'fixture'") && stderr.contains("serve refuses"), "{stderr}");
+    std::fs::write(&path, request(0.3)).unwrap();
+    let ran = simulate(&path, &out);
+    assert!(ran.status.success(), "{}", String::from_utf8_lossy(&ran.stderr));
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let clearance = &summary["clearance"];
+    assert_eq!(clearance["collides"], false, "{summary}");
+    assert!(clearance["distance"].as_f64().unwrap() > 0.01, "{summary}");
+    assert_eq!(clearance["padding"], 0.01);
+    // A bad scene names its field.
+    std::fs::write(
+        &path,
+        r#"{"target": {"position": [-0.6, -0.2, 0.6]}, "duration": 2, "scene": {"objects": [{"name": "a", "type": "sphere", "radius": 0}]}}"#,
+    )
+    .unwrap();
+    let bad = simulate(&path, &dir.path().join("never"));
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8(bad.stderr).unwrap().contains("scene.objects[0].radius"));
+}

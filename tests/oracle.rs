@@ -101,6 +101,7 @@ fn check_against_oracle(
         settle: 1.0,
         dt: 0.002,
         gains: Gains::default(),
+        scene: Default::default(),
     };
     let sim = run(&request, CommandMode::Velocity).unwrap();
     let start = forward(&model, &Joints::from(q0));
@@ -155,6 +156,7 @@ fn rotation_of_exactly_180_degrees_reaches_the_target() {
             settle: 1.0,
             dt: 0.002,
             gains: Gains::default(),
+            scene: Default::default(),
         };
         let sim = run(&request, CommandMode::Velocity).unwrap();
         assert!((sim.trajectory.rotation().angle - PI).abs() < 1e-9);
@@ -196,6 +198,7 @@ fn target_beyond_reach_is_approached_and_reported() {
         settle: 1.0,
         dt: 0.002,
         gains: Gains::default(),
+        scene: Default::default(),
     };
     let summary = Summary::of(&run(&request, CommandMode::Velocity).unwrap().view());
     assert!(summary.position_error > 0.2, "{summary:?}");

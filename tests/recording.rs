@@ -291,3 +291,38 @@ async fn files_rotate_after_their_time_each_one_whole() {
         last_tick = states.last().map(|s| s.tick);
     }
 }
+
+#[tokio::test]
+async fn the_recording_carries_the_scene_and_every_change_of_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let record = dir.path().join("rec");
+    let mut server = Server::start(&["--record", record.to_str().unwrap()]);
+    let client = reqwest::Client::new();
+    let object = json!({"name": "fixture", "type": "box", "size": [0.1, 0.1, 0.1], "pose": {"position": [0.6, 0.0, 0.05]}});
+    let added = client.post(server.url("/v1/robots/ur10/scene/objects")).json(&object).send().await.unwrap();
+    assert_eq!(added.status(), 201);
+    let removed = client.delete(server.url("/v1/robots/ur10/scene/objects/fixture")).send().await.unwrap();
+    assert_eq!(removed.status(), 200);
+    assert!(server.terminate().success());
+    let files = mcap_files(&record);
+    let bytes = std::fs::read(&files[0]).unwrap();
+    // Every foxglove.SceneUpdate on the robot's scene channel, in order.
+    let updates: Vec<foxglove::messages::SceneUpdate> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == "/urmotion/ur10/scene")
+        .map(|m| foxglove::messages::SceneUpdate::decode(&*m.data).unwrap())
+        .collect();
+    let drawn = |u: &foxglove::messages::SceneUpdate, id: &str| u.entities.iter().any(|e| e.id == id);
+    // The floor from the start, the fixture when added (a cube), then deleted by id.
+    assert!(updates.iter().any(|u| drawn(u, "ur10/object/floor")), "the opening scene has the floor");
+    let added = updates.iter().position(|u| drawn(u, "ur10/object/fixture")).expect("the fixture is drawn");
+    assert_eq!(
+        updates[added].entities.iter().find(|e| e.id == "ur10/object/fixture").unwrap().cubes.len(),
+        1
+    );
+    assert!(
+        updates[added..].iter().any(|u| u.deletions.iter().any(|d| d.id == "ur10/object/fixture")),
+        "its removal is recorded"
+    );
+}

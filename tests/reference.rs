@@ -86,6 +86,7 @@ fn request_of(mv: &serde_json::Value) -> SimulationRequest {
             damping: inputs["k_dls"].as_f64().unwrap(),
             ..Gains::default()
         },
+        scene: Default::default(),
     }
 }
 

@@ -680,6 +680,8 @@ impl Session {
         // Told to the loop before it is in force: a scene the loop cannot take changes nothing.
         self.inner.outbox.send(LoopCommand::Scene { world, added })?;
         arm.scene = (scene, arm.scene.1 + 1);
+        // The recorder and Foxglove draw it (under the lock: in the order of the changes).
+        self.inner.shared.offer(TapItem::Scene(arm.scene.0.clone(), arm.scene.1));
         Ok(arm.scene.clone())
     }
 

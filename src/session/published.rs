@@ -74,6 +74,8 @@ pub enum TapItem {
     Sample(SharedSample),
     /// A lifecycle event: the move's record right after it.
     Event(Box<MoveStatus>),
+    /// The scene after a change, with its generation.
+    Scene(Arc<crate::collision::Scene>, u64),
 }
 
 /// One item, with the robot whose session published it.

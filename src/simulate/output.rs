@@ -46,7 +46,7 @@ pub fn write_outputs(sim: &Simulation, dir: &Path) -> Result<Summary, OutputErro
     };
     fs::create_dir_all(dir).map_err(io_error(dir))?;
     write_trace(sim, &dir.join("trace.csv"))?;
-    let summary = Summary::of(&sim.view());
+    let summary = Summary { clearance: sim.clearance.clone(), ..Summary::of(&sim.view()) };
     let summary_path = dir.join("summary.json");
     let mut text = serde_json::to_string_pretty(&summary)
         .map_err(|e| OutputError::Io { path: summary_path.clone(), source: e.into() })?;

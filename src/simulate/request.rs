@@ -59,10 +59,13 @@ pub struct SimulationInput {
     /// Controller gains, default the seed's (the session's defaults).
     #[serde(default)]
     pub gains: GainsInput,
+    /// The scene the move is checked against, as `PUT …/scene` takes it; default serve's, the
+    /// floor (docs/collision.md).
+    pub scene: Option<crate::api::wire::SceneInput>,
 }
 
 /// A checked simulation request.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SimulationRequest {
     /// The robot model.
     pub model: RobotModel,
@@ -78,6 +81,8 @@ pub struct SimulationRequest {
     pub dt: f64,
     /// Controller gains.
     pub gains: Gains,
+    /// The scene it is checked against.
+    pub scene: std::sync::Arc<crate::collision::Scene>,
 }
 
 impl SimulationRequest {
@@ -108,7 +113,26 @@ impl SimulationRequest {
     /// The checks `serve` makes before any preflight (the one validator, with this run's
     /// step): `Err` says what serve would refuse, in serve's words.
     pub fn check(&self) -> Result<(), SessionError> {
-        validate_move(&self.model, &self.move_request(), self.dt)
+        let request = self.move_request();
+        validate_move(&self.model, &request, self.dt)?;
+        // And the scene, with serve's continuous check along the same rollout.
+        let world = self.world();
+        let prediction = crate::session::prediction::predict_in(
+            &self.model,
+            Some(&world),
+            &request,
+            &self.initial_joints,
+            self.dt,
+        )?;
+        match prediction.collision.as_ref().and_then(|c| c.refusal()) {
+            Some(refusal) => Err(refusal),
+            None => Ok(()),
+        }
+    }
+
+    /// The arm and this run's scene, compiled.
+    pub fn world(&self) -> crate::collision::CollisionWorld {
+        crate::collision::CollisionWorld::new(&self.model, &self.scene)
     }
 
     /// Number of ticks: `round((duration + settle) / dt)`.
@@ -189,7 +213,17 @@ impl SimulationInput {
                 ),
             ));
         }
-        Ok(SimulationRequest { model, initial_joints, target, duration, settle, dt, gains })
+        let scene = match &self.scene {
+            None => crate::collision::Scene::default(),
+            Some(scene) => scene.to_scene().map_err(|e| match e {
+                SessionError::InvalidRequest { field, problem } => {
+                    FieldError::new(format!("scene.{field}"), problem)
+                }
+                other => FieldError::new("scene", other.to_string()),
+            })?,
+        };
+        let scene = std::sync::Arc::new(scene);
+        Ok(SimulationRequest { model, initial_joints, target, duration, settle, dt, gains, scene })
     }
 }
 

@@ -54,6 +54,8 @@ pub struct Simulation {
     pub final_joints: Joints,
     /// Effector pose at `q_N`.
     pub final_pose: EffectorPose,
+    /// The smallest clearance along the run, against the request's scene.
+    pub clearance: Option<super::summary::ClearanceSummary>,
 }
 
 /// One move's run as the figures and the summary read it: a simulation's, or a recorded
@@ -138,11 +140,17 @@ pub fn run(request: &SimulationRequest, mode: CommandMode) -> Result<Simulation,
     let mut arm = SimulatedArm::new(request.initial_joints, request.dt, mode);
     let ticks = request.ticks();
     let mut trace = Vec::with_capacity(ticks);
+    let world = request.world();
+    let mut sweep = crate::collision::Sweep::start(&world, &request.initial_joints, 0.0);
+    let mut hit = None;
     let backend_error = |tick| move |source| SimulationError::Backend { tick, source };
     for tick in 0..ticks {
         let t = tick as f64 * request.dt;
         let now = rollout.step().map_err(|source| SimulationError::Control { tick, t, source })?;
         let step = &now.step;
+        if hit.is_none() {
+            hit = sweep.to(&now.q, t).err();
+        }
         trace.push(TraceRow {
             tick,
             t,
@@ -157,8 +165,22 @@ pub fn run(request: &SimulationRequest, mode: CommandMode) -> Result<Simulation,
         rollout.advance_to(arm.read().map_err(backend_error(tick + 1))?.position);
     }
     let final_joints = *rollout.joints();
+    let report = sweep.report();
+    let closest = match &hit {
+        Some(h) if h.closest.distance < report.closest.distance => (h.closest, h.time),
+        _ => (report.closest, report.time),
+    };
+    let clearance = closest.0.distance.is_finite().then(|| super::summary::ClearanceSummary {
+        distance: closest.0.distance,
+        a: world.name(closest.0.pair.0).to_owned(),
+        b: world.name(closest.0.pair.1).to_owned(),
+        time: closest.1,
+        padding: world.padding(),
+        collides: hit.is_some(),
+    });
     Ok(Simulation {
-        request: *request,
+        clearance,
+        request: request.clone(),
         trajectory,
         trace,
         final_joints,

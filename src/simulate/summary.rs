@@ -65,6 +65,26 @@ pub struct Summary {
     pub max_orientation_tracking_error: f64,
     /// Every joint limit crossed; empty when none.
     pub limit_violations: Vec<LimitViolation>,
+    /// The smallest clearance against the request's scene (simulations; not replays).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clearance: Option<ClearanceSummary>,
+}
+
+/// The smallest clearance of a run against its scene, certified between ticks.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ClearanceSummary {
+    /// Signed distance (m).
+    pub distance: f64,
+    /// One shape.
+    pub a: String,
+    /// The other.
+    pub b: String,
+    /// When (s).
+    pub time: f64,
+    /// The scene's padding (m).
+    pub padding: f64,
+    /// Whether the run came closer than the padding (serve refuses such a move).
+    pub collides: bool,
 }
 
 impl Summary {
@@ -95,6 +115,7 @@ impl Summary {
             max_position_tracking_error: max_ep,
             max_orientation_tracking_error: max_eo,
             limit_violations: limit_violations(run),
+            clearance: None,
         }
     }
 }

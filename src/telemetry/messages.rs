@@ -33,6 +33,18 @@ struct RobotClock {
     transforms: Option<u64>,
     /// The pose at the latest sample (a new move's path starts there).
     pose: Option<EffectorPose>,
+    /// The scene's objects drawn last, by name (a later scene without one deletes it).
+    objects: Vec<String>,
+}
+
+impl RobotClock {
+    /// The objects drawn before and not in `scene`; `scene`'s are drawn from now on.
+    fn redraw(&mut self, scene: &crate::collision::Scene) -> Vec<String> {
+        let gone =
+            self.objects.iter().filter(|n| !scene.objects().iter().any(|o| &o.name == *n)).cloned().collect();
+        self.objects = scene.objects().iter().map(|o| o.name.clone()).collect();
+        gone
+    }
 }
 
 /// Turns tapped items into messages.
@@ -48,17 +60,24 @@ impl MessageMaker {
         Self { sessions, clocks: BTreeMap::new() }
     }
 
-    /// What a reader gets first: each arm drawn in the scene.
-    pub fn opening(&self) -> Vec<Outgoing> {
-        self.sessions
-            .iter()
-            .map(|(id, session)| Outgoing {
-                robot: id.as_str().into(),
-                kind: Kind::Scene,
-                log_time: self.clocks.get(id).map_or(0, |c| c.latest),
-                data: scene::arm_scene(id, &session.model()).into(),
-            })
-            .collect()
+    /// What a reader gets first: each arm drawn, and the objects of its scene.
+    pub fn opening(&mut self) -> Vec<Outgoing> {
+        let mut out = Vec::with_capacity(2 * self.sessions.len());
+        for (id, session) in &self.sessions {
+            let clock = self.clocks.entry(id.clone()).or_default();
+            let (objects, _) = session.scene();
+            let gone = clock.redraw(&objects);
+            let model = session.model();
+            for data in [scene::arm_scene(id, &model), scene::objects_scene(id, &model, &objects, &gone)] {
+                out.push(Outgoing {
+                    robot: id.as_str().into(),
+                    kind: Kind::Scene,
+                    log_time: clock.latest,
+                    data: data.into(),
+                });
+            }
+        }
+        out
     }
 
     /// The messages of one tapped item, appended to `out`.
@@ -81,6 +100,18 @@ impl MessageMaker {
                     clock.transforms = Some(log_time);
                     let transforms = channels::frame_transforms(robot, &session.model(), sample);
                     push(Kind::Transforms, log_time, transforms.into());
+                }
+            }
+            TapItem::Scene(objects, _) => {
+                let log_time = clock.latest;
+                // The objects drawn before and gone now are deleted by id.
+                let gone = clock.redraw(objects);
+                if let Some(session) = session {
+                    push(
+                        Kind::Scene,
+                        log_time,
+                        scene::objects_scene(robot, &session.model(), objects, &gone).into(),
+                    );
                 }
             }
             TapItem::Event(status) => {

@@ -7,7 +7,8 @@
 use nalgebra::Vector3;
 
 use foxglove::messages::{
-    Color, LinePrimitive, Point3, Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, line_primitive,
+    Color, CubePrimitive, CylinderPrimitive, LinePrimitive, Point3, Pose, Quaternion, SceneEntity,
+    SceneEntityDeletion, SceneUpdate, SpherePrimitive, line_primitive, scene_entity_deletion,
 };
 
 use super::channels::{encode_foxglove, frame};
@@ -19,6 +20,10 @@ use crate::session::MoveTarget;
 const LINK_COLOR: Color = Color { r: 0.35, g: 0.55, b: 0.8, a: 1.0 };
 const JOINT_COLOR: Color = Color { r: 0.2, g: 0.2, b: 0.25, a: 1.0 };
 const PATH_COLOR: Color = Color { r: 1.0, g: 0.5, b: 0.05, a: 1.0 };
+const OBJECT_COLOR: Color = Color { r: 0.55, g: 0.55, b: 0.5, a: 0.8 };
+const ATTACHED_COLOR: Color = Color { r: 0.85, g: 0.65, b: 0.2, a: 0.9 };
+/// How far a plane is drawn each way (m): a thin square.
+const PLANE_EXTENT: f64 = 3.0;
 /// Drawn link thickness and joint size (m): about a UR10's.
 const LINK_THICKNESS: f64 = 0.06;
 const JOINT_SIZE: f64 = 0.1;
@@ -103,4 +108,112 @@ pub fn path_scene(robot: &str, points: &[Vector3<f64>]) -> Vec<u8> {
         ..SceneEntity::default()
     };
     encode_foxglove(&SceneUpdate { deletions: Vec::new(), entities: vec![entity] })
+}
+
+fn pose_of(iso: &nalgebra::Isometry3<f64>) -> Option<Pose> {
+    let q = iso.rotation.quaternion();
+    let t = iso.translation.vector;
+    Some(Pose {
+        position: Some(foxglove::messages::Vector3 { x: t.x, y: t.y, z: t.z }),
+        orientation: Some(Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }),
+    })
+}
+
+fn size(x: f64, y: f64, z: f64) -> Option<foxglove::messages::Vector3> {
+    Some(foxglove::messages::Vector3 { x, y, z })
+}
+
+/// The scene's objects (docs/collision.md): entity `{robot}/object/{name}` each, in
+/// `{robot}/base` for fixed ones and frame-locked to `{robot}/link6` (placed through the
+/// flange) for mounted ones; the objects in `gone` are deleted.
+pub fn objects_scene(
+    robot: &str,
+    model: &RobotModel,
+    scene: &crate::collision::Scene,
+    gone: &[String],
+) -> Vec<u8> {
+    use crate::collision::{Placement, Shape};
+    let entities = scene
+        .objects()
+        .iter()
+        .map(|object| {
+            let (frame_id, pose, color) = match object.placement {
+                Placement::World(p) => (frame(robot, "base"), p, OBJECT_COLOR),
+                Placement::Flange(p) => (frame(robot, "link6"), model.flange_in_frame6() * p, ATTACHED_COLOR),
+            };
+            let mut entity = SceneEntity {
+                frame_id,
+                id: format!("{robot}/object/{}", object.name),
+                frame_locked: matches!(object.placement, Placement::Flange(_)),
+                ..SceneEntity::default()
+            };
+            let color = Some(color);
+            match object.shape {
+                Shape::Box { size: s } => entity.cubes.push(CubePrimitive {
+                    pose: pose_of(&pose),
+                    size: size(s[0], s[1], s[2]),
+                    color,
+                }),
+                Shape::Sphere { radius } => entity.spheres.push(SpherePrimitive {
+                    pose: pose_of(&pose),
+                    size: size(2.0 * radius, 2.0 * radius, 2.0 * radius),
+                    color,
+                }),
+                Shape::Cylinder { radius, length } => entity.cylinders.push(CylinderPrimitive {
+                    pose: pose_of(&pose),
+                    size: size(2.0 * radius, 2.0 * radius, length),
+                    bottom_scale: 1.0,
+                    top_scale: 1.0,
+                    color,
+                }),
+                Shape::Capsule { radius, length } => {
+                    entity.cylinders.push(CylinderPrimitive {
+                        pose: pose_of(&pose),
+                        size: size(2.0 * radius, 2.0 * radius, length),
+                        bottom_scale: 1.0,
+                        top_scale: 1.0,
+                        color,
+                    });
+                    for end in [-0.5, 0.5] {
+                        let at = pose * nalgebra::Translation3::new(0.0, 0.0, end * length);
+                        entity.spheres.push(SpherePrimitive {
+                            pose: pose_of(&at),
+                            size: size(2.0 * radius, 2.0 * radius, 2.0 * radius),
+                            color,
+                        });
+                    }
+                }
+                Shape::Plane { normal, offset } => {
+                    // A thin square on the plane, its solid side below it.
+                    let n = nalgebra::Vector3::from(normal);
+                    let rotation = nalgebra::UnitQuaternion::rotation_between(&nalgebra::Vector3::z(), &n)
+                        .unwrap_or_else(|| {
+                            nalgebra::UnitQuaternion::from_axis_angle(
+                                &nalgebra::Vector3::x_axis(),
+                                std::f64::consts::PI,
+                            )
+                        });
+                    let at = nalgebra::Isometry3::from_parts(
+                        nalgebra::Translation3::from(n * offset - n * 0.0005),
+                        rotation,
+                    );
+                    entity.cubes.push(CubePrimitive {
+                        pose: pose_of(&at),
+                        size: size(2.0 * PLANE_EXTENT, 2.0 * PLANE_EXTENT, 0.001),
+                        color,
+                    });
+                }
+            }
+            entity
+        })
+        .collect();
+    let deletions = gone
+        .iter()
+        .map(|name| SceneEntityDeletion {
+            timestamp: None,
+            r#type: scene_entity_deletion::Type::MatchingId as i32,
+            id: format!("{robot}/object/{name}"),
+        })
+        .collect();
+    encode_foxglove(&SceneUpdate { deletions, entities })
 }

@@ -134,6 +134,14 @@ const view = (() => {
   // The path's waypoints, as small green balls.
   const markers = new THREE.Group();
   scene.add(markers);
+  // The arm's collision shapes and the scene's objects, as the server's check poses them
+  // (solid, shaded); the pair a preview would collide with in red.
+  scene.add(new THREE.HemisphereLight(0xffffff, 0x8090a0, 2.2));
+  const shapes = new THREE.Group();
+  scene.add(shapes);
+  const planned = new THREE.Group();
+  scene.add(planned);
+  const SHAPE_COLORS = { link: 0x9fb3c8, attached: 0xe0a030, world: 0x8d8d80 };
 
   function resize() {
     const { clientWidth: w, clientHeight: h } = el;
@@ -161,7 +169,59 @@ const view = (() => {
     object.matrix.copy(m);
   }
 
+  function shapeMesh(s, red) {
+    const color = red ? 0xd62728 : SHAPE_COLORS[s.kind];
+    const material = new THREE.MeshLambertMaterial({ color, transparent: s.kind === "link", opacity: s.kind === "link" ? 0.55 : 1 });
+    let mesh;
+    if (s.type === "capsule") {
+      const a = new THREE.Vector3(...s.a), b = new THREE.Vector3(...s.b);
+      const length = a.distanceTo(b);
+      mesh = new THREE.Mesh(new THREE.CapsuleGeometry(s.radius, length, 6, 16), material);
+      mesh.position.copy(a.clone().add(b).multiplyScalar(0.5));
+      if (length > 1e-9) mesh.quaternion.setFromUnitVectors(new THREE.Vector3(0, 1, 0), b.clone().sub(a).normalize());
+    } else if (s.type === "sphere") {
+      mesh = new THREE.Mesh(new THREE.SphereGeometry(s.radius, 20, 14), material);
+      mesh.position.set(...s.center);
+    } else if (s.type === "box" || s.type === "cylinder") {
+      const geometry = s.type === "box" ? new THREE.BoxGeometry(...s.size) : new THREE.CylinderGeometry(s.radius, s.radius, s.length, 24).rotateX(Math.PI / 2);
+      mesh = new THREE.Mesh(geometry, material);
+      setPose(mesh, s.position, s.rotation);
+    } else if (s.type === "plane") {
+      if (s.normal[2] > 0.999 && Math.abs(s.offset) < 1e-9) return null; // the floor: the grid shows it
+      mesh = new THREE.Mesh(new THREE.PlaneGeometry(2, 2), new THREE.MeshLambertMaterial({ color, transparent: true, opacity: 0.35, side: THREE.DoubleSide }));
+      const n = new THREE.Vector3(...s.normal);
+      mesh.quaternion.setFromUnitVectors(new THREE.Vector3(0, 0, 1), n);
+      mesh.position.copy(n.multiplyScalar(s.offset));
+    }
+    if (mesh) mesh.userData.name = s.name;
+    return mesh;
+  }
+
   return {
+    shapes(check, colliding = []) {
+      shapes.clear();
+      check.shapes.forEach((s) => {
+        const mesh = shapeMesh(s, colliding.includes(s.name));
+        if (mesh) shapes.add(mesh);
+      });
+    },
+    shapeCount() {
+      return shapes.children.length;
+    },
+    planned(waypoints, mdh, tcp) {
+      planned.clear();
+      if (!waypoints) return;
+      const tips = waypoints.map((q) => new THREE.Vector3(...frameOrigins(mdh, q, tcp)[8]));
+      const line = new THREE.Line(new THREE.BufferGeometry().setFromPoints(tips), new THREE.LineBasicMaterial({ color: 0x9467bd }));
+      line.frustumCulled = false;
+      planned.add(line);
+      waypoints.forEach((q) => {
+        const points = frameOrigins(mdh, q, tcp).map((p) => new THREE.Vector3(...p));
+        const ghost = new THREE.Line(new THREE.BufferGeometry().setFromPoints(points), new THREE.LineBasicMaterial({ color: 0x9467bd, transparent: true, opacity: 0.4 }));
+        ghost.frustumCulled = false;
+        planned.add(ghost);
+      });
+    },
     update(state, mdh, tcp) {
       const points = frameOrigins(mdh, state.joints.position, tcp);
       // The drawn TCP against the server's FK: a check that the table and the tool are read right.
@@ -274,12 +334,70 @@ function showState(s) {
   $("s-move").textContent += s.current_move && ui.waypoints?.length ? ` → waypoint ${s.current_move.segment}` : "";
   pushSample(s);
   view.update(s, ui.robot.mdh, ui.robot.tcp);
+  const c = s.clearance;
+  $("clearance").textContent = c ? `clearance ${(c.distance * 1000).toFixed(1)} mm (${c.a} – ${c.b})` : "clearance –";
+  // The shapes follow the arm a few times a second (the server poses them: one check).
+  const now = performance.now();
+  if (!ui.colliding && (!ui.shapesAt || now - ui.shapesAt > 200)) {
+    ui.shapesAt = now;
+    refreshShapes(s.joints.position);
+  }
   if (ui.samples === 1) {
     // Fill the forms with where the arm is.
     $("m-here").click();
     $("j-here").click();
   }
 }
+
+// ---------- scene ----------
+async function refreshShapes(joints, colliding = []) {
+  try {
+    const check = await api("POST", `/v1/robots/${encodeURIComponent(ui.robot.id)}/scene/check`, { joints });
+    view.shapes(check, colliding);
+    ui.drawnShapes = view.shapeCount();
+    ui.red = colliding;
+  } catch (error) {
+    say(error.message, "error");
+  }
+}
+
+async function showScene() {
+  const scene = await api("GET", `/v1/robots/${encodeURIComponent(ui.robot.id)}/scene`);
+  const list = $("scene-list");
+  list.innerHTML = "";
+  scene.objects.forEach((o) => {
+    const li = document.createElement("li");
+    li.textContent = `${o.name}: ${o.type}${o.attached_to ? " on the flange" : ""} `;
+    const remove = document.createElement("button");
+    remove.type = "button";
+    remove.textContent = "remove";
+    remove.dataset.object = o.name;
+    remove.addEventListener("click", async () => {
+      try {
+        await api("DELETE", `/v1/robots/${encodeURIComponent(ui.robot.id)}/scene/objects/${encodeURIComponent(o.name)}`);
+        say(`removed ${o.name}`);
+        await showScene();
+      } catch (error) {
+        say(error.message, "error");
+      }
+    });
+    li.appendChild(remove);
+    list.appendChild(li);
+  });
+  if (ui.last) refreshShapes(ui.last.joints.position);
+}
+
+$("o-add").addEventListener("click", async () => {
+  const position = ["o-x", "o-y", "o-z"].map((id) => number(id));
+  const size = ["o-sx", "o-sy", "o-sz"].map((id) => number(id));
+  try {
+    const object = await api("POST", `/v1/robots/${encodeURIComponent(ui.robot.id)}/scene/objects`, { name: $("o-name").value.trim(), type: "box", size, pose: { position } });
+    say(`added box ${object.name}`);
+    await showScene();
+  } catch (error) {
+    say(error.message, "error");
+  }
+});
 
 function connect(robot) {
   ui.robot = robot;
@@ -289,6 +407,7 @@ function connect(robot) {
   $("s-model").textContent = robot.model;
   showTooling(robot);
   makePlots(robot);
+  showScene();
   if (ui.source) ui.source.close();
   const source = new EventSource(`/v1/robots/${encodeURIComponent(robot.id)}/events?rate=${RATE}`);
   source.addEventListener("state", (e) => showState(JSON.parse(e.data)));
@@ -342,7 +461,11 @@ function moveBody(dryRun) {
   const rpy = ["m-roll", "m-pitch", "m-yaw"].map((id) => number(id));
   const target = { position };
   if (rpy.some((v) => v !== null)) target.rotation = rpyRotation(...rpy.map((v) => (typeof v === "number" ? v : 0)));
-  return { target, ...timing("m-duration"), dry_run: dryRun };
+  return { target, ...timing("m-duration"), ...avoid(), dry_run: dryRun };
+}
+
+function avoid() {
+  return $("avoid").checked ? { avoid_collisions: true } : {};
 }
 
 function jointBody(dryRun) {
@@ -350,7 +473,7 @@ function jointBody(dryRun) {
     const v = number(`j-${j}`);
     return typeof v === "number" ? (v * Math.PI) / 180 : v;
   });
-  return { joints, ...timing("j-duration"), dry_run: dryRun };
+  return { joints, ...timing("j-duration"), ...avoid(), dry_run: dryRun };
 }
 
 function pathBody(dryRun) {
@@ -371,7 +494,18 @@ function showPrediction(p) {
   });
   $("prediction").hidden = false;
   ui.plannedDuration = p.duration;
-  if (p.ok) say(`preview: reachable, planned duration ${p.duration.toFixed(2)} s (${p.timing}), arrives at t = ${p.arrival_time?.toFixed(2)} s, smallest singular value ${p.min_singular_value.toFixed(3)}`);
+  view.planned(p.planning?.direct_blocked_by ? p.planning.waypoints : null, ui.robot.mdh, ui.robot.tcp);
+  ui.plannedWaypoints = p.planning?.direct_blocked_by ? p.planning.waypoints.length : 0;
+  // A collision: the arm drawn where it would touch, the pair in red, until the next preview.
+  if (p.problem?.code === "collision") {
+    ui.colliding = p.problem.shapes;
+    refreshShapes(p.problem.joints, p.problem.shapes);
+  } else {
+    ui.colliding = null;
+  }
+  const clear = p.clearance != null ? `, clearance ${(p.clearance * 1000).toFixed(1)} mm` : "";
+  const planned = p.planning?.direct_blocked_by ? `, planned around ${p.planning.direct_blocked_by.join(" and ")} through ${p.planning.waypoints.length} waypoints` : "";
+  if (p.ok) say(`preview: reachable, planned duration ${p.duration.toFixed(2)} s (${p.timing}), arrives at t = ${p.arrival_time?.toFixed(2)} s, smallest singular value ${p.min_singular_value.toFixed(3)}${clear}${planned}`);
   else say(`preview: it would be refused: ${p.problem.detail}`, "error");
 }
 
@@ -381,7 +515,8 @@ async function submit(kind, dryRun) {
   try {
     const answer = await api("POST", path, body);
     if (dryRun) showPrediction(answer);
-    else say(`move ${answer.id} ${answer.phase}, planned duration ${answer.duration.toFixed(2)} s`);
+    else ui.colliding = null;
+    if (!dryRun) say(`move ${answer.id} ${answer.phase}, planned duration ${answer.duration.toFixed(2)} s`);
   } catch (error) {
     say(error.message, "error");
   }

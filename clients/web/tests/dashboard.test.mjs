@@ -436,3 +436,53 @@ test("on a server with a token the page sends the one typed in", async () => {
     guarded.child.kill("SIGTERM");
   }
 });
+
+test("the scene: a box added from its form is drawn, a move into it previews red, planned around, removed", async () => {
+  // From home, where the geometry below is known.
+  const home = await fetch(`${base}/v1/robots/ur10/joint_moves?wait=true`, {
+    method: "POST",
+    headers: { "Content-Type": "application/json" },
+    body: JSON.stringify({ joints: [0, -Math.PI / 2, Math.PI / 2, -Math.PI / 2, -Math.PI / 2, 0], speed_scale: 1 }),
+  });
+  assert.equal(home.status, 200);
+  await page.waitForFunction(() => window.dashboard.drawnShapes >= 9, null, { timeout: 15000 });
+  const shapesBefore = await page.evaluate(() => window.dashboard.drawnShapes);
+  const [x, y, z] = (await state()).pose.position;
+  await page.fill("#o-name", "box1");
+  await page.fill("#o-x", String(x));
+  await page.fill("#o-y", String(y + 0.15));
+  await page.fill("#o-z", String(z));
+  await page.fill("#o-sx", "0.08");
+  await page.fill("#o-sy", "0.08");
+  await page.fill("#o-sz", "0.08");
+  await page.click("#o-add");
+  await page.waitForFunction(() => /added box box1/.test(document.querySelector("#message").textContent));
+  await page.waitForFunction(() => /box1/.test(document.querySelector("#scene-list").textContent));
+  await page.waitForFunction((n) => window.dashboard.drawnShapes === n + 1, shapesBefore);
+  // A move through it: refused in the preview, the pair drawn in red where they would touch.
+  await page.fill("#m-x", String(x));
+  await page.fill("#m-y", String(y + 0.3));
+  await page.fill("#m-z", String(z));
+  await page.fill("#m-roll", "");
+  await page.fill("#m-pitch", "");
+  await page.fill("#m-yaw", "");
+  await page.fill("#m-duration", "3");
+  await page.click("#m-preview");
+  await page.waitForFunction(() => /would be refused.*box 'box1'/.test(document.querySelector("#message").textContent));
+  await page.waitForFunction(() => window.dashboard.red?.includes("box1"));
+  await page.locator("#view3d").scrollIntoViewIfNeeded();
+  await page.screenshot({ path: join(shots, "collision.png") });
+  // Planned around it.
+  await page.check("#avoid");
+  await page.click("#m-preview");
+  await page.waitForFunction(() => /planned around/.test(document.querySelector("#message").textContent));
+  assert.ok((await page.evaluate(() => window.dashboard.plannedWaypoints)) >= 3);
+  await page.locator("#view3d").scrollIntoViewIfNeeded();
+  await page.screenshot({ path: join(shots, "planned.png") });
+  await page.uncheck("#avoid");
+  // Removed: the list and the drawing lose it.
+  await page.click('#scene-list button[data-object="box1"]');
+  await page.waitForFunction(() => !/box1/.test(document.querySelector("#scene-list").textContent));
+  await page.waitForFunction((n) => window.dashboard.drawnShapes === n, shapesBefore);
+  assert.deepEqual((await state()).pose.position, [x, y, z]);
+});
