@@ -1,6 +1,7 @@
 //! The cell (docs/collision.md): the scene over HTTP, every move checked against it and the
 //! arm itself, and planning around it; on the simulated arm, and once over the UR emulator.
 //! The real binary on free ports, talked to as a client would.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 mod common;
 

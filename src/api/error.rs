@@ -131,7 +131,7 @@ impl ErrorCode {
             SessionError::JointAccelerationLimit { .. } => {
                 (Self::JointAccelerationLimit, "A joint would exceed its acceleration limit")
             }
-            SessionError::Collision { .. } => (Self::Collision, "The move would collide"),
+            SessionError::Collision(_) => (Self::Collision, "The move would collide"),
             SessionError::NoPath { .. } => (Self::NoPath, "No collision-free path found"),
             SessionError::SceneChanged => (Self::Busy, "The scene changed during the preflight"),
             SessionError::Stopped => (Self::Stopped, "A stop came during the preflight"),
@@ -239,10 +239,10 @@ impl Problem {
                 p.shortest_duration = *shortest_duration;
             }
             SessionError::Busy { active } => p.active_move = Some(*active),
-            SessionError::Collision { names, time, joints, .. } => {
-                p.shapes = Some([names.0.clone(), names.1.clone()]);
-                p.time = Some(*time);
-                p.joints = Some(*joints);
+            SessionError::Collision(c) => {
+                p.shapes = Some([c.names.0.clone(), c.names.1.clone()]);
+                p.time = Some(c.time);
+                p.joints = Some(c.joints);
             }
             SessionError::PreflightBusy { retry_after, .. } => {
                 p.retry_after = Some(retry_after.as_secs_f64().ceil() as u64)

@@ -114,6 +114,7 @@ fn length(path: &[Joints]) -> f64 {
 }
 
 /// Plans from `start` to `goal` inside the joint limits `[lower, upper]`.
+#[allow(clippy::result_large_err)]
 pub fn plan(
     world: &CollisionWorld,
     start: &Joints,

@@ -9,8 +9,11 @@ use super::shape::Shape;
 
 /// The clearance every check keeps unless the scene says otherwise (m).
 pub const DEFAULT_PADDING: f64 = 0.01;
-/// Most objects a scene holds.
-pub const MAX_OBJECTS: usize = 256;
+/// Most objects a scene holds: the control loop checks every one each tick (docs/collision.md,
+/// "In the loop"), so the number bounds its work.
+pub const MAX_OBJECTS: usize = 64;
+/// Most objects mounted on the flange (each is checked against every link and fixed object).
+pub const MAX_MOUNTED: usize = 8;
 /// Longest object name (bytes).
 pub const MAX_NAME: usize = 64;
 /// Largest size, radius or length an object may have (m): a cell, not a planet.
@@ -104,6 +107,13 @@ impl Scene {
                 ));
             }
             checked.push(object);
+        }
+        let mounted = checked.iter().filter(|o| matches!(o.placement, Placement::Flange(_))).count();
+        if mounted > MAX_MOUNTED {
+            return Err(error(
+                "objects",
+                format!("{mounted} objects are mounted on the flange; at most {MAX_MOUNTED}"),
+            ));
         }
         let scene = Self { objects: checked, padding, allowed: Vec::new() };
         let mut pairs = Vec::with_capacity(allowed.len());
@@ -265,7 +275,8 @@ mod tests {
 
     #[test]
     fn bad_scenes_are_refused_naming_the_field() {
-        let cases: [(Vec<SceneObject>, f64, Vec<(String, String)>, &str); 6] = [
+        type Case = (Vec<SceneObject>, f64, Vec<(String, String)>, &'static str);
+        let cases: [Case; 6] = [
             (vec![sphere("a", 0.0)], 0.01, vec![], "objects[0].radius"),
             (vec![sphere("a", f64::NAN)], 0.01, vec![], "objects[0].radius"),
             (vec![sphere("a", 0.1), sphere("a", 0.1)], 0.01, vec![], "objects[1].name"),

@@ -16,6 +16,11 @@ use nalgebra::Vector3;
 use super::world::{Closest, CollisionWorld, Posture};
 use crate::kinematics::Joints;
 
+/// `a ≤ b`, false when either is NaN: what certifies must be a comparison that NaN fails.
+pub fn at_most(a: f64, b: f64) -> bool {
+    a <= b
+}
+
 /// Below this slack (m) the sweep stops certifying and reports a hit: a path that runs within
 /// 0.1 mm of the threshold is taken as touching it (a finite number of checks cannot prove it
 /// clear).
@@ -65,15 +70,24 @@ pub struct Sweep<'w> {
     /// `B` accumulated since the last check.
     used: f64,
     report: SweepReport,
+    /// Most configurations it may check; past them the path counts as not certified.
+    budget: usize,
 }
 
 impl<'w> Sweep<'w> {
     /// Starts at `q0` at time `t0`; checks it.
     pub fn start(world: &'w CollisionWorld, q0: &Joints, t0: f64) -> Self {
-        let mut posture = world.posture();
+        Self::start_in(world, world.posture(), q0, t0)
+    }
+
+    /// [`start`](Self::start) with buffers of the caller's (the control loop allocates nothing
+    /// per tick); [`into_posture`](Self::into_posture) gives them back.
+    pub fn start_in(world: &'w CollisionWorld, mut posture: Posture, q0: &Joints, t0: f64) -> Self {
         let start = world.check(q0, &mut posture);
         let padding = world.padding();
-        let started_inside = start.distance < padding + CERTIFY_TOLERANCE;
+        // A distance of −∞ (a pair the query could not measure) is a hit at the first step,
+        // never a threshold of its own.
+        let started_inside = start.distance.is_finite() && start.distance < padding + CERTIFY_TOLERANCE;
         let threshold = if started_inside { start.distance - START_ALLOWANCE } else { padding };
         Self {
             world,
@@ -85,7 +99,20 @@ impl<'w> Sweep<'w> {
             slack: start.distance - threshold,
             used: 0.0,
             report: SweepReport { closest: start, time: t0, start, checks: 1 },
+            budget: usize::MAX,
         }
+    }
+
+    /// At most `checks` configurations: a path that needs more is reported as a hit where the
+    /// budget ran out (not certified, which is what a caller with a deadline must assume).
+    pub fn with_budget(mut self, checks: usize) -> Self {
+        self.budget = checks;
+        self
+    }
+
+    /// The buffers, for the next sweep.
+    pub fn into_posture(self) -> Posture {
+        self.posture
     }
 
     /// The motion bound of a joint step (m).
@@ -95,6 +122,8 @@ impl<'w> Sweep<'w> {
     }
 
     /// Extends the path straight to `q` at time `t`: checked wherever the bound runs out.
+    // The hit is returned by value: the control loop sweeps every tick and must not allocate.
+    #[allow(clippy::result_large_err)]
     pub fn to(&mut self, q: &Joints, t: f64) -> Result<(), Hit> {
         let (mut from, mut from_time) = (self.last, self.last_time);
         self.last = *q;
@@ -104,9 +133,11 @@ impl<'w> Sweep<'w> {
         if !remaining.is_finite() {
             return Err(self.hit(q, t));
         }
-        while self.used + remaining > self.slack {
+        // Written so that a NaN slack is never certified.
+        while !at_most(self.used + remaining, self.slack) {
             // Advance to where the bound runs out, and check there.
             let s = ((self.slack - self.used) / remaining).clamp(0.0, 1.0);
+            let s = if s.is_finite() { s } else { 0.0 };
             let at = from + (q - from) * s;
             let at_time = from_time + (t - from_time) * s;
             let closest = self.world.check(&at, &mut self.posture);
@@ -117,7 +148,7 @@ impl<'w> Sweep<'w> {
             }
             self.slack = closest.distance - self.threshold;
             self.used = 0.0;
-            if self.slack < CERTIFY_TOLERANCE {
+            if !at_most(CERTIFY_TOLERANCE, self.slack) || self.report.checks >= self.budget {
                 return Err(Hit {
                     closest,
                     time: at_time,
@@ -161,6 +192,7 @@ impl<'w> Sweep<'w> {
 
 /// Checks the straight joint segment `a → b` (a planner's edge): `Ok` with the report if it
 /// stays clear of the threshold.
+#[allow(clippy::result_large_err)]
 pub fn check_segment(world: &CollisionWorld, a: &Joints, b: &Joints) -> Result<SweepReport, Hit> {
     let mut sweep = Sweep::start(world, a, 0.0);
     if sweep.started_inside {

@@ -68,7 +68,7 @@ pub struct CollisionWorld {
     /// Fixed objects, posed once.
     fixed: Vec<Posed>,
     /// Names of shapes in index order.
-    names: Vec<String>,
+    names: Vec<std::sync::Arc<str>>,
     kinds: Vec<ShapeKind>,
     /// The scene's shapes as given, in index order after the capsules.
     shapes: Vec<Shape>,
@@ -87,22 +87,31 @@ pub struct Posture {
     hint: usize,
 }
 
+impl Posture {
+    /// Buffers of no world yet (a placeholder while a sweep borrows the real ones).
+    pub fn empty() -> Self {
+        Self { posed: Vec::new(), hint: 0 }
+    }
+}
+
 impl CollisionWorld {
     /// Compiles `scene` for `model` (with its calibration and TCP).
     pub fn new(model: &RobotModel, scene: &Scene) -> Self {
-        Self::compile(model, scene, true)
+        Self::compile(model, scene, None)
     }
 
-    /// Only the arm against `scene`'s objects, not against itself: what the loop watches for
-    /// objects added during a move.
-    pub fn objects_only(model: &RobotModel, scene: &Scene) -> Self {
-        Self::compile(model, scene, false)
+    /// Only the pairs of `scene` that involve one of the objects named in `watched`: what the
+    /// loop watches for objects added during a move (the arm and every mounted object against
+    /// them, and them against the rest).
+    pub fn watching(model: &RobotModel, scene: &Scene, watched: &[String]) -> Self {
+        Self::compile(model, scene, Some(watched))
     }
 
-    fn compile(model: &RobotModel, scene: &Scene, self_pairs: bool) -> Self {
+    fn compile(model: &RobotModel, scene: &Scene, watched: Option<&[String]>) -> Self {
         let capsules = link_capsules(model);
         let flange = model.flange_in_frame6();
-        let mut names: Vec<String> = capsules.iter().map(|c| LINK_NAMES[c.link].to_owned()).collect();
+        let mut names: Vec<std::sync::Arc<str>> =
+            capsules.iter().map(|c| std::sync::Arc::from(LINK_NAMES[c.link])).collect();
         let mut kinds = vec![ShapeKind::Link; ARM_CAPSULES];
         let mut attached = Vec::new();
         let mut fixed = Vec::new();
@@ -111,7 +120,7 @@ impl CollisionWorld {
         for object in scene.objects() {
             if let Placement::Flange(pose) = object.placement {
                 attached.push((object.shape, pose));
-                names.push(object.name.clone());
+                names.push(object.name.as_str().into());
                 kinds.push(ShapeKind::Attached);
                 shapes.push(object.shape);
             }
@@ -119,7 +128,7 @@ impl CollisionWorld {
         for object in scene.objects() {
             if let Placement::World(pose) = object.placement {
                 fixed.push(Posed::place(&object.shape, &pose));
-                names.push(object.name.clone());
+                names.push(object.name.as_str().into());
                 kinds.push(ShapeKind::World);
                 shapes.push(object.shape);
             }
@@ -132,10 +141,17 @@ impl CollisionWorld {
                 if scene.allows(&names[i], &names[j]) {
                     continue;
                 }
+                if let Some(watched) = watched {
+                    let watches =
+                        |k: usize| kinds[k] != ShapeKind::Link && watched.iter().any(|w| **w == *names[k]);
+                    if !(watches(i) || watches(j)) {
+                        continue;
+                    }
+                }
                 let keep = match (kinds[i], kinds[j]) {
                     (ShapeKind::Link, ShapeKind::Link) => {
                         let (a, b) = (capsules[i].link, capsules[j].link);
-                        self_pairs && a != b && !ALLOWED_LINK_PAIRS.contains(&(a.min(b), a.max(b)))
+                        a != b && !ALLOWED_LINK_PAIRS.contains(&(a.min(b), a.max(b)))
                     }
                     (ShapeKind::Link, ShapeKind::World) => link_of(i).is_some_and(|link| link >= 2),
                     (ShapeKind::Link, ShapeKind::Attached) => link_of(i) != Some(6),
@@ -183,12 +199,6 @@ impl CollisionWorld {
         self.pairs.len()
     }
 
-    /// `Σ R_i` of the bare arm of `model` (m per rad): the motion bound of a step of one
-    /// radian on every joint, for margins stated in joint units.
-    pub fn reach_sum(model: &RobotModel) -> f64 {
-        motion_radii(model, &link_capsules(model), &model.flange_in_frame6(), &[]).iter().sum()
-    }
-
     /// The motion bound's radii `R_i` (m per rad).
     pub fn reach(&self) -> &[f64; 6] {
         &self.reach
@@ -204,6 +214,11 @@ impl CollisionWorld {
         &self.names[i]
     }
 
+    /// The same, shared (a sample carries it without allocating).
+    pub fn shared_name(&self, i: usize) -> std::sync::Arc<str> {
+        self.names[i].clone()
+    }
+
     /// Shape `i`'s kind.
     pub fn kind(&self, i: usize) -> ShapeKind {
         self.kinds[i]
@@ -217,7 +232,7 @@ impl CollisionWorld {
     /// A pair as a message names it: `wrist_3 and box 'fixture'`.
     pub fn describe(&self, pair: (usize, usize)) -> String {
         let one = |i: usize| match self.kinds[i] {
-            ShapeKind::Link => self.names[i].clone(),
+            ShapeKind::Link => self.names[i].to_string(),
             ShapeKind::Attached => {
                 format!("mounted {} '{}'", self.shapes[i - ARM_CAPSULES].type_name(), self.names[i])
             }

@@ -40,12 +40,7 @@ pub enum LoopCommand {
     },
     /// Check against a new scene from the next tick; `added` (the objects new since the
     /// running move was checked) is watched until that move ends.
-    Scene {
-        /// Arm + the new scene.
-        world: std::sync::Arc<crate::collision::CollisionWorld>,
-        /// Arm + only the objects added, when a move runs.
-        added: Option<std::sync::Arc<crate::collision::CollisionWorld>>,
-    },
+    Scene(Box<super::keepout::KeepoutScene>),
     /// Set a new TCP and payload on the backend, then run with `model` (which has that TCP).
     Configure {
         /// The model with the new TCP.
@@ -254,7 +249,7 @@ mod tests {
                 Command::Loop(LoopCommand::Start { id, .. }) => format!("start {id}"),
                 Command::Loop(LoopCommand::ClearFault { .. }) => "clear".to_owned(),
                 Command::Loop(LoopCommand::Configure { .. }) => "configure".to_owned(),
-                Command::Loop(LoopCommand::Scene { .. }) => "scene".to_owned(),
+                Command::Loop(LoopCommand::Scene(_)) => "scene".to_owned(),
             })
         });
         seen

@@ -274,7 +274,7 @@ impl ControlLoop {
             last_sample,
             estimate: SmallestSingularValue::default(),
             after_stop: None,
-            keepout: super::keepout::Keepout::new(world),
+            keepout: super::keepout::Keepout::new(world, STOP_TIME),
         }
     }
 
@@ -321,7 +321,10 @@ impl ControlLoop {
                 self.start(id, request, schedule)
             }
             Command::Loop(LoopCommand::ClearFault { reply }) => self.clear_fault(reply),
-            Command::Loop(LoopCommand::Scene { world, added }) => self.keepout.set(world, added),
+            Command::Loop(LoopCommand::Scene(scene)) => {
+                // The old scene is dropped here: a few small buffers, freed in bounded time.
+                drop(self.keepout.set(*scene));
+            }
             Command::Loop(LoopCommand::Configure { model, tooling, reply }) => {
                 self.configure(model, tooling, reply)
             }
@@ -344,8 +347,8 @@ impl ControlLoop {
     }
 
     fn start(&mut self, id: MoveId, request: MoveRequest, schedule: super::schedule::Schedule) {
-        // Checked against the scene in force: nothing added to watch.
-        self.keepout.forget_added();
+        // Checked against the scene in force: only what was added after its check is watched.
+        self.keepout.starting(id);
         if self.shutting_down {
             self.end_move(id, MovePhase::Failed, Some("the session is shutting down".into()), None);
             return;
@@ -861,11 +864,10 @@ impl ControlLoop {
             clamped |= slowed;
         }
         if let Activity::Moving { id, .. } = self.activity {
-            if let Some(object) = self.keepout.added_in_the_way(&q, &qdot, self.dt, STOP_TIME) {
+            if let Some(object) = self.keepout.added_in_the_way(&q, &qdot, &self.last_command, self.dt) {
                 let reason = format!("collision: object '{object}' added in the path");
                 tracing::warn!(robot = %self.robot.robot, id, %reason, "move stopped");
                 self.end_move(id, MovePhase::Stopped, Some(reason), Some(&q));
-                self.keepout.forget_added();
                 self.activity = self.stopping(None);
                 qdot = self.last_command;
             }
@@ -989,6 +991,7 @@ impl ControlLoop {
 
     /// Ends a move with `phase`, its final errors measured at `q` when given.
     fn end_move(&mut self, id: MoveId, phase: MovePhase, reason: Option<String>, q: Option<&Joints>) {
+        self.keepout.ended(id);
         let errors = match (&self.activity, q) {
             (Activity::Moving { id: active, leg, .. }, Some(q)) if *active == id => {
                 Some(leg.plan.final_errors(&self.model, q))

@@ -74,40 +74,8 @@ pub enum SessionError {
         shortest_duration: Option<f64>,
     },
     /// The move would come closer than the scene's padding to something (docs/collision.md).
-    #[error(
-        "{}",
-        if *started_inside {
-            format!(
-                "the arm starts {start:.4} m from {pair}, inside the padding of {padding} m, and this move takes it closer \
-                 ({distance:.4} m at t = {time:.3} s, joints {joints:.3?}); only a move that takes it no closer is accepted: \
-                 move it away from {pair} first (a joint move that turns away from it), or make them an allowed pair"
-            )
-        } else {
-            format!(
-                "the move would bring {pair} to {distance:.4} m at t = {time:.3} s (joints {joints:.3?}), closer than the \
-                 scene's padding of {padding} m; pick another target, move or remove the object, or set \
-                 avoid_collisions: true to plan a path around it"
-            )
-        }
-    )]
-    Collision {
-        /// The two shapes: `wrist_3 and box 'fixture'`.
-        pair: String,
-        /// Their names.
-        names: (String, String),
-        /// Their distance there (m; negative inside).
-        distance: f64,
-        /// When, in the move (s).
-        time: f64,
-        /// The joints there (rad).
-        joints: [f64; 6],
-        /// The scene's padding (m).
-        padding: f64,
-        /// The clearance at the start (m).
-        start: f64,
-        /// Whether the arm started inside the padding.
-        started_inside: bool,
-    },
+    #[error("{0}")]
+    Collision(Box<CollisionRefusal>),
     /// No collision-free path was found in the planning budget.
     #[error("{detail}")]
     NoPath {
@@ -228,6 +196,43 @@ pub enum SessionError {
     /// The session is shutting down.
     #[error("the robot session has shut down")]
     ShutDown,
+}
+
+/// Where a move would come closer than the padding, and to what.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "{}",
+    if *started_inside {
+        format!(
+            "the arm starts {start:.4} m from {pair}, inside the padding of {padding} m, and this move takes it closer \
+             ({distance:.4} m at t = {time:.3} s, joints {joints:.3?}); only a move that takes it no closer is accepted: \
+             move it away from {pair} first (a joint move that turns away from it), or make them an allowed pair"
+        )
+    } else {
+        format!(
+            "the move would bring {pair} to {distance:.4} m at t = {time:.3} s (joints {joints:.3?}), closer than the \
+             scene's padding of {padding} m; pick another target, move or remove the object, or set \
+             avoid_collisions: true to plan a path around it"
+        )
+    }
+)]
+pub struct CollisionRefusal {
+    /// The two shapes: `wrist_3 and box 'fixture'`.
+    pub pair: String,
+    /// Their names.
+    pub names: (String, String),
+    /// Their distance there (m; negative inside).
+    pub distance: f64,
+    /// When, in the move (s).
+    pub time: f64,
+    /// The joints there (rad).
+    pub joints: [f64; 6],
+    /// The scene's padding (m).
+    pub padding: f64,
+    /// The clearance at the start (m).
+    pub start: f64,
+    /// Whether the arm started inside the padding.
+    pub started_inside: bool,
 }
 
 impl From<crate::collision::SceneError> for SessionError {

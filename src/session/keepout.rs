@@ -1,21 +1,27 @@
 //! The loop keeps its distance (docs/collision.md, "In the loop"): every tick it measures the
 //! clearance of the arm at the joints read (published on the sample), slows a Servo command
-//! that approaches something so that the arm can still brake within the joint acceleration
-//! limits before the padding, and holds it there; commands that move away pass unchanged. A
-//! running move was checked before it started; objects added since are watched, and the move
-//! is stopped while the stop ramp still ends short of them.
+//! that approaches something so that the arm can still come to rest before the padding, and
+//! holds it there; commands that move away pass unchanged. A running move was checked before
+//! it started; objects added since are watched, and the move is stopped while the stop ramp
+//! still ends short of them.
 //!
-//! The bound is the sweep's: along a joint step `Δq` no checked distance shrinks by more than
-//! `B(Δq) = Σ |Δq_i|·R_i`. Braking from `q̇` at the acceleration limits `a_i` covers at most
-//! `Σ R_i·q̇_i²/(2·a_i)` of it, and one tick `B(q̇)·dt` more.
+//! The bound is the sweep's: along any joint path no checked distance shrinks by more than
+//! `Σ R_i·(travel of joint i)`. Coming to rest from `q̇` the loop either brakes at the
+//! acceleration limits (`q̇_i²/2a_i`) or runs its stop ramp (linear over `STOP_TIME`,
+//! `|q̇_i|·STOP_TIME/2`; a deadman or a stop can start it on any tick), so a joint travels at
+//! most `|q̇_i|·max(STOP_TIME/2, |q̇_i|/2a_i)`, plus the command's own ticks before it
+//! (`LATE_TICKS·dt`: a late tick runs a command longer).
 
 use std::sync::Arc;
 
-use crate::collision::{Closest, CollisionWorld, Posture};
+use crate::collision::{Closest, CollisionWorld, Posture, Sweep};
 use crate::kinematics::Joints;
 
-/// A tick's change of clearance below which a command is not approaching anything (m).
-const APPROACH_TOLERANCE: f64 = 1e-9;
+/// Most configurations a tick checks to certify that a stream's command moves away
+/// (the sweep spaces them by the clearance, so moving away needs a few).
+pub const AHEAD_CHECKS: usize = 32;
+/// Ticks a command may run before the next one replaces it (a late tick), in the bound.
+const LATE_TICKS: f64 = 2.0;
 
 /// The clearance a sample carries: the smallest distance and the pair (m; negative inside).
 #[derive(Debug, Clone, PartialEq)]
@@ -28,110 +34,180 @@ pub struct Clearance {
     pub b: Arc<str>,
 }
 
-/// The world the loop checks against, and what was added during the running move.
+/// What the loop checks against, built off the control thread (the session sends it whole, so
+/// the loop allocates nothing to take it).
 #[derive(Debug)]
-pub(crate) struct Keepout {
+pub struct KeepoutScene {
     world: Arc<CollisionWorld>,
     posture: Posture,
     ahead: Posture,
-    added: Option<(Arc<CollisionWorld>, Posture)>,
-    names: Vec<Arc<str>>,
-    acceleration: [f64; 6],
+    /// The objects added since the move `.2` was checked, watched until it ends.
+    added: Option<(Arc<CollisionWorld>, Posture, super::moves::MoveId)>,
+}
+
+impl KeepoutScene {
+    /// `world` in force; `added`, for the move that was checked without them.
+    pub fn new(
+        world: Arc<CollisionWorld>,
+        added: Option<(Arc<CollisionWorld>, super::moves::MoveId)>,
+    ) -> Self {
+        Self {
+            posture: world.posture(),
+            ahead: world.posture(),
+            world,
+            added: added.map(|(w, id)| {
+                let posture = w.posture();
+                (w, posture, id)
+            }),
+        }
+    }
+}
+
+/// The world the loop checks against, and what was added during the running move.
+#[derive(Debug)]
+pub(crate) struct Keepout {
+    scene: KeepoutScene,
+    stop_time: f64,
 }
 
 impl Keepout {
-    pub(crate) fn new(world: Arc<CollisionWorld>) -> Self {
-        let names = names(&world);
-        let acceleration = world.model().limits().acceleration_max;
-        Self { posture: world.posture(), ahead: world.posture(), world, added: None, names, acceleration }
+    pub(crate) fn new(world: Arc<CollisionWorld>, stop_time: f64) -> Self {
+        Self { scene: KeepoutScene::new(world, None), stop_time }
     }
 
-    /// A new scene: every check from the next tick uses it; `added`, the objects new since
-    /// the running move was checked, are watched until that move ends.
-    pub(crate) fn set(&mut self, world: Arc<CollisionWorld>, added: Option<Arc<CollisionWorld>>) {
-        self.names = names(&world);
-        self.posture = world.posture();
-        self.ahead = world.posture();
-        self.world = world;
-        self.added = added.map(|w| {
-            let posture = w.posture();
-            (w, posture)
-        });
+    /// A new scene, from the next tick on; the old one is given back (to be dropped).
+    pub(crate) fn set(&mut self, scene: KeepoutScene) -> KeepoutScene {
+        std::mem::replace(&mut self.scene, scene)
     }
 
-    /// Nothing added to watch any more (a move ended or started, checked against the scene).
-    pub(crate) fn forget_added(&mut self) {
-        self.added = None;
+    /// Move `id` starts: objects added before it was checked are not its to watch; those
+    /// added after (it waited for a stop ramp) are.
+    pub(crate) fn starting(&mut self, id: super::moves::MoveId) {
+        if self.scene.added.as_ref().is_some_and(|(_, _, watched)| *watched != id) {
+            self.scene.added = None;
+        }
+    }
+
+    /// Move `id` ended: what was watched for it is not any more.
+    pub(crate) fn ended(&mut self, id: super::moves::MoveId) {
+        if self.scene.added.as_ref().is_some_and(|(_, _, watched)| *watched == id) {
+            self.scene.added = None;
+        }
     }
 
     /// The clearance at `q`, for this tick's sample.
     pub(crate) fn measure(&mut self, q: &Joints) -> (Closest, Option<Clearance>) {
-        let closest = self.world.check(q, &mut self.posture);
+        let world = &self.scene.world;
+        let closest = world.check(q, &mut self.scene.posture);
         let sample = closest.distance.is_finite().then(|| Clearance {
             distance: closest.distance,
-            a: self.names[closest.pair.0].clone(),
-            b: self.names[closest.pair.1].clone(),
+            a: world.shared_name(closest.pair.0),
+            b: world.shared_name(closest.pair.1),
         });
         (closest, sample)
     }
 
-    fn bound(&self, world: &CollisionWorld, qdot: &Joints) -> (f64, f64) {
+    /// How far coming to rest from `qdot` (after `LATE_TICKS` of it) may take the arm, by the
+    /// motion bound of `world` (m).
+    fn travel(&self, world: &CollisionWorld, qdot: &Joints, dt: f64) -> f64 {
         let reach = world.reach();
-        let speed: f64 = (0..6).map(|i| qdot[i].abs() * reach[i]).sum();
-        let braking: f64 = (0..6).map(|i| reach[i] * qdot[i] * qdot[i] / (2.0 * self.acceleration[i])).sum();
-        (speed, braking)
+        let acceleration = &world.model().limits().acceleration_max;
+        (0..6)
+            .map(|i| {
+                let v = qdot[i].abs();
+                reach[i] * v * ((self.stop_time / 2.0).max(v / (2.0 * acceleration[i])) + LATE_TICKS * dt)
+            })
+            .sum()
+    }
+
+    /// Whether the straight continuation of `qdot` from `q` as far as coming to rest could take
+    /// it is certified by the sweep (within [`AHEAD_CHECKS`]) to come no closer than the
+    /// padding, or than now when it is already inside it.
+    fn continuation_clear(&mut self, world: &CollisionWorld, q: &Joints, qdot: &Joints, dt: f64) -> bool {
+        let limits = world.model().limits();
+        let horizon = (0..6)
+            .map(|i| (self.stop_time / 2.0).max(qdot[i].abs() / (2.0 * limits.acceleration_max[i])))
+            .fold(0.0, f64::max);
+        let end = q + qdot * (horizon + LATE_TICKS * dt);
+        let posture = std::mem::replace(&mut self.scene.ahead, Posture::empty());
+        let mut sweep = Sweep::start_in(world, posture, q, 0.0).with_budget(AHEAD_CHECKS);
+        let clear = sweep.to(&end, 1.0).is_ok();
+        self.scene.ahead = sweep.into_posture();
+        clear
     }
 
     /// A Servo command `qdot` at `q` (whose clearance is `now`), scaled so the arm can still
-    /// brake before the padding; `true` when it was slowed. A command whose next step does
-    /// not come closer passes unchanged.
+    /// come to rest before the padding; `true` when it was slowed.
+    ///
+    /// Unchanged when coming to rest from it ends short of the padding anyway, or when its
+    /// straight continuation that far is certified clear (`continuation_clear`): moving away
+    /// is allowed. Otherwise, outside the padding, scaled until coming to rest fits in what is
+    /// left; at or inside it, the largest of 1/2, 1/4, 1/8, 1/16 of it whose continuation is
+    /// certified (it creeps away), or held.
     pub(crate) fn servo(&mut self, q: &Joints, qdot: &Joints, now: &Closest, dt: f64) -> (Joints, bool) {
-        let world = self.world.clone();
-        if !now.distance.is_finite() || qdot.iter().all(|v| *v == 0.0) {
+        let world = self.scene.world.clone();
+        if now.distance == f64::INFINITY || qdot.iter().all(|v| *v == 0.0) {
             return (*qdot, false);
         }
-        // Not closer a tick on (to rounding: a turn of the base moves nothing relative to the
-        // floor, and the bound below would still see the whole arm swing).
-        let ahead = world.check(&(q + qdot * dt), &mut self.ahead);
-        if ahead.distance >= now.distance - APPROACH_TOLERANCE {
-            return (*qdot, false);
-        }
-        let slack = now.distance - world.padding();
-        if slack <= 0.0 {
+        // Not measurable (−∞, NaN): held.
+        if !now.distance.is_finite() {
             return (Joints::zeros(), true);
         }
-        // Largest s in (0, 1] with braking(s·q̇) + B(s·q̇)·dt ≤ slack: A·s² + C·s ≤ slack.
-        let (speed, braking) = self.bound(&world, qdot);
-        let (a, c) = (braking, speed * dt);
-        if a + c <= slack {
+        let slack = now.distance - world.padding();
+        if self.travel(&world, qdot, dt) <= slack || self.continuation_clear(&world, q, qdot, dt) {
             return (*qdot, false);
         }
-        let s = if a > 0.0 { (-c + (c * c + 4.0 * a * slack).sqrt()) / (2.0 * a) } else { slack / c };
-        (qdot * s.clamp(0.0, 1.0), true)
+        if slack > 0.0 {
+            // The largest s in [0, 1] with travel(s·q̇) ≤ slack (travel grows with s): bisection.
+            let (mut lo, mut hi) = (0.0f64, 1.0f64);
+            for _ in 0..30 {
+                let mid = 0.5 * (lo + hi);
+                if self.travel(&world, &(qdot * mid), dt) <= slack {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            return (qdot * lo, true);
+        }
+        let mut scale = 0.5;
+        for _ in 0..4 {
+            if self.continuation_clear(&world, q, &(qdot * scale), dt) {
+                return (qdot * scale, true);
+            }
+            scale *= 0.5;
+        }
+        (Joints::zeros(), true)
     }
 
-    /// For a running move commanding `qdot` at `q`: the object added since it was checked
-    /// that the stop ramp (`stop_time`, linear) would no longer end short of, if any.
+    /// For a running move commanding `qdot` at `q` (the last command `last`, where the stop
+    /// ramp would start): the object added since it was checked that the ramp would no
+    /// longer end short of, if any.
     pub(crate) fn added_in_the_way(
         &mut self,
         q: &Joints,
         qdot: &Joints,
+        last: &Joints,
         dt: f64,
-        stop_time: f64,
     ) -> Option<String> {
-        let (world, posture) = self.added.as_mut()?;
+        let stop_time = self.stop_time;
+        let (world, posture, _) = self.scene.added.as_mut()?;
         let closest = world.check(q, posture);
-        if !closest.distance.is_finite() {
+        if closest.distance == f64::INFINITY {
             return None;
         }
         let reach = world.reach();
-        let speed: f64 = (0..6).map(|i| qdot[i].abs() * reach[i]).sum();
-        // The ramp runs `speed·stop_time/2`; two ticks of margin for the tick it starts on.
-        let needed = speed * (stop_time / 2.0 + 2.0 * dt);
-        (closest.distance - world.padding() <= needed).then(|| world.name(closest.pair.1).to_owned())
+        let speed: f64 = (0..6).map(|i| qdot[i].abs().max(last[i].abs()) * reach[i]).sum();
+        // The ramp runs `speed·stop_time/2`; the tick it starts on and a late one before it.
+        let needed = speed * (stop_time / 2.0 + (1.0 + LATE_TICKS) * dt);
+        let hit = !crate::collision::sweep::at_most(needed, closest.distance - world.padding());
+        hit.then(|| {
+            let watched = if world.kind(closest.pair.1) == crate::collision::ShapeKind::Link {
+                closest.pair.0
+            } else {
+                closest.pair.1
+            };
+            world.name(watched).to_owned()
+        })
     }
-}
-
-fn names(world: &CollisionWorld) -> Vec<Arc<str>> {
-    (0..world.shape_count()).map(|i| Arc::from(world.name(i))).collect()
 }

@@ -487,6 +487,7 @@ impl Session {
             admission.still_holds(arm)?;
             // Accepted now, after the preflight (which takes a while for a long move).
             let status = arm.book.accept(request.clone(), origin, schedule.law.duration(), self.state().time);
+            arm.checked_scene = Some((status.id, scene.clone()));
             if let Err(e) = self
                 .inner
                 .outbox
@@ -667,18 +668,24 @@ impl Session {
         let mut arm = self.arm();
         let scene = Arc::new(change(&arm.scene.0)?);
         let world = Arc::new(CollisionWorld::new(&arm.rig.model, &scene));
-        // A running move was checked against the old scene: what is new is watched until it
-        // ends (it is stopped short of an object in its way).
-        let added = arm.book.active().map(|_| {
-            let old = &arm.scene.0;
-            let new_objects =
-                scene.objects().iter().filter(|o| !old.objects().contains(o)).cloned().collect();
-            let added = Scene::new(new_objects, scene.padding(), scene.allowed().to_vec())
-                .unwrap_or_else(|_| Scene::empty());
-            Arc::new(CollisionWorld::objects_only(&arm.rig.model, &added))
-        });
+        // A running move was checked against an older scene: what is new since (by name and
+        // value) is watched until it ends (it is stopped short of an object in its way).
+        let added = match (&arm.checked_scene, arm.book.active()) {
+            (Some((id, checked)), Some(active)) if *id == active => {
+                let new: Vec<String> = scene
+                    .objects()
+                    .iter()
+                    .filter(|o| !checked.objects().contains(o))
+                    .map(|o| o.name.clone())
+                    .collect();
+                (!new.is_empty())
+                    .then(|| (Arc::new(CollisionWorld::watching(&arm.rig.model, &scene, &new)), active))
+            }
+            _ => None,
+        };
+        let loop_scene = Box::new(keepout::KeepoutScene::new(world, added));
         // Told to the loop before it is in force: a scene the loop cannot take changes nothing.
-        self.inner.outbox.send(LoopCommand::Scene { world, added })?;
+        self.inner.outbox.send(LoopCommand::Scene(loop_scene))?;
         arm.scene = (scene, arm.scene.1 + 1);
         // The recorder and Foxglove draw it (under the lock: in the order of the changes).
         self.inner.shared.offer(TapItem::Scene(arm.scene.0.clone(), arm.scene.1));

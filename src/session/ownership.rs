@@ -106,6 +106,9 @@ pub struct Arm {
     servo_ended: Option<(u64, ServoEnd)>,
     /// The scene every move is checked against, and its generation (advanced by every change).
     pub scene: (std::sync::Arc<crate::collision::Scene>, u64),
+    /// The last move admitted and the scene it was checked against: what a change of the
+    /// scene while it runs is compared with (objects new since then are watched).
+    pub checked_scene: Option<(super::moves::MoveId, std::sync::Arc<crate::collision::Scene>)>,
 }
 
 /// Why a Servo stream lost its hold on the arm.
@@ -157,6 +160,7 @@ impl Arm {
             stop_epoch: 0,
             servo_ended: None,
             scene: (std::sync::Arc::new(scene), 0),
+            checked_scene: None,
         }
     }
 

@@ -96,6 +96,8 @@ pub struct CollisionFinding {
     pub padding: f64,
     /// Configurations checked.
     pub checks: usize,
+    /// `Σ R_i` of the world checked (m per rad, the arm and what is mounted on it).
+    pub reach_sum: f64,
     /// Where the path first comes closer than the threshold, if it does.
     pub hit: Option<CollisionHit>,
 }
@@ -135,6 +137,7 @@ impl CollisionFinding {
             threshold: sweep.threshold(),
             padding: world.padding(),
             checks: report.checks,
+            reach_sum: world.reach().iter().sum(),
             hit: hit.map(|h| CollisionHit {
                 names: names(h.closest.pair),
                 pair: world.describe(h.closest.pair),
@@ -148,15 +151,17 @@ impl CollisionFinding {
 
     /// The refusal it calls for, if any.
     pub fn refusal(&self) -> Option<SessionError> {
-        self.hit.as_ref().map(|h| SessionError::Collision {
-            pair: h.pair.clone(),
-            names: h.names.clone(),
-            distance: h.distance,
-            time: h.time,
-            joints: h.joints,
-            padding: self.padding,
-            start: self.start_clearance,
-            started_inside: h.started_inside,
+        self.hit.as_ref().map(|h| {
+            SessionError::Collision(Box::new(super::error::CollisionRefusal {
+                pair: h.pair.clone(),
+                names: h.names.clone(),
+                distance: h.distance,
+                time: h.time,
+                joints: h.joints,
+                padding: self.padding,
+                start: self.start_clearance,
+                started_inside: h.started_inside,
+            }))
         })
     }
 }
@@ -240,15 +245,16 @@ impl Prediction {
         let position = self.position_margin(model).iter().any(|m| m.abs() <= POSITION_BOUND);
         let deadline = self.duration + request.settle_timeout;
         let arrival = self.arrival_time.is_none_or(|t| t >= deadline - ARRIVAL_BOUND);
-        speed || position || arrival || self.collision_too_close_to_call(model)
+        speed || position || arrival || self.collision_too_close_to_call()
     }
 
     /// Whether the coarse path comes within the coarse step's joint bound ([`POSITION_BOUND`]
     /// on every joint, turned into metres by the motion bound) of the collision threshold.
-    fn collision_too_close_to_call(&self, model: &RobotModel) -> bool {
+    fn collision_too_close_to_call(&self) -> bool {
         self.collision.as_ref().is_some_and(|c| {
-            let world_reach: f64 = CollisionWorld::reach_sum(model);
-            c.hit.is_some() || c.clearance - c.threshold <= POSITION_BOUND * world_reach
+            c.hit.is_some()
+                || crate::collision::sweep::at_most(c.clearance - c.threshold, POSITION_BOUND * c.reach_sum)
+                || c.clearance.is_nan()
         })
     }
 

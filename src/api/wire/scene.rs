@@ -349,10 +349,12 @@ impl CheckView {
     /// The answer of a check at `joints`.
     pub fn new(world: &CollisionWorld, posture: &Posture, closest: &Closest, joints: [f64; 6]) -> Self {
         let checked = closest.distance.is_finite();
+        // −∞: a pair that could not be measured counts as touching.
+        let in_collision = closest.distance < world.padding();
         let shapes =
             world.posed(posture).iter().enumerate().map(|(i, posed)| shape_view(world, i, posed)).collect();
         Self {
-            in_collision: checked && closest.distance < world.padding(),
+            in_collision,
             clearance: checked.then_some(closest.distance),
             padding: world.padding(),
             closest: checked.then(|| ClosestView {

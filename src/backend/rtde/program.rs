@@ -161,6 +161,43 @@ fn numbers(values: &[f64]) -> String {
     values.iter().map(|v| number(*v)).collect::<Vec<_>>().join(", ")
 }
 
+/// How long [`send_script`] waits for the controller to take the program after its last byte.
+pub const SEND_LINGER: Duration = Duration::from_millis(250);
+
+/// Sends a URScript program to the script port at `addr` so that none of it is lost.
+///
+/// The port talks back (the robot state at 10 Hz, the calibration message at once): closing a
+/// socket with those bytes unread makes the kernel answer with a reset, and a controller that
+/// has not read the program yet then loses it (seen as "did not start within 3 s" under load).
+/// So the write half is shut (a FIN after the last byte of the program), and what the port
+/// sends is read until it closes or [`SEND_LINGER`] has passed.
+pub fn send_script(addr: std::net::SocketAddr, text: &str, connect_timeout: Duration) -> std::io::Result<()> {
+    use std::io::{Read, Write};
+    let mut stream = std::net::TcpStream::connect_timeout(&addr, connect_timeout)?;
+    stream.write_all(text.as_bytes())?;
+    stream.flush()?;
+    stream.shutdown(std::net::Shutdown::Write)?;
+    let deadline = std::time::Instant::now() + SEND_LINGER;
+    let mut sink = [0u8; 4096];
+    loop {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        if left.is_zero() {
+            return Ok(());
+        }
+        stream.set_read_timeout(Some(left))?;
+        match stream.read(&mut sink) {
+            // The port closed its side: it has read everything.
+            Ok(0) => return Ok(()),
+            Ok(_) => continue,
+            Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
+                return Ok(());
+            }
+            // A reset after the FIN: the program was delivered before it.
+            Err(_) => return Ok(()),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -217,42 +254,5 @@ mod tests {
             urscript::FUNCTIONS.iter().map(|f| f.name.to_string()).collect();
         table.remove("set_target_payload");
         assert_eq!(calls, table);
-    }
-}
-
-/// How long [`send_script`] waits for the controller to take the program after its last byte.
-pub const SEND_LINGER: Duration = Duration::from_millis(250);
-
-/// Sends a URScript program to the script port at `addr` so that none of it is lost.
-///
-/// The port talks back (the robot state at 10 Hz, the calibration message at once): closing a
-/// socket with those bytes unread makes the kernel answer with a reset, and a controller that
-/// has not read the program yet then loses it (seen as "did not start within 3 s" under load).
-/// So the write half is shut (a FIN after the last byte of the program), and what the port
-/// sends is read until it closes or [`SEND_LINGER`] has passed.
-pub fn send_script(addr: std::net::SocketAddr, text: &str, connect_timeout: Duration) -> std::io::Result<()> {
-    use std::io::{Read, Write};
-    let mut stream = std::net::TcpStream::connect_timeout(&addr, connect_timeout)?;
-    stream.write_all(text.as_bytes())?;
-    stream.flush()?;
-    stream.shutdown(std::net::Shutdown::Write)?;
-    let deadline = std::time::Instant::now() + SEND_LINGER;
-    let mut sink = [0u8; 4096];
-    loop {
-        let left = deadline.saturating_duration_since(std::time::Instant::now());
-        if left.is_zero() {
-            return Ok(());
-        }
-        stream.set_read_timeout(Some(left))?;
-        match stream.read(&mut sink) {
-            // The port closed its side: it has read everything.
-            Ok(0) => return Ok(()),
-            Ok(_) => continue,
-            Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
-                return Ok(());
-            }
-            // A reset after the FIN: the program was delivered before it.
-            Err(_) => return Ok(()),
-        }
     }
 }
