@@ -56,19 +56,22 @@ pub struct SweepReport {
     pub checks: usize,
 }
 
-/// A path being checked, one segment at a time.
+/// A path being checked, one segment at a time. The two classes of pairs (against fixed
+/// objects; the arm against itself) keep their own slack and bound
+/// ([`CollisionWorld::bounds`]).
 #[derive(Debug)]
 pub struct Sweep<'w> {
     world: &'w CollisionWorld,
     posture: Posture,
-    threshold: f64,
+    /// Per class: the padding, or for a class that starts inside it its start less the allowance.
+    thresholds: [f64; 2],
     started_inside: bool,
     last: Joints,
     last_time: f64,
-    /// `d − threshold` at the last check.
-    slack: f64,
-    /// `B` accumulated since the last check.
-    used: f64,
+    /// `d − threshold` per class at the last check.
+    slack: [f64; 2],
+    /// The bound accumulated per class since the last check.
+    used: [f64; 2],
     report: SweepReport,
     /// Most configurations it may check; past them the path counts as not certified.
     budget: usize,
@@ -87,17 +90,17 @@ impl<'w> Sweep<'w> {
         let padding = world.padding();
         // A distance of −∞ (a pair the query could not measure) is a hit at the first step,
         // never a threshold of its own.
-        let started_inside = start.distance.is_finite() && start.distance < padding + CERTIFY_TOLERANCE;
-        let threshold = if started_inside { start.distance - START_ALLOWANCE } else { padding };
+        let inside = |d: f64| d.is_finite() && d < padding + CERTIFY_TOLERANCE;
+        let thresholds = start.by_class.map(|d| if inside(d) { d - START_ALLOWANCE } else { padding });
         Self {
             world,
             posture,
-            threshold,
-            started_inside,
+            thresholds,
+            started_inside: start.by_class.iter().any(|d| inside(*d)),
             last: *q0,
             last_time: t0,
-            slack: start.distance - threshold,
-            used: 0.0,
+            slack: [start.by_class[0] - thresholds[0], start.by_class[1] - thresholds[1]],
+            used: [0.0; 2],
             report: SweepReport { closest: start, time: t0, start, checks: 1 },
             budget: usize::MAX,
         }
@@ -115,10 +118,8 @@ impl<'w> Sweep<'w> {
         self.posture
     }
 
-    /// The motion bound of a joint step (m).
-    pub fn bound(&self, step: &Joints) -> f64 {
-        let reach = self.world.reach();
-        (0..6).map(|i| step[i].abs() * reach[i]).sum()
+    fn certified(&self, remaining: &[f64; 2]) -> bool {
+        (0..2).all(|c| at_most(self.used[c] + remaining[c], self.slack[c]))
     }
 
     /// Extends the path straight to `q` at time `t`: checked wherever the bound runs out.
@@ -128,15 +129,19 @@ impl<'w> Sweep<'w> {
         let (mut from, mut from_time) = (self.last, self.last_time);
         self.last = *q;
         self.last_time = t;
-        let mut remaining = self.bound(&(q - from));
+        let mut remaining = self.world.bounds(&(q - from));
         // Non-finite joints cannot be certified.
-        if !remaining.is_finite() {
+        if !remaining.iter().all(|r| r.is_finite()) {
             return Err(self.hit(q, t));
         }
         // Written so that a NaN slack is never certified.
-        while !at_most(self.used + remaining, self.slack) {
-            // Advance to where the bound runs out, and check there.
-            let s = ((self.slack - self.used) / remaining).clamp(0.0, 1.0);
+        while !self.certified(&remaining) {
+            // Advance to where the first class's bound runs out, and check there.
+            let s = (0..2)
+                .filter(|&c| remaining[c] > 0.0)
+                .map(|c| (self.slack[c] - self.used[c]) / remaining[c])
+                .fold(1.0f64, f64::min)
+                .clamp(0.0, 1.0);
             let s = if s.is_finite() { s } else { 0.0 };
             let at = from + (q - from) * s;
             let at_time = from_time + (t - from_time) * s;
@@ -146,22 +151,25 @@ impl<'w> Sweep<'w> {
                 self.report.closest = closest;
                 self.report.time = at_time;
             }
-            self.slack = closest.distance - self.threshold;
-            self.used = 0.0;
-            if !at_most(CERTIFY_TOLERANCE, self.slack) || self.report.checks >= self.budget {
+            self.slack = [closest.by_class[0] - self.thresholds[0], closest.by_class[1] - self.thresholds[1]];
+            self.used = [0.0; 2];
+            let clear = self.slack.iter().all(|&slack| at_most(CERTIFY_TOLERANCE, slack));
+            if !clear || self.report.checks >= self.budget {
                 return Err(Hit {
                     closest,
                     time: at_time,
                     joints: at,
-                    threshold: self.threshold,
+                    threshold: self.threshold(),
                     started_inside: self.started_inside,
                 });
             }
-            remaining *= 1.0 - s;
+            remaining = remaining.map(|r| r * (1.0 - s));
             from = at;
             from_time = at_time;
         }
-        self.used += remaining;
+        for c in 0..2 {
+            self.used[c] += remaining[c];
+        }
         Ok(())
     }
 
@@ -171,10 +179,11 @@ impl<'w> Sweep<'w> {
                 distance: f64::NEG_INFINITY,
                 pair: (0, 0),
                 points: (Vector3::zeros(), Vector3::zeros()),
+                by_class: [f64::NEG_INFINITY; 2],
             },
             time: t,
             joints: *q,
-            threshold: self.threshold,
+            threshold: self.threshold(),
             started_inside: self.started_inside,
         }
     }
@@ -184,9 +193,9 @@ impl<'w> Sweep<'w> {
         self.report
     }
 
-    /// The threshold the path is held to (m).
+    /// The lowest threshold the path is held to (m).
     pub fn threshold(&self) -> f64 {
-        self.threshold
+        self.thresholds[0].min(self.thresholds[1])
     }
 }
 

@@ -47,6 +47,10 @@ pub struct Closest {
     pub pair: (usize, usize),
     /// The closest points, base frame (m).
     pub points: (Vector3<f64>, Vector3<f64>),
+    /// The smallest distance of each class of pairs: `[against fixed objects, the arm and what
+    /// it carries against itself]` (m; `+∞` for a class with no pair). A turn of the base moves
+    /// no pair of the second class (the base and shoulder capsules lie on its axis).
+    pub by_class: [f64; 2],
 }
 
 impl Closest {
@@ -54,6 +58,7 @@ impl Closest {
         distance: f64::INFINITY,
         pair: (0, 0),
         points: (Vector3::new(0.0, 0.0, 0.0), Vector3::new(0.0, 0.0, 0.0)),
+        by_class: [f64::INFINITY; 2],
     };
 }
 
@@ -73,6 +78,8 @@ pub struct CollisionWorld {
     /// The scene's shapes as given, in index order after the capsules.
     shapes: Vec<Shape>,
     pairs: Vec<(usize, usize)>,
+    /// Each pair's class: 0 against a fixed object, 1 both moving with the arm.
+    classes: Vec<usize>,
     padding: f64,
     /// `R_i`: how far any point moved by joint `i` can be from that joint's axis, whatever the
     /// other joints do (m): the motion bound's radii (sweep.rs).
@@ -164,7 +171,12 @@ impl CollisionWorld {
             }
         }
         let reach = motion_radii(model, &capsules, &flange, &attached);
+        let classes = pairs
+            .iter()
+            .map(|&(i, j)| usize::from(kinds[i] != ShapeKind::World && kinds[j] != ShapeKind::World))
+            .collect();
         Self {
+            classes,
             model: *model,
             capsules,
             flange,
@@ -197,6 +209,15 @@ impl CollisionWorld {
     /// How many pairs a check measures (at most).
     pub fn pair_count(&self) -> usize {
         self.pairs.len()
+    }
+
+    /// The motion bound of travels `|Δq_i|` (rad) for each class of pairs (m): `Σ_i |Δq_i|·R_i`
+    /// against fixed objects; the same without joint 1 for the arm against itself (the base
+    /// joint turns every moving shape together, and the base and shoulder capsules lie on its
+    /// axis, so it changes no distance between them).
+    pub fn bounds(&self, travel: &Joints) -> [f64; 2] {
+        let world: f64 = (0..6).map(|i| travel[i].abs() * self.reach[i]).sum();
+        [world, world - travel[0].abs() * self.reach[0]]
     }
 
     /// The motion bound's radii `R_i` (m per rad).
@@ -281,14 +302,21 @@ impl CollisionWorld {
     pub fn closest(&self, posture: &mut Posture) -> Closest {
         let posed = &posture.posed;
         let mut best = Closest::NONE;
+        // Pruned against the best of its own class, so each class's minimum is exact too.
         let measure = |k: usize, best: &mut Closest| {
             let (i, j) = self.pairs[k];
-            if posed[i].distance_lower_bound(&posed[j]) >= best.distance {
+            let class = self.classes[k];
+            if posed[i].distance_lower_bound(&posed[j]) >= best.by_class[class] {
                 return false;
             }
             let Proximity { distance, point_a, point_b } = proximity(&posed[i], &posed[j]);
+            if distance < best.by_class[class] {
+                best.by_class[class] = distance;
+            }
             if distance < best.distance {
-                *best = Closest { distance, pair: (i, j), points: (point_a, point_b) };
+                best.distance = distance;
+                best.pair = (i, j);
+                best.points = (point_a, point_b);
                 return true;
             }
             false

@@ -107,17 +107,16 @@ impl Keepout {
         (closest, sample)
     }
 
-    /// How far coming to rest from `qdot` (after `LATE_TICKS` of it) may take the arm, by the
-    /// motion bound of `world` (m).
-    fn travel(&self, world: &CollisionWorld, qdot: &Joints, dt: f64) -> f64 {
-        let reach = world.reach();
+    /// Whether coming to rest from `qdot` (after `LATE_TICKS` of it) fits in `slack`, per
+    /// class of pairs, by the motion bound of `world`.
+    fn fits(&self, world: &CollisionWorld, qdot: &Joints, dt: f64, slack: &[f64; 2]) -> bool {
         let acceleration = &world.model().limits().acceleration_max;
-        (0..6)
-            .map(|i| {
-                let v = qdot[i].abs();
-                reach[i] * v * ((self.stop_time / 2.0).max(v / (2.0 * acceleration[i])) + LATE_TICKS * dt)
-            })
-            .sum()
+        let travel = Joints::from_fn(|i, _| {
+            let v = qdot[i].abs();
+            v * ((self.stop_time / 2.0).max(v / (2.0 * acceleration[i])) + LATE_TICKS * dt)
+        });
+        let bounds = world.bounds(&travel);
+        (0..2).all(|c| crate::collision::sweep::at_most(bounds[c], slack[c]))
     }
 
     /// Whether the straight continuation of `qdot` from `q` as far as coming to rest could take
@@ -153,16 +152,16 @@ impl Keepout {
         if !now.distance.is_finite() {
             return (Joints::zeros(), true);
         }
-        let slack = now.distance - world.padding();
-        if self.travel(&world, qdot, dt) <= slack || self.continuation_clear(&world, q, qdot, dt) {
+        let slack = now.by_class.map(|d| d - world.padding());
+        if self.fits(&world, qdot, dt, &slack) || self.continuation_clear(&world, q, qdot, dt) {
             return (*qdot, false);
         }
-        if slack > 0.0 {
-            // The largest s in [0, 1] with travel(s·q̇) ≤ slack (travel grows with s): bisection.
+        if slack.iter().all(|s| *s > 0.0) {
+            // The largest s in [0, 1] whose coming to rest fits (travel grows with s): bisection.
             let (mut lo, mut hi) = (0.0f64, 1.0f64);
             for _ in 0..30 {
                 let mid = 0.5 * (lo + hi);
-                if self.travel(&world, &(qdot * mid), dt) <= slack {
+                if self.fits(&world, &(qdot * mid), dt, &slack) {
                     lo = mid;
                 } else {
                     hi = mid;
