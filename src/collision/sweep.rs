@@ -167,8 +167,8 @@ impl<'w> Sweep<'w> {
             from = at;
             from_time = at_time;
         }
-        for c in 0..2 {
-            self.used[c] += remaining[c];
+        for (used, r) in self.used.iter_mut().zip(remaining) {
+            *used += r;
         }
         Ok(())
     }
