@@ -57,6 +57,16 @@ def test_move_j_reaches_its_joints_and_move_j_ik_its_pose(backend):
 
 
 def test_a_500_hz_servo_j_loop_keeps_its_rate_and_the_arm_follows(backend):
+    # ur_rtde's example lowers the shoulder by 1 rad from its start: on a UR10e that takes the
+    # wrist below the mounting surface, and the service holds the arm 1 cm above its floor
+    # (docs/collision.md, "In the loop"). What this test checks is the rate and the following,
+    # so the scene goes empty first.
+    from urmotion import Client
+
+    with Client(backend.grpc) as c:
+        robot = c.robots()[0]["id"]
+    with Client(backend.grpc, robot=robot) as c:
+        assert c.set_scene([])["objects"] == []
     r = run("servo_j.py", backend)
     # waitPeriod paces the loop at 2 ms: the median period says so. (Not the mean: a loaded
     # machine deschedules the script now and then, and a late period is the machine's, not the
