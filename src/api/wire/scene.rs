@@ -24,12 +24,14 @@ pub struct ObjectInput {
     #[serde(rename = "type")]
     pub kind: String,
     /// Box: edge lengths along its x, y, z (m).
+    #[schema(min_items = 3, max_items = 3)]
     pub size: Option<[f64; 3]>,
     /// Sphere, cylinder, capsule: radius (m).
     pub radius: Option<f64>,
     /// Cylinder: its length; capsule: the length between the caps' centres (m), along local z.
     pub length: Option<f64>,
     /// Plane: the normal out of the solid side (`n·x < offset` is solid).
+    #[schema(min_items = 3, max_items = 3)]
     pub normal: Option<[f64; 3]>,
     /// Plane: the offset along the normal (m).
     pub offset: Option<f64>,
@@ -269,6 +271,7 @@ impl SceneView {
 #[schema(example = json!({"joints": [0.0, -1.57, 1.57, -1.57, -1.57, 0.0]}))]
 pub struct CheckInput {
     /// Joint positions (rad); the arm's current ones when absent.
+    #[schema(min_items = 6, max_items = 6)]
     pub joints: Option<[f64; 6]>,
 }
 
