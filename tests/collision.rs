@@ -283,7 +283,12 @@ async fn a_blocked_joint_move_is_planned_around_the_wall_and_runs_clear() {
     assert!(moving.len() > 50, "{} samples of the move", moving.len());
     let lowest = moving.iter().copied().fold(f64::INFINITY, f64::min);
     assert!(lowest >= 0.01, "a sample came {lowest} m from something");
-    // No path within a budget that cannot find one: `no_path`, saying what blocked it.
+    // A goal the planner cannot reach (the folded wrist is inside the arm): `no_path`, saying why.
+    let folded = json!({"joints": [1.843, 0.131, 2.812, 0.199, 2.87, -1.571], "speed_scale": 0.5, "avoid_collisions": true});
+    let (status, problem) = post(&client, &server.url("/v1/robots/ur10/joint_moves"), &folded).await;
+    assert_eq!((status, problem["code"].as_str()), (422, Some("no_path")), "{problem}");
+    assert!(problem["detail"].as_str().unwrap().contains("the goal is in collision"), "{problem}");
+    // A planning budget outside (0, 30] s is refused naming it.
     remove_object(&client, &server, "wall").await;
     let (status, problem) = post(
         &client,

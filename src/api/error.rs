@@ -142,6 +142,7 @@ impl ErrorCode {
             SessionError::Stopping => (Self::Busy, "A stop is under way"),
             SessionError::ToolChanged => (Self::Busy, "The TCP changed during the preflight"),
             SessionError::MoveNotFound { .. } => (Self::NotFound, "No such move"),
+            SessionError::ObjectNotFound { .. } => (Self::NotFound, "No such object"),
             SessionError::BackendFault { .. } => (Self::BackendFault, "The robot is in fault"),
             SessionError::Recovering => (Self::BackendFault, "The robot is recovering from a fault"),
             SessionError::FaultNotCleared { .. } => (Self::FaultNotCleared, "The fault is not cleared"),
@@ -289,12 +290,6 @@ pub enum AppError {
         /// The path asked for.
         path: String,
     },
-    /// No such thing under a robot (a scene object).
-    #[error("{detail}")]
-    NotFound {
-        /// What is missing and what there is.
-        detail: String,
-    },
     /// No such recording, or no move of that id in it.
     #[error("{0}")]
     NoRecording(String),
@@ -328,7 +323,6 @@ impl AppError {
             Self::PayloadTooLarge { .. } => (ErrorCode::PayloadTooLarge, "Request body too large"),
             Self::NoRoute { .. } => (ErrorCode::NotFound, "No such route"),
             Self::NoRecording(_) => (ErrorCode::NotFound, "No such recording"),
-            Self::NotFound { .. } => (ErrorCode::NotFound, "Not found"),
             Self::TooManyStreams { .. } => (ErrorCode::TooManyStreams, "Too many streams"),
             Self::Unauthorized(_) => (ErrorCode::Unauthorized, "Unauthorized"),
             Self::Internal(_) => (ErrorCode::Internal, "Internal error"),

@@ -76,20 +76,8 @@ pub async fn delete_object(
     State(state): State<AppState>,
     ApiPath((id, name)): ApiPath<(String, String)>,
 ) -> Result<Json<SceneView>, AppError> {
-    let session = state.robot(&id)?;
-    let mut missing = None;
-    let result = session.update_scene(|scene| {
-        scene.without_object(&name).ok_or_else(|| {
-            let known: Vec<&str> = scene.objects().iter().map(|o| o.name.as_str()).collect();
-            missing = Some(format!("the scene has no object '{name}'; its objects: {}", known.join(", ")));
-            SessionError::invalid("name", "no such object")
-        })
-    });
-    match (result, missing) {
-        (Ok((scene, generation)), _) => Ok(Json(SceneView::new(&scene, generation))),
-        (Err(_), Some(detail)) => Err(AppError::NotFound { detail }),
-        (Err(e), None) => Err(e.into()),
-    }
+    let (scene, generation) = state.robot(&id)?.remove_object(&name)?;
+    Ok(Json(SceneView::new(&scene, generation)))
 }
 
 /// The arm and the scene at some joints (the arm's own when absent): whether anything is

@@ -6,7 +6,7 @@
 //! (parry's segment–segment closest points for capsule pairs); every other pair goes to
 //! parry's `contact`, whose signed distance is negative inside.
 
-use nalgebra::{Isometry3, Matrix3, Point3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use parry3d_f64::math::{Pose, Rotation, Vector};
 use parry3d_f64::query::details::closest_points_segment_segment_with_locations_nD;
 use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, HalfSpace, SegmentPointLocation};
@@ -319,17 +319,6 @@ fn from_parry(v: &Vector) -> Vector3<f64> {
 fn to_parry_pose(pose: &Isometry3<f64>) -> Pose {
     let q = pose.rotation.quaternion();
     Pose::from_parts(to_parry(&pose.translation.vector), Rotation::from_xyzw(q.i, q.j, q.k, q.w))
-}
-
-/// A rotation as the wire shows it: 3×3 row-major.
-pub fn rows(rotation: &UnitQuaternion<f64>) -> [[f64; 3]; 3] {
-    let m: Matrix3<f64> = rotation.to_rotation_matrix().into_inner();
-    [[m[(0, 0)], m[(0, 1)], m[(0, 2)]], [m[(1, 0)], m[(1, 1)], m[(1, 2)]], [m[(2, 0)], m[(2, 1)], m[(2, 2)]]]
-}
-
-/// A point as an array.
-pub fn point(v: &Vector3<f64>) -> [f64; 3] {
-    Point3::from(*v).coords.into()
 }
 
 #[cfg(test)]

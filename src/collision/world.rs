@@ -206,11 +206,6 @@ impl CollisionWorld {
         self.padding
     }
 
-    /// How many pairs a check measures (at most).
-    pub fn pair_count(&self) -> usize {
-        self.pairs.len()
-    }
-
     /// The motion bound of travels `|Δq_i|` (rad) for each class of pairs (m): `Σ_i |Δq_i|·R_i`
     /// against fixed objects; the same without joint 1 for the arm against itself (the base
     /// joint turns every moving shape together, and the base and shoulder capsules lie on its
@@ -223,11 +218,6 @@ impl CollisionWorld {
     /// The motion bound's radii `R_i` (m per rad).
     pub fn reach(&self) -> &[f64; 6] {
         &self.reach
-    }
-
-    /// How many shapes (arm capsules, mounted and fixed objects).
-    pub fn shape_count(&self) -> usize {
-        self.names.len()
     }
 
     /// Shape `i`'s name (a link's, or the object's).

@@ -82,6 +82,14 @@ pub enum SessionError {
         /// What blocked the straight path and what was tried.
         detail: String,
     },
+    /// No object of that name in the scene.
+    #[error("the scene has no object '{name}'; its objects: {known}")]
+    ObjectNotFound {
+        /// Asked for.
+        name: String,
+        /// What there is, comma-separated.
+        known: String,
+    },
     /// The scene changed while the move was checked against the old one.
     #[error(
         "the scene changed while this move was being checked; submit it again (it will be checked against the new scene)"

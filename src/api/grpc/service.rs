@@ -332,22 +332,8 @@ impl Motion for MotionService {
         self.authorize(&request, true)?;
         let r = request.into_inner();
         let session = self.robot(&r.robot_id)?;
-        let mut missing = None;
-        let result = session.update_scene(|scene| {
-            scene.without_object(&r.name).ok_or_else(|| {
-                let known: Vec<&str> = scene.objects().iter().map(|o| o.name.as_str()).collect();
-                missing =
-                    Some(format!("the scene has no object '{}'; its objects: {}", r.name, known.join(", ")));
-                crate::session::SessionError::invalid("name", "no such object")
-            })
-        });
-        match (result, missing) {
-            (Ok((scene, generation)), _) => {
-                Ok(Response::new(convert::scene(&r.robot_id, &scene, generation)))
-            }
-            (Err(_), Some(detail)) => Err(Status::from(AppError::NotFound { detail })),
-            (Err(e), None) => Err(session_status(e)),
-        }
+        let (scene, generation) = session.remove_object(&r.name).map_err(session_status)?;
+        Ok(Response::new(convert::scene(&r.robot_id, &scene, generation)))
     }
 
     async fn check_scene(

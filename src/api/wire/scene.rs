@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::requests::PoseInput;
-use crate::collision::shape::{point, rows};
+use super::views::matrix_rows;
 use crate::collision::{
     Closest, CollisionWorld, Placement, Posed, Posture, Scene, SceneObject, Shape, ShapeKind,
 };
@@ -170,7 +170,10 @@ pub struct ObjectPoseView {
 
 impl ObjectPoseView {
     fn of(pose: &Isometry3<f64>) -> Self {
-        Self { position: point(&pose.translation.vector), rotation: rows(&pose.rotation) }
+        Self {
+            position: pose.translation.vector.into(),
+            rotation: matrix_rows(&pose.rotation.to_rotation_matrix()),
+        }
     }
 }
 
@@ -363,7 +366,7 @@ impl CheckView {
             closest: checked.then(|| ClosestView {
                 a: world.name(closest.pair.0).to_owned(),
                 b: world.name(closest.pair.1).to_owned(),
-                points: [point(&closest.points.0), point(&closest.points.1)],
+                points: [closest.points.0.into(), closest.points.1.into()],
             }),
             joints,
             shapes,
@@ -393,31 +396,31 @@ fn shape_view(world: &CollisionWorld, i: usize, posed: &Posed) -> ShapeView {
     match *posed {
         Posed::Swept { a, radius, .. } if is_sphere => {
             view.shape = "sphere";
-            view.center = Some(point(&a));
+            view.center = Some(a.into());
             view.radius = Some(radius);
         }
         Posed::Swept { a, b, radius } => {
-            view.a = Some(point(&a));
-            view.b = Some(point(&b));
+            view.a = Some(a.into());
+            view.b = Some(b.into());
             view.radius = Some(radius);
         }
         Posed::HalfSpace { normal, offset } => {
             view.shape = "plane";
-            view.normal = Some(point(&normal));
+            view.normal = Some(normal.into());
             view.offset = Some(offset);
         }
         Posed::Box { pose, half } => {
             view.shape = "box";
-            view.size = Some(point(&(half * 2.0)));
-            view.position = Some(point(&pose.translation.vector));
-            view.rotation = Some(rows(&pose.rotation));
+            view.size = Some((half * 2.0).into());
+            view.position = Some(pose.translation.vector.into());
+            view.rotation = Some(matrix_rows(&pose.rotation.to_rotation_matrix()));
         }
         Posed::Cylinder { pose, radius, half_length } => {
             view.shape = "cylinder";
             view.radius = Some(radius);
             view.length = Some(2.0 * half_length);
-            view.position = Some(point(&pose.translation.vector));
-            view.rotation = Some(rows(&pose.rotation));
+            view.position = Some(pose.translation.vector.into());
+            view.rotation = Some(matrix_rows(&pose.rotation.to_rotation_matrix()));
         }
     }
     view
