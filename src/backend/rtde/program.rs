@@ -167,10 +167,11 @@ pub const SEND_LINGER: Duration = Duration::from_millis(250);
 /// Sends a URScript program to the script port at `addr` so that none of it is lost.
 ///
 /// The port talks back (the robot state at 10 Hz, the calibration message at once): closing a
-/// socket with those bytes unread makes the kernel answer with a reset, and a controller that
-/// has not read the program yet then loses it (seen as "did not start within 3 s" under load).
-/// So the write half is shut (a FIN after the last byte of the program), and what the port
-/// sends is read until it closes or [`SEND_LINGER`] has passed.
+/// socket with those bytes unread makes the kernel answer with a reset, which may cost a
+/// controller the end of a program it has not read yet. So the write half is shut (a FIN after
+/// the last byte of the program), and what the port sends is read until it closes or
+/// [`SEND_LINGER`] has passed. (This did not end the intermittent "did not start within 3 s"
+/// of the emulator tests: its cause is still open.)
 pub fn send_script(addr: std::net::SocketAddr, text: &str, connect_timeout: Duration) -> std::io::Result<()> {
     use std::io::{Read, Write};
     let mut stream = std::net::TcpStream::connect_timeout(&addr, connect_timeout)?;
